@@ -1,0 +1,140 @@
+"""Command line of the scene-dataset generator: parses arguments and calls the library.
+
+    python -m scenegen scene --type bedroom --seed 3 [--variant clean|overseg|raw] [--hard]
+                             [--small] [--y-up-cm] [--instanced] -o out.usda
+    python -m scenegen datasets --out DIR [--seed 0] [--quick] [--jobs N] [--only NAME ...]
+    python -m scenegen plan SCENE.usda -o plan.png
+    python -m scenegen lookalike [--scenes N]
+    python -m scenegen fixtures --out tests/fixtures/scenes
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import datasets as D
+from . import lookalike
+from .plan import render_plan
+from .rooms import generate
+from .usdwrite import Y_UP_CM, Z_UP_M, write_stage
+from .vocabulary import SCENE_TYPES
+
+
+def _cmd_scene(a: argparse.Namespace) -> int:
+    scene = generate(a.type, a.seed, hard=a.hard, small=a.small)
+    frame = Y_UP_CM if a.y_up_cm else Z_UP_M
+    out = Path(a.output)
+    if a.variant == "raw":
+        twin = Path(a.twin) if a.twin else out.with_name(out.stem + "_annotated.usda")
+        D.write_scene_pair(scene, a.raw_of, twin, out, frame=frame, instanced=a.instanced)
+        print(f"wrote {out} (raw) and {twin} (annotated twin)")
+    else:
+        write_stage(D.build_stage(scene, a.variant, instanced=a.instanced), out, frame)
+        print(f"wrote {out}")
+    return 0
+
+
+def _cmd_datasets(a: argparse.Namespace) -> int:
+    t0 = time.monotonic()
+    D.build_datasets(a.out, seed=a.seed, quick=a.quick, jobs=a.jobs, only=a.only)
+    print(f"datasets written to {a.out} in {time.monotonic() - t0:.1f} s")
+    return 0
+
+
+def _cmd_plan(a: argparse.Namespace) -> int:
+    render_plan(a.scene, a.output, size_px=a.size)
+    print(f"wrote {a.output}")
+    return 0
+
+
+def _cmd_lookalike(a: argparse.Namespace) -> int:
+    n = {t: a.scenes or lookalike.CHECK_SCENES[t] for t in SCENE_TYPES}
+    print("| scene type | pair | option | objects per label | 1-NN accuracy | nearest-centroid accuracy |")
+    print("|---|---|---|---|---|---|")
+    for t in SCENE_TYPES:
+        for hard in (False, True):
+            for c in lookalike.check(t, n[t], hard=hard):
+                print(f"| {t} | {c.pair[0]} vs {c.pair[1]} | {'hard' if hard else 'standard'} | {c.n_per_label} "
+                      f"| {c.one_nn:.2f} | {c.centroid:.2f} |")
+    return 0
+
+
+FIXTURES = (
+    # (file, scene type, seed, variant, small, frame, instanced)
+    ("small_bedroom_clean.usda", "bedroom", 1, "clean", True, Z_UP_M, False),
+    ("bedroom_overseg.usda", "bedroom", 2, "overseg", False, Z_UP_M, False),
+    ("library_small_raw.usda", "library", 3, "raw", True, Z_UP_M, False),
+    ("classroom_yup_cm_instanced.usda", "classroom", 4, "clean", False, Y_UP_CM, True),
+)
+
+
+def _cmd_fixtures(a: argparse.Namespace) -> int:
+    out = Path(a.out)
+    for name, t, seed, variant, small, frame, inst in FIXTURES:
+        scene = generate(t, seed, small=small)
+        if variant == "raw":
+            twin = out / name.replace("_raw.usda", "_annotated.usda")
+            D.write_scene_pair(scene, "clean", twin, out / name, frame=frame, instanced=inst)
+            print(f"wrote {out / name} and {twin}")
+        else:
+            write_stage(D.build_stage(scene, variant, instanced=inst), out / name, frame)
+            print(f"wrote {out / name}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="scenegen", description="Procedural annotated scene datasets for scenegrammar.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("scene", help="write one scene")
+    s.add_argument("--type", required=True, choices=SCENE_TYPES)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--variant", choices=("clean", "overseg", "raw"), default="clean")
+    s.add_argument("--raw-of", choices=("clean", "overseg"), default="clean",
+                   help="with --variant raw: which annotated variant the raw file is the twin of")
+    s.add_argument("--twin", help="with --variant raw: where to write the annotated twin (default OUT_annotated.usda)")
+    s.add_argument("--hard", action="store_true", help="look-alike pairs from one shared distribution")
+    s.add_argument("--small", action="store_true", help="basic objects only, at most 10 leaves")
+    s.add_argument("--y-up-cm", action="store_true", help="write a Y-up stage in centimetres")
+    s.add_argument("--instanced", action="store_true", help="identical repeats as native instances")
+    s.add_argument("-o", "--output", required=True)
+    s.set_defaults(fn=_cmd_scene)
+
+    s = sub.add_parser("datasets", help="write all datasets with manifests and print statistics")
+    s.add_argument("--out", required=True)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--quick", action="store_true", help="a few scenes per dataset (CI)")
+    s.add_argument("--jobs", type=int, default=1, help="worker processes")
+    s.add_argument("--only", nargs="+", metavar="NAME", help=f"subset of {[d.name for d in D.DATASETS]}")
+    s.set_defaults(fn=_cmd_datasets)
+
+    s = sub.add_parser("plan", help="plan-view PNG of a scene, coloured by label")
+    s.add_argument("scene")
+    s.add_argument("-o", "--output", required=True)
+    s.add_argument("--size", type=int, default=900, help="picture size in pixels (room part)")
+    s.set_defaults(fn=_cmd_plan)
+
+    s = sub.add_parser("lookalike", help="bounding-box classifier on the look-alike pairs, standard and hard")
+    s.add_argument("--scenes", type=int, default=0, help="scenes per type (default: the test's numbers)")
+    s.set_defaults(fn=_cmd_lookalike)
+
+    s = sub.add_parser("fixtures", help="write the small scenes checked in under tests/fixtures/scenes")
+    s.add_argument("--out", default="tests/fixtures/scenes")
+    s.set_defaults(fn=_cmd_fixtures)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except (ValueError, RuntimeError, OSError) as e:
+        print(f"scenegen: error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

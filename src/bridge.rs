@@ -1,0 +1,119 @@
+//! Running the usd-core bridge (`usd_plugin/`, Python) as a subprocess, so that USD paths
+//! work wherever a leaves or hierarchy file does.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Environment variable naming the Python interpreter that has usd-core.
+pub const PYTHON_ENV: &str = "SCENEGRAMMAR_PYTHON";
+
+/// Why the bridge failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// No interpreter with usd-core and the bridge could be started.
+    #[error("the usd-core bridge is not available with {python}: {why}\n  run scripts/setup, or point --python / ${PYTHON_ENV} at a Python with usd-core and the scenegrammar package")]
+    Unavailable {
+        /// The interpreter tried.
+        python: String,
+        /// What went wrong.
+        why: String,
+    },
+    /// The bridge refused its input (exit 2): the message names the file and the problem.
+    #[error("{0}")]
+    BadInput(String),
+    /// The bridge failed otherwise.
+    #[error("usd-core bridge failed: {0}")]
+    Failed(String),
+}
+
+/// Whether a path names a USD stage by its extension.
+pub fn is_usd(path: &Path) -> bool {
+    matches!(
+        path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+        Some("usd" | "usda" | "usdc" | "usdz")
+    )
+}
+
+/// A located bridge: the interpreter, plus the package path when running from a checkout.
+#[derive(Debug, Clone)]
+pub struct Bridge {
+    python: PathBuf,
+    package_dir: Option<PathBuf>,
+}
+
+impl Bridge {
+    /// Finds the interpreter: `explicit`, then `$SCENEGRAMMAR_PYTHON`, then the `.venv` of
+    /// the checkout the binary was built in, then `python3`.
+    pub fn locate(explicit: Option<&Path>) -> Bridge {
+        let checkout = checkout_root();
+        let python = explicit
+            .map(Path::to_path_buf)
+            .or_else(|| std::env::var_os(PYTHON_ENV).map(PathBuf::from))
+            .or_else(|| checkout.as_ref().map(|r| r.join(".venv/bin/python")).filter(|p| p.exists()))
+            .unwrap_or_else(|| PathBuf::from("python3"));
+        let package_dir = checkout.map(|r| r.join("usd_plugin/python")).filter(|p| p.is_dir());
+        Bridge { python, package_dir }
+    }
+
+    fn command(&self) -> Command {
+        let mut cmd = Command::new(&self.python);
+        if let Some(dir) = &self.package_dir {
+            let mut path = std::ffi::OsString::from(dir);
+            if let Some(existing) = std::env::var_os("PYTHONPATH") {
+                path.push(":");
+                path.push(existing);
+            }
+            cmd.env("PYTHONPATH", path);
+        }
+        cmd.args(["-m", "scenegrammar.bridge"]);
+        cmd
+    }
+
+    fn run(&self, args: &[&std::ffi::OsStr]) -> Result<String, BridgeError> {
+        let output = self
+            .command()
+            .args(args)
+            .output()
+            .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
+        let stderr = String::from_utf8_lossy(&output.stderr).trim().to_owned();
+        match output.status.code() {
+            Some(0) => Ok(String::from_utf8_lossy(&output.stdout).into_owned()),
+            Some(2) => Err(BridgeError::BadInput(stderr.trim_start_matches("error: ").to_owned())),
+            _ if stderr.contains("No module named") => Err(BridgeError::Unavailable {
+                python: self.python.display().to_string(),
+                why: stderr.lines().last().unwrap_or_default().to_owned(),
+            }),
+            _ => Err(BridgeError::Failed(stderr)),
+        }
+    }
+
+    /// Exports stages to leaves files in `out_dir` (`<stem>.leaves.json` each), in one
+    /// interpreter start.
+    pub fn export(&self, stages: &[PathBuf], out_dir: &Path, purposes: Option<&str>) -> Result<Vec<PathBuf>, BridgeError> {
+        let mut args: Vec<&std::ffi::OsStr> = vec!["export".as_ref()];
+        args.extend(stages.iter().map(|s| s.as_os_str()));
+        args.extend(["--out-dir".as_ref(), out_dir.as_os_str()]);
+        if let Some(p) = purposes {
+            args.push("--purpose".as_ref());
+            args.push(p.as_ref());
+        }
+        self.run(&args)?;
+        Ok(stages
+            .iter()
+            .map(|s| out_dir.join(format!("{}.leaves.json", s.file_stem().unwrap_or_default().to_string_lossy())))
+            .collect())
+    }
+
+    /// Authors a new labeled stage from `stage` and a hierarchy file.
+    pub fn author(&self, stage: &Path, hierarchy: &Path, out: &Path) -> Result<(), BridgeError> {
+        self.run(&["author".as_ref(), stage.as_os_str(), hierarchy.as_os_str(), "-o".as_ref(), out.as_os_str()])?;
+        Ok(())
+    }
+}
+
+/// The checkout this binary was built from (`target/<profile>/scenegrammar` two levels
+/// down), so a fresh clone works after `scripts/setup` without installing anything.
+fn checkout_root() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    exe.ancestors().skip(1).find(|d| d.join("usd_plugin").is_dir() && d.join("Cargo.toml").is_file()).map(Path::to_path_buf)
+}

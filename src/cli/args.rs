@@ -1,0 +1,174 @@
+//! Flags and subcommands.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// Consistent, labeled scene hierarchies from raw 3D scenes, with a learned probabilistic
+/// grammar (Liu et al. 2014).
+///
+/// Inputs may be USD stages (.usd, .usda, .usdc, .usdz; read through the usd-core bridge)
+/// or leaves files (.json). Exit codes: 0 success, 1 failure, 2 bad usage or bad input.
+#[derive(Debug, Parser)]
+#[command(name = "scenegrammar", version, about, long_about)]
+pub struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+    /// Python interpreter with usd-core, for USD inputs and outputs (default:
+    /// $SCENEGRAMMAR_PYTHON, then the checkout's .venv, then python3).
+    #[arg(long, global = true)]
+    pub python: Option<PathBuf>,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print each leaf's 21-d shape descriptor and bounding box.
+    Describe {
+        /// A leaves file or USD stage.
+        input: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Learn a grammar from annotated scenes.
+    Train(TrainArgs),
+    /// Inspect a grammar.
+    Grammar {
+        #[command(subcommand)]
+        command: GrammarCommand,
+    },
+    /// Energy of a scene's annotated hierarchy under a grammar, term by term (Eq. 2-9).
+    Energy {
+        /// Grammar file.
+        #[arg(long)]
+        grammar: PathBuf,
+        /// An annotated stage, a leaves file with a true hierarchy, or a leaves file
+        /// followed by a hierarchy file.
+        inputs: Vec<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Parse a scene into a labeled hierarchy.
+    Parse(ParseArgs),
+    /// Print speed and memory figures of the descriptors and the parser.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum GrammarCommand {
+    /// The rules with their probabilities, like the paper's Figure 4a.
+    Show {
+        /// Grammar file, or the name of an embedded default (bedroom, classroom, library).
+        grammar: String,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Annotated USD stages, leaves files with a true hierarchy, folders of them, or
+    /// dataset manifests (manifest.json).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output grammar file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Use only scenes of this type (the axiom) when a collection mixes types.
+    #[arg(long)]
+    pub scene_type: Option<String>,
+    /// Learn the flat baseline grammar (annotations flattened to axiom → objects).
+    #[arg(long)]
+    pub flat: bool,
+    #[command(flatten)]
+    pub learning: LearningArgs,
+}
+
+/// Every learning constant (defaults as in the paper where it gives one).
+#[derive(Debug, Args)]
+pub struct LearningArgs {
+    /// Seed of the per-leaf point sampling.
+    #[arg(long, default_value_t = 0)]
+    pub sample_seed: u64,
+    /// Additive smoothing of cardinality distributions.
+    #[arg(long, default_value_t = 0.5)]
+    pub cardinality_alpha: f64,
+    /// Additive smoothing of an object's probability of being split into parts.
+    #[arg(long, default_value_t = 0.5)]
+    pub split_alpha: f64,
+    /// Geometry deviation floor, as a share of each feature's spread over all nodes.
+    #[arg(long, default_value_t = 0.05)]
+    pub geometry_std_floor: f64,
+    /// Vertical layout bandwidth in metres (paper: 0.075).
+    #[arg(long, default_value_t = 0.075)]
+    pub vertical_bandwidth: f64,
+    /// Ground-plane bandwidth factor of the smaller box diagonal (paper: 0.2).
+    #[arg(long, default_value_t = 0.2)]
+    pub ground_bandwidth_factor: f64,
+    /// Overlap-ratio bandwidth.
+    #[arg(long, default_value_t = 0.05)]
+    pub overlap_bandwidth: f64,
+    /// Floor of each per-dimension layout density.
+    #[arg(long, default_value_t = 1e-3)]
+    pub spatial_floor: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// The paper's method: hierarchical grammar, candidate groups and DP.
+    Hierarchical,
+    /// Baseline: DP with the flat grammar.
+    Flat,
+    /// Baseline: each leaf labeled by its geometry term alone.
+    ShapeOnly,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Term {
+    /// The geometry term (Eq. 3).
+    Geometry,
+    /// The spatial term (Eq. 4, 8).
+    Spatial,
+    /// The cardinality factors of Eq. 2.
+    Cardinality,
+}
+
+#[derive(Debug, Args)]
+pub struct ParseArgs {
+    /// A USD stage or a leaves file.
+    pub input: PathBuf,
+    /// Output: a USD stage (.usda, .usdc, .usdz) or a hierarchy file (.json).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Grammar file (default: the embedded grammar of --scene-type).
+    #[arg(long)]
+    pub grammar: Option<PathBuf>,
+    /// Scene type for the embedded grammars; without it, the type whose parse has the
+    /// lowest energy.
+    #[arg(long)]
+    pub scene_type: Option<String>,
+    /// Parsing method.
+    #[arg(long, value_enum, default_value_t = Method::Hierarchical)]
+    pub method: Method,
+    /// Candidate beam width per seed leaf and size (paper: c = 5).
+    #[arg(long, default_value_t = 5)]
+    pub candidates: usize,
+    /// Keep at most this many states per candidate (default: all).
+    #[arg(long)]
+    pub label_beam: Option<usize>,
+    /// Switch an energy term off (ablation).
+    #[arg(long, value_enum)]
+    pub disable_term: Vec<Term>,
+    /// Record wall-clock timing in the hierarchy file (makes outputs differ run to run).
+    #[arg(long)]
+    pub timing: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Fewer repetitions and sizes, for a quick look.
+    #[arg(long)]
+    pub quick: bool,
+}

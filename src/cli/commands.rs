@@ -1,0 +1,277 @@
+//! One function per subcommand: build configuration, call the engine, print.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use scenegrammar::baseline;
+use scenegrammar::bridge::{is_usd, Bridge};
+use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
+use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
+use scenegrammar::interchange::{hierarchy, leaves};
+use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
+use scenegrammar::parse::{self, CandidateOptions, DpOptions};
+use scenegrammar::scene::Scene;
+
+use super::args::{BenchArgs, Cli, Command, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, Term, TrainArgs};
+use super::inputs::{expand, load_scenes};
+use super::BadInput;
+
+pub fn run(cli: Cli) -> Result<ExitCode> {
+    let bridge = Bridge::locate(cli.python.as_deref());
+    match cli.command {
+        Command::Describe { input, json } => describe(&input, json, &bridge),
+        Command::Train(args) => train(args, &bridge),
+        Command::Grammar { command: GrammarCommand::Show { grammar } } => {
+            let g = load_grammar_or_default(&grammar)?;
+            print!("{}", grammar::show::render(&g));
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Energy { grammar, inputs, json } => energy(&grammar, &inputs, json, &bridge),
+        Command::Parse(args) => parse_command(args, &bridge),
+        Command::Bench(args) => bench(args),
+    }
+}
+
+fn load_one(input: &Path, bridge: &Bridge) -> Result<Scene> {
+    if !input.exists() {
+        return Err(BadInput(format!("{}: no such file", input.display())).into());
+    }
+    Ok(load_scenes(&[input.to_path_buf()], bridge)?.remove(0))
+}
+
+fn describe(input: &Path, json: bool, bridge: &Bridge) -> Result<ExitCode> {
+    let scene = load_one(input, bridge)?;
+    let samples = sample_scene(&scene, 0);
+    let descriptors: Vec<[f64; 21]> = (0..scene.leaves.len()).map(|i| shape_descriptor(&samples, &[i])).collect();
+    if json {
+        let out: Vec<serde_json::Value> = scene
+            .leaves
+            .iter()
+            .zip(&samples)
+            .zip(&descriptors)
+            .map(|((leaf, s), d)| {
+                let features: serde_json::Map<String, serde_json::Value> =
+                    SHAPE_FEATURES.iter().zip(d).map(|(n, v)| ((*n).to_owned(), serde_json::json!(v))).collect();
+                serde_json::json!({
+                    "id": leaf.id,
+                    "area_m2": leaf.area_m2,
+                    "aabb": {"min": s.aabb.min.to_array(), "max": s.aabb.max.to_array()},
+                    "descriptor": features,
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"scene_id": scene.id, "leaves": out}))?);
+    } else {
+        println!("{:<40} {:>9} {:>26} {:>26}  {}", "leaf", "area m²", "box min (m)", "box max (m)", SHAPE_FEATURES.join(" "));
+        let f = |v: glam::DVec3| format!("{:.3},{:.3},{:.3}", v.x, v.y, v.z);
+        for ((leaf, s), d) in scene.leaves.iter().zip(&samples).zip(&descriptors) {
+            let desc: Vec<String> = d.iter().map(|v| format!("{v:.3}")).collect();
+            println!("{:<40} {:>9.4} {:>26} {:>26}  {}", leaf.id, leaf.area_m2, f(s.aabb.min), f(s.aabb.max), desc.join(" "));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn learn_options(a: &LearningArgs) -> LearnOptions {
+    LearnOptions {
+        sample_seed: a.sample_seed,
+        cardinality_alpha: a.cardinality_alpha,
+        split_alpha: a.split_alpha,
+        geometry_std_floor: a.geometry_std_floor,
+        vertical_bandwidth_m: a.vertical_bandwidth,
+        ground_bandwidth_factor: a.ground_bandwidth_factor,
+        overlap_bandwidth: a.overlap_bandwidth,
+        spatial_density_floor: a.spatial_floor,
+        ..LearnOptions::default()
+    }
+}
+
+fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
+    let started = Instant::now();
+    let files = expand(&args.inputs)?;
+    let mut scenes = load_scenes(&files, bridge)?;
+    let loaded = started.elapsed().as_secs_f64();
+    if args.flat {
+        scenes = scenes.iter().map(baseline::flatten_scene).collect();
+    }
+    let g = grammar::learn(&scenes, args.scene_type.as_deref(), &learn_options(&args.learning))?;
+    let id = file::save(&g, &args.output)?;
+    eprintln!(
+        "trained grammar {id} ({}{}) on {} scenes: {} labels, {} rules, {} spatial attributes; read {loaded:.2} s, learned {:.2} s → {}",
+        g.name(g.axiom),
+        if args.flat { ", flat" } else { "" },
+        g.trained_on.len(),
+        g.labels.len(),
+        g.rules.iter().flatten().count(),
+        g.spatial.len(),
+        started.elapsed().as_secs_f64() - loaded,
+        args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn load_grammar_or_default(name: &str) -> Result<Grammar> {
+    let source = if Path::new(name).exists() { GrammarSource::File(name.into()) } else { GrammarSource::SceneType(name.into()) };
+    Ok(job::load_grammar(&source).map_err(bad_choice)?.remove(0))
+}
+
+fn energy(grammar_path: &Path, inputs: &[std::path::PathBuf], json: bool, bridge: &Bridge) -> Result<ExitCode> {
+    let g = file::load(grammar_path)?;
+    let (scene, tree) = match inputs {
+        [scene] => {
+            let s = load_one(scene, bridge)?;
+            let truth = s.truth.clone().ok_or_else(|| BadInput(format!("{}: has no annotated hierarchy", scene.display())))?;
+            (s, truth)
+        }
+        [scene, h] => {
+            let s = load_one(scene, bridge)?;
+            let file = hierarchy::read(h)?;
+            let wire: leaves::NodeWire = serde_json::from_value(strip_extras(serde_json::to_value(&file.root)?))?;
+            let tree = leaves::tree_from_wire(h, &wire, "root", &leaves::id_index(&s), s.leaves.len())?;
+            (s, tree)
+        }
+        _ => return Err(BadInput("energy takes a scene, or a scene and a hierarchy file".into()).into()),
+    };
+    let tree = g.parse_node(&tree).map_err(|e| BadInput(format!("{}: {e}", inputs[0].display())))?;
+    g.validate(&tree, scene.leaves.len()).map_err(|e| BadInput(format!("{}: {e}", inputs[0].display())))?;
+    let parse = parse::score(&g, &scene, tree);
+    if json {
+        let h = hierarchy::to_wire(&g, &scene, &parse, "truth", None);
+        println!("{}", serde_json::to_string_pretty(&h)?);
+    } else {
+        let mut energies = parse.node_energies.iter();
+        print_energies(&g, &parse.tree, 0, &mut energies);
+        let e = parse.energy;
+        println!(
+            "total {:.4} = production {:.4} + geometry {:.4} + spatial {:.4}",
+            e.total(),
+            e.production,
+            e.geometry,
+            e.spatial
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Hierarchy nodes carry energy and area extras that plain trees do not have.
+fn strip_extras(mut v: serde_json::Value) -> serde_json::Value {
+    if let Some(o) = v.as_object_mut() {
+        o.remove("energy");
+        o.remove("area_share");
+        if let Some(children) = o.get_mut("children").and_then(|c| c.as_array_mut()) {
+            for c in children.iter_mut() {
+                *c = strip_extras(c.take());
+            }
+        }
+    }
+    v
+}
+
+fn print_energies<'a>(g: &Grammar, n: &grammar::ParseNode, depth: usize, it: &mut impl Iterator<Item = &'a grammar::Terms>) {
+    let t = it.next().copied().unwrap_or_default();
+    let weight = grammar::energy::t_weight(n.children.len());
+    println!(
+        "{:indent$}{:<28} leaves {:>3}  T {:>3}  E {:>10.4}  (prod {:>9.4} geom {:>10.4} spat {:>9.4})",
+        "",
+        g.name(n.label),
+        n.leaves.len(),
+        weight,
+        t.total(),
+        t.production,
+        t.geometry,
+        t.spatial,
+        indent = depth * 2
+    );
+    for c in &n.children {
+        print_energies(g, c, depth + 1, it);
+    }
+}
+
+fn term_mask(disabled: &[Term]) -> TermMask {
+    TermMask {
+        geometry: !disabled.contains(&Term::Geometry),
+        spatial: !disabled.contains(&Term::Spatial),
+        cardinality: !disabled.contains(&Term::Cardinality),
+    }
+}
+
+fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
+    let out_is_usd = is_usd(&args.output);
+    let out_is_json = args.output.extension().is_some_and(|e| e == "json");
+    if !out_is_usd && !out_is_json {
+        return Err(BadInput(format!("{}: output must be .usda, .usdc, .usdz or .json", args.output.display())).into());
+    }
+    let job = ParseJob {
+        grammar: match (&args.grammar, &args.scene_type) {
+            (Some(path), _) => GrammarSource::File(path.clone()),
+            (None, Some(t)) => GrammarSource::SceneType(t.clone()),
+            (None, None) => GrammarSource::Auto,
+        },
+        method: match args.method {
+            MethodArg::Hierarchical => Method::Hierarchical,
+            MethodArg::Flat => Method::Flat,
+            MethodArg::ShapeOnly => Method::ShapeOnly,
+        },
+        dp: DpOptions {
+            candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
+            label_beam: args.label_beam,
+        },
+        terms: term_mask(&args.disable_term),
+    };
+    let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
+    let started = Instant::now();
+    let scene = load_one(&args.input, bridge)?;
+    let read_secs = started.elapsed().as_secs_f64();
+    let parse_start = Instant::now();
+    let (g, p) = job::run_with(&job, grammars, &scene).map_err(bad_choice)?;
+    let parse_secs = parse_start.elapsed().as_secs_f64();
+    let timing =
+        args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
+    let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), timing);
+    if out_is_json {
+        hierarchy::write(&args.output, &h)?;
+    } else {
+        let stage = if is_usd(&args.input) {
+            args.input.clone()
+        } else {
+            scene
+                .source
+                .path
+                .clone()
+                .map(Into::into)
+                .ok_or_else(|| BadInput(format!("{}: records no source stage to author from", args.input.display())))?
+        };
+        let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
+        let hfile = tmp.path().join("hierarchy.json");
+        hierarchy::write(&hfile, &h)?;
+        bridge.author(&stage, &hfile, &args.output)?;
+    }
+    eprintln!(
+        "parsed {} as {} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
+        scene.id,
+        g.name(g.axiom),
+        job.method.name(),
+        p.stats.leaves,
+        p.stats.candidates,
+        p.energy.total(),
+        parse_secs,
+        args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A job error that is the user's choice of grammar or method is bad input.
+fn bad_choice(e: JobError) -> anyhow::Error {
+    match e {
+        JobError::BadGrammarChoice(m) => BadInput(m).into(),
+        other => other.into(),
+    }
+}
+
+fn bench(args: BenchArgs) -> Result<ExitCode> {
+    print!("{}", scenegrammar::bench::run(args.quick)?);
+    Ok(ExitCode::SUCCESS)
+}

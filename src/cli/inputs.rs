@@ -1,0 +1,87 @@
+//! Turning command-line paths (stages, leaves files, folders, manifests) into scenes.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use scenegrammar::bridge::{is_usd, Bridge};
+use scenegrammar::interchange::leaves;
+use scenegrammar::scene::Scene;
+
+use super::BadInput;
+
+/// Expands folders and manifests into the files they name, in a stable order.
+pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let manifest = input.join("manifest.json");
+            if manifest.is_file() {
+                out.extend(from_manifest(&manifest)?);
+            } else {
+                let mut found = Vec::new();
+                walk(input, &mut found)?;
+                found.sort();
+                out.extend(found);
+            }
+        } else if input.file_name().is_some_and(|n| n == "manifest.json") {
+            out.extend(from_manifest(input)?);
+        } else if input.exists() {
+            out.push(input.clone());
+        } else {
+            return Err(BadInput(format!("{}: no such file or folder", input.display())).into());
+        }
+    }
+    Ok(out)
+}
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
+    for entry in std::fs::read_dir(dir).with_context(|| format!("{}: cannot list folder", dir.display()))? {
+        let path = entry?.path();
+        if path.is_dir() {
+            walk(&path, out)?;
+        } else if is_usd(&path) || path.to_string_lossy().ends_with(".leaves.json") {
+            out.push(path);
+        }
+    }
+    Ok(())
+}
+
+/// The annotated scenes a dataset manifest lists (`scenes[].path`, relative to it).
+fn from_manifest(manifest: &Path) -> Result<Vec<PathBuf>> {
+    let text = std::fs::read_to_string(manifest).with_context(|| format!("{}: cannot read", manifest.display()))?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| BadInput(format!("{}: not valid JSON: {e}", manifest.display())))?;
+    let scenes = value
+        .get("scenes")
+        .and_then(|s| s.as_array())
+        .ok_or_else(|| BadInput(format!("{}: at scenes: missing list of scenes", manifest.display())))?;
+    let dir = manifest.parent().unwrap_or(Path::new("."));
+    scenes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            s.get("path")
+                .and_then(|p| p.as_str())
+                .map(|p| dir.join(p))
+                .ok_or_else(|| BadInput(format!("{}: at scenes[{i}].path: missing", manifest.display())).into())
+        })
+        .collect()
+}
+
+/// Reads scenes: leaves files directly, USD stages through one bridge export.
+pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge) -> Result<Vec<Scene>> {
+    let stages: Vec<PathBuf> = paths.iter().filter(|p| is_usd(p)).cloned().collect();
+    let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
+    let mut exported = if stages.is_empty() { Vec::new() } else { bridge.export(&stages, tmp.path(), None)? }.into_iter();
+    paths
+        .iter()
+        .map(|p| {
+            let file = if is_usd(p) { exported.next().expect("one leaves file per stage") } else { p.clone() };
+            let mut scene = leaves::read(&file)?;
+            if is_usd(p) && scene.source.path.is_none() {
+                scene.source.path = Some(p.display().to_string());
+            }
+            Ok(scene)
+        })
+        .collect()
+}

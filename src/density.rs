@@ -1,0 +1,151 @@
+//! Densities of the grammar's attributes: per-label diagonal Gaussians over shape
+//! descriptors (Eq. 3) and per-dimension kernel density estimates over layout
+//! descriptors (Eq. 4).
+
+use serde::{Deserialize, Serialize};
+
+const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
+
+/// `log N(x; mean, std²)`.
+pub fn log_normal(x: f64, mean: f64, std: f64) -> f64 {
+    let z = (x - mean) / std;
+    -0.5 * z * z - std.ln() - LN_SQRT_2PI
+}
+
+/// Independent Gaussians, one per descriptor dimension (Eq. 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DiagGaussian {
+    /// Per-dimension means.
+    pub mean: Vec<f64>,
+    /// Per-dimension standard deviations, already floored.
+    pub std: Vec<f64>,
+    /// How many observations the fit used.
+    pub count: usize,
+}
+
+impl DiagGaussian {
+    /// Fits means and variances; each variance becomes `var + floor²` so that a label seen
+    /// once, or a feature constant in training, still has a usable spread.
+    pub fn fit(observations: &[Vec<f64>], std_floor: &[f64]) -> DiagGaussian {
+        let n = observations.len().max(1) as f64;
+        let dims = std_floor.len();
+        let mut mean = vec![0.0; dims];
+        for o in observations {
+            for (m, v) in mean.iter_mut().zip(o) {
+                *m += v / n;
+            }
+        }
+        let mut var = vec![0.0; dims];
+        for o in observations {
+            for ((s, v), m) in var.iter_mut().zip(o).zip(&mean) {
+                *s += (v - m).powi(2) / n;
+            }
+        }
+        let std = var.iter().zip(std_floor).map(|(v, f)| (v + f * f).sqrt()).collect();
+        DiagGaussian { mean, std, count: observations.len() }
+    }
+
+    /// `log P_g` of Eq. 3.
+    pub fn log_pdf(&self, x: &[f64]) -> f64 {
+        x.iter().zip(&self.mean).zip(&self.std).map(|((&x, &m), &s)| log_normal(x, m, s)).sum()
+    }
+}
+
+/// A 1-d kernel density estimate: the mean of Gaussian kernels, one per exemplar, each
+/// with its own bandwidth. Tabulated on a grid at load time, because the parser evaluates
+/// it millions of times; outside the grid the density is below any floor in use.
+#[derive(Debug, Clone)]
+pub struct Kde1d {
+    lo: f64,
+    step: f64,
+    table: Vec<f32>,
+}
+
+impl Kde1d {
+    /// The exact density at `x` (used to build the table, and by tests).
+    pub fn exact(centres: &[f64], bandwidths: &[f64], x: f64) -> f64 {
+        let n = centres.len() as f64;
+        centres.iter().zip(bandwidths).map(|(&c, &h)| log_normal(x, c, h).exp()).sum::<f64>() / n
+    }
+
+    /// Tabulates the KDE with at least four grid points per smallest bandwidth, over the
+    /// exemplars' range widened by eight of the largest bandwidths.
+    pub fn tabulate(centres: &[f64], bandwidths: &[f64]) -> Kde1d {
+        let h_min = bandwidths.iter().copied().fold(f64::INFINITY, f64::min);
+        let h_max = bandwidths.iter().copied().fold(0.0, f64::max);
+        let c_min = centres.iter().copied().fold(f64::INFINITY, f64::min);
+        let c_max = centres.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = (c_min - 8.0 * h_max, c_max + 8.0 * h_max);
+        let points = (((hi - lo) / (h_min / 4.0)).ceil() as usize + 1).clamp(64, 1 << 16);
+        let step = (hi - lo) / (points - 1) as f64;
+        // Sum each kernel only over the grid points within 8 bandwidths of its centre.
+        let mut table = vec![0.0f64; points];
+        let n = centres.len() as f64;
+        for (&c, &h) in centres.iter().zip(bandwidths) {
+            let first = (((c - 8.0 * h) - lo) / step).floor().max(0.0) as usize;
+            let last = ((((c + 8.0 * h) - lo) / step).ceil() as usize).min(points - 1);
+            for (i, t) in table.iter_mut().enumerate().take(last + 1).skip(first) {
+                *t += log_normal(lo + i as f64 * step, c, h).exp() / n;
+            }
+        }
+        Kde1d { lo, step, table: table.into_iter().map(|v| v as f32).collect() }
+    }
+
+    /// The tabulated density at `x`, linearly interpolated; 0 outside the grid.
+    pub fn density(&self, x: f64) -> f64 {
+        let u = (x - self.lo) / self.step;
+        if u.is_nan() || u < 0.0 || u >= (self.table.len() - 1) as f64 {
+            return 0.0;
+        }
+        let i = u as usize;
+        let f = u - i as f64;
+        f64::from(self.table[i]) * (1.0 - f) + f64::from(self.table[i + 1]) * f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_density_at_the_mean() {
+        // 1/(sqrt(2π)·0.5) at the mean
+        let p = log_normal(1.0, 1.0, 0.5).exp();
+        assert!((p - 1.0 / (0.5 * (2.0 * std::f64::consts::PI).sqrt())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gaussian_fit_by_hand() {
+        let obs = vec![vec![1.0, 10.0], vec![3.0, 10.0]];
+        let g = DiagGaussian::fit(&obs, &[0.0, 0.5]);
+        assert_eq!(g.mean, vec![2.0, 10.0]);
+        // variance of {1, 3} is 1; the constant feature gets the floor
+        assert!((g.std[0] - 1.0).abs() < 1e-12);
+        assert!((g.std[1] - 0.5).abs() < 1e-12);
+        let expected = log_normal(2.0, 2.0, 1.0) + log_normal(10.5, 10.0, 0.5);
+        assert!((g.log_pdf(&[2.0, 10.5]) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn kde_value_at_a_point_by_hand() {
+        // two exemplars at 0 and 1 with bandwidth 0.5, evaluated at 0.5:
+        // each kernel gives N(0.5; c, 0.25) = exp(-0.5)/(0.5·sqrt(2π)); the mean is the same.
+        let expected = (-0.5f64).exp() / (0.5 * (2.0 * std::f64::consts::PI).sqrt());
+        assert!((Kde1d::exact(&[0.0, 1.0], &[0.5, 0.5], 0.5) - expected).abs() < 1e-12);
+        let table = Kde1d::tabulate(&[0.0, 1.0], &[0.5, 0.5]);
+        assert!((table.density(0.5) - expected).abs() < 1e-3 * expected);
+        assert_eq!(table.density(100.0), 0.0);
+    }
+
+    #[test]
+    fn tabulated_kde_tracks_the_exact_one() {
+        let centres = [0.0, 0.02, 0.5, 3.0];
+        let h = [0.075, 0.075, 0.3, 0.01];
+        let t = Kde1d::tabulate(&centres, &h);
+        for i in 0..400 {
+            let x = -0.5 + i as f64 * 0.01;
+            let e = Kde1d::exact(&centres, &h, x);
+            assert!((t.density(x) - e).abs() < 0.01 * e.max(1.0), "x = {x}");
+        }
+    }
+}

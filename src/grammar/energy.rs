@@ -1,0 +1,291 @@
+//! The energy of a hierarchy under a grammar (Eq. 2-9): E(H) = Σ_x E(x) with
+//! E(x) = −T(x) log(P_prod(x) P_g(x) P*_s(x)). The parser minimises exactly this.
+
+use crate::descriptor::{layout_descriptor, shape_descriptor, LeafSamples, SHAPE_DIMS};
+use crate::mesh::Aabb;
+use crate::scene::{Content, Node};
+
+use super::model::{Grammar, LabelId, LabelKind};
+use super::GrammarError;
+
+/// The energy terms of a node or a tree, each already `−T(x) log` of its factor.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Terms {
+    /// From `P_prod` (Eq. 2): derivation and cardinality.
+    pub production: f64,
+    /// From `P_g` (Eq. 3).
+    pub geometry: f64,
+    /// From `P*_s` (Eq. 8).
+    pub spatial: f64,
+}
+
+impl Terms {
+    /// Their sum, the energy.
+    pub fn total(&self) -> f64 {
+        self.production + self.geometry + self.spatial
+    }
+}
+
+impl std::ops::AddAssign for Terms {
+    fn add_assign(&mut self, o: Terms) {
+        self.production += o.production;
+        self.geometry += o.geometry;
+        self.spatial += o.spatial;
+    }
+}
+
+/// A node of a parse under a grammar: a label, all leaves below it (sorted), and its
+/// children. A leaf node has exactly one leaf and no children.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParseNode {
+    /// The node's label.
+    pub label: LabelId,
+    /// Indices of all leaves below, ascending.
+    pub leaves: Vec<usize>,
+    /// Child nodes; empty for a leaf node.
+    pub children: Vec<ParseNode>,
+}
+
+/// `T(x)` of Eq. 6: 1 for leaves and single-child nodes, `|children| − 1` otherwise.
+pub fn t_weight(children: usize) -> f64 {
+    if children <= 1 {
+        1.0
+    } else {
+        (children - 1) as f64
+    }
+}
+
+/// Cardinality bucket of Sec. 4.1: 0, 1, 2, 3, 4+.
+pub fn bucket(count: usize) -> usize {
+    count.min(4)
+}
+
+impl Grammar {
+    /// `log P_g(l, x)` (Eq. 3), or 0 with the geometry term off.
+    pub fn log_geometry(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
+        if !self.terms.geometry {
+            return 0.0;
+        }
+        self.geometry[label].log_pdf(descriptor)
+    }
+
+    /// `log P_s(parent, x, y)` for the layout descriptor of (x, y) (Eq. 4), with the floor for
+    /// pairs never seen together. `px`, `py` are right-hand positions in the parent's rule.
+    pub fn log_spatial(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
+        let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
+        let floor = self.options.spatial_density_floor;
+        match rule.spatial[px * rule.rhs.len() + py] {
+            None => crate::descriptor::LAYOUT_DIMS as f64 * floor.ln(),
+            Some(m) => {
+                let d = layout_descriptor(x, y);
+                self.spatial[m].kdes.iter().zip(d).map(|(k, v)| k.density(v).max(floor).ln()).sum()
+            }
+        }
+    }
+
+    /// `log P_prod` of a leaf node: for an object that the grammar can split into parts,
+    /// the probability of not being split, `1 − P_nt`; 1 otherwise.
+    pub fn log_production_leaf(&self, label: LabelId) -> f64 {
+        match &self.rules[label] {
+            Some(rule) if self.labels[label].kind == LabelKind::Object => (1.0 - rule.p_nt).ln(),
+            _ => 0.0,
+        }
+    }
+
+    /// `log P_prod` (Eq. 2) of an internal node whose children have the given right-hand
+    /// positions' counts.
+    pub fn log_production(&self, label: LabelId, counts: &[usize]) -> f64 {
+        let rule = self.rules[label].as_ref().expect("production of a terminal");
+        let mut lp = rule.p_nt.ln();
+        if self.terms.cardinality {
+            lp += rule.log_card.iter().zip(counts).map(|(card, &c)| card[bucket(c)]).sum::<f64>();
+        }
+        lp
+    }
+
+    /// E(x) of a leaf node.
+    pub fn leaf_energy(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> Terms {
+        Terms { production: -self.log_production_leaf(label), geometry: -self.log_geometry(label, descriptor), spatial: 0.0 }
+    }
+
+    /// E(x) of an internal node from its children's labels and boxes. `spatial_pair_sum`
+    /// is Σ over ordered child pairs of `log P_s` (so callers can accumulate it
+    /// incrementally); `counts` are per right-hand position.
+    pub fn internal_energy(
+        &self,
+        label: LabelId,
+        descriptor: &[f64; SHAPE_DIMS],
+        n_children: usize,
+        counts: &[usize],
+        spatial_pair_sum: f64,
+    ) -> Terms {
+        let t = t_weight(n_children);
+        let spatial = if self.terms.spatial && n_children >= 2 {
+            -t * spatial_pair_sum / (n_children * (n_children - 1)) as f64
+        } else {
+            0.0
+        };
+        Terms {
+            production: -t * self.log_production(label, counts),
+            geometry: -t * self.log_geometry(label, descriptor),
+            spatial,
+        }
+    }
+
+    /// Σ over ordered pairs of `log P_s` for children given as (right-hand position, box).
+    pub fn spatial_pair_sum(&self, label: LabelId, children: &[(usize, Aabb)]) -> f64 {
+        let mut sum = 0.0;
+        for (i, (pi, bi)) in children.iter().enumerate() {
+            for (j, (pj, bj)) in children.iter().enumerate() {
+                if i != j {
+                    sum += self.log_spatial(label, *pi, *pj, bi, bj);
+                }
+            }
+        }
+        sum
+    }
+
+    /// Checks that `tree` is a valid parse of a scene with `n_leaves` leaves: the root is
+    /// the axiom, every node's children are on its rule's right-hand side, every leaf node
+    /// is an object or a part, and every leaf appears exactly once.
+    pub fn validate(&self, tree: &ParseNode, n_leaves: usize) -> Result<(), GrammarError> {
+        if tree.label != self.axiom {
+            return Err(GrammarError::InvalidParse(format!(
+                "root is {:?}, not the axiom {:?}",
+                self.name(tree.label),
+                self.name(self.axiom)
+            )));
+        }
+        let mut seen = vec![false; n_leaves];
+        self.validate_node(tree, &mut seen)?;
+        if let Some(i) = seen.iter().position(|s| !s) {
+            return Err(GrammarError::InvalidParse(format!("leaf {i} is not in the hierarchy")));
+        }
+        Ok(())
+    }
+
+    fn validate_node(&self, node: &ParseNode, seen: &mut [bool]) -> Result<(), GrammarError> {
+        let name = self.name(node.label);
+        if node.children.is_empty() {
+            if !matches!(self.labels[node.label].kind, LabelKind::Object | LabelKind::Part) {
+                return Err(GrammarError::InvalidParse(format!("leaf node labeled {name:?}, which is not an object or part")));
+            }
+            match node.leaves.as_slice() {
+                [leaf] if *leaf < seen.len() && !seen[*leaf] => seen[*leaf] = true,
+                [leaf] => return Err(GrammarError::InvalidParse(format!("leaf {leaf} appears twice or is out of range"))),
+                _ => return Err(GrammarError::InvalidParse(format!("leaf node {name:?} must hold exactly one leaf"))),
+            }
+            return Ok(());
+        }
+        let rule = self.rules[node.label]
+            .as_ref()
+            .ok_or_else(|| GrammarError::InvalidParse(format!("{name:?} has children but no rule")))?;
+        let mut below = Vec::new();
+        for c in &node.children {
+            if rule.position(c.label).is_none() {
+                return Err(GrammarError::InvalidParse(format!("{:?} is not allowed under {name:?}", self.name(c.label))));
+            }
+            self.validate_node(c, seen)?;
+            below.extend_from_slice(&c.leaves);
+        }
+        below.sort_unstable();
+        if below != node.leaves {
+            return Err(GrammarError::InvalidParse(format!("node {name:?} lists leaves that are not its children's")));
+        }
+        Ok(())
+    }
+
+    /// E(H) of Eq. 9 with its terms, and each node's own terms in pre-order.
+    pub fn tree_energy(&self, samples: &[LeafSamples], tree: &ParseNode) -> (Terms, Vec<Terms>) {
+        let mut per_node = Vec::new();
+        let mut total = Terms::default();
+        self.node_energies(samples, tree, &mut per_node, &mut total);
+        (total, per_node)
+    }
+
+    fn node_energies(&self, samples: &[LeafSamples], node: &ParseNode, out: &mut Vec<Terms>, total: &mut Terms) {
+        let descriptor = shape_descriptor(samples, &node.leaves);
+        let terms = if node.children.is_empty() {
+            self.leaf_energy(node.label, &descriptor)
+        } else {
+            let rule = self.rules[node.label].as_ref().expect("validated parse");
+            let mut counts = vec![0; rule.rhs.len()];
+            let children: Vec<(usize, Aabb)> = node
+                .children
+                .iter()
+                .map(|c| {
+                    let p = rule.position(c.label).expect("validated parse");
+                    counts[p] += 1;
+                    (p, union_box(samples, &c.leaves))
+                })
+                .collect();
+            let pair_sum = self.spatial_pair_sum(node.label, &children);
+            self.internal_energy(node.label, &descriptor, children.len(), &counts, pair_sum)
+        };
+        out.push(terms);
+        *total += terms;
+        for c in &node.children {
+            self.node_energies(samples, c, out, total);
+        }
+    }
+
+    /// Turns a labeled tree over leaves (an annotation or a parse read from a file) into a
+    /// [`ParseNode`] under this grammar. Fails on labels the grammar does not know.
+    pub fn parse_node(&self, node: &Node) -> Result<ParseNode, GrammarError> {
+        build_parse_node(node, &|name| self.label(name), &|object| self.part_label(object))
+    }
+
+    /// The labeled tree of a parse, with parts folded back into their objects.
+    pub fn to_scene_node(&self, node: &ParseNode) -> Node {
+        let label = self.name(node.label).to_owned();
+        let is_object_over_parts =
+            !node.children.is_empty() && node.children.iter().all(|c| self.labels[c.label].kind == LabelKind::Part);
+        if node.children.is_empty() || is_object_over_parts {
+            Node { label, content: Content::Leaves(node.leaves.clone()) }
+        } else {
+            Node { label, content: Content::Children(node.children.iter().map(|c| self.to_scene_node(c)).collect()) }
+        }
+    }
+}
+
+/// Bounding box of a union of leaves.
+pub fn union_box(samples: &[LeafSamples], leaves: &[usize]) -> Aabb {
+    leaves.iter().fold(Aabb::EMPTY, |b, &l| b.union(&samples[l].aabb))
+}
+
+/// Builds a [`ParseNode`] from a labeled tree: an object with several leaves gets one
+/// part child per leaf, labeled with `part_of(object)`.
+pub fn build_parse_node(
+    node: &Node,
+    label_of: &dyn Fn(&str) -> Option<LabelId>,
+    part_of: &dyn Fn(LabelId) -> Option<LabelId>,
+) -> Result<ParseNode, GrammarError> {
+    let label = label_of(&node.label)
+        .ok_or_else(|| GrammarError::InvalidParse(format!("label {:?} is not in the grammar", node.label)))?;
+    Ok(match &node.content {
+        Content::Children(children) => {
+            let children: Vec<ParseNode> =
+                children.iter().map(|c| build_parse_node(c, label_of, part_of)).collect::<Result<_, _>>()?;
+            let mut leaves: Vec<usize> = children.iter().flat_map(|c| c.leaves.iter().copied()).collect();
+            leaves.sort_unstable();
+            ParseNode { label, leaves, children }
+        }
+        Content::Leaves(leaves) if leaves.len() == 1 => ParseNode { label, leaves: leaves.clone(), children: vec![] },
+        Content::Leaves(leaves) => {
+            let part = part_of(label).ok_or_else(|| {
+                GrammarError::InvalidParse(format!(
+                    "object {:?} has {} subparts, but the grammar never saw it split into parts",
+                    node.label,
+                    leaves.len()
+                ))
+            })?;
+            let mut sorted = leaves.clone();
+            sorted.sort_unstable();
+            ParseNode {
+                label,
+                children: sorted.iter().map(|&l| ParseNode { label: part, leaves: vec![l], children: vec![] }).collect(),
+                leaves: sorted,
+            }
+        }
+    })
+}

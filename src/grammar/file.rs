@@ -1,0 +1,357 @@
+//! The grammar file (`schemas/grammar.schema.json`): labels and rules by name, so it can be
+//! read and diffed, with provenance. Loading checks its integrity.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::density::DiagGaussian;
+use crate::descriptor::{LAYOUT_DIMS, SHAPE_DIMS};
+use crate::interchange::{parse_json, read_json, write_json_atomic};
+
+use super::learn::LearnOptions;
+use super::model::{Grammar, Label, LabelId, LabelKind, Rule, SpatialModel};
+use super::GrammarError;
+
+/// The `format` value this build reads and writes.
+pub const FORMAT: &str = "scenegrammar.grammar/1";
+
+/// Wire form of a grammar.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrammarFile {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Content hash of everything else in the file.
+    pub id: String,
+    /// The scene type.
+    pub axiom: String,
+    /// Labels in id order.
+    pub labels: Vec<LabelWire>,
+    /// One rule per non-terminal.
+    pub rules: Vec<RuleWire>,
+    /// One geometry attribute per label, in label order.
+    pub geometry: Vec<GeometryWire>,
+    /// Spatial attributes per (parent, x, y).
+    pub spatial: Vec<SpatialWire>,
+    /// Learning options.
+    pub options: LearnOptions,
+    /// Where it came from.
+    pub provenance: Provenance,
+}
+
+/// A label.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelWire {
+    /// Label string.
+    pub name: String,
+    /// Role.
+    pub kind: LabelKind,
+    /// The object of a part label.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub part_of: Option<String>,
+}
+
+/// A rule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RuleWire {
+    /// Left-hand label.
+    pub lhs: String,
+    /// Right-hand labels.
+    pub rhs: Vec<String>,
+    /// Training instances of the left-hand label.
+    pub instances: usize,
+    /// Derivation probability.
+    pub p_nt: f64,
+    /// Per right-hand label, P(count = 0, 1, 2, 3, 4+).
+    pub cardinality: Vec<[f64; 5]>,
+}
+
+/// A geometry attribute.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeometryWire {
+    /// Label.
+    pub label: String,
+    /// Training observations.
+    pub count: usize,
+    /// Means of the 21 features.
+    pub mean: Vec<f64>,
+    /// Floored standard deviations of the 21 features.
+    pub std: Vec<f64>,
+}
+
+/// A spatial attribute.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpatialWire {
+    /// Parent label.
+    pub parent: String,
+    /// First child label.
+    pub x: String,
+    /// Second child label.
+    pub y: String,
+    /// Exemplar layout descriptors.
+    pub exemplars: Vec<[f64; LAYOUT_DIMS]>,
+    /// Each exemplar's ground-plane bandwidth (dimensions 4-5); the vertical and overlap
+    /// bandwidths are the options' constants.
+    pub ground_bandwidths: Vec<f64>,
+}
+
+/// Provenance of a grammar.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// Ids of the training scenes.
+    pub scenes: Vec<String>,
+    /// The tool and version that learned it.
+    pub tool: String,
+}
+
+/// The wire form of a grammar; its id is the hash of its content.
+pub fn to_wire(g: &Grammar) -> GrammarFile {
+    let name = |l: LabelId| g.labels[l].name.clone();
+    let mut file = GrammarFile {
+        format: FORMAT.into(),
+        id: String::new(),
+        axiom: name(g.axiom),
+        labels: g.labels.iter().map(|l| LabelWire { name: l.name.clone(), kind: l.kind, part_of: l.part_of.map(name) }).collect(),
+        rules: g
+            .rules
+            .iter()
+            .flatten()
+            .map(|r| RuleWire {
+                lhs: name(r.lhs),
+                rhs: r.rhs.iter().map(|&l| name(l)).collect(),
+                instances: r.instances,
+                p_nt: r.p_nt,
+                cardinality: r.log_card.iter().map(|c| c.map(f64::exp)).collect(),
+            })
+            .collect(),
+        geometry: g
+            .geometry
+            .iter()
+            .enumerate()
+            .map(|(l, d)| GeometryWire { label: name(l), count: d.count, mean: d.mean.clone(), std: d.std.clone() })
+            .collect(),
+        spatial: g
+            .spatial
+            .iter()
+            .map(|s| SpatialWire {
+                parent: name(s.parent),
+                x: name(s.x),
+                y: name(s.y),
+                exemplars: s.exemplars.clone(),
+                ground_bandwidths: s.bandwidths.iter().map(|b| b[3]).collect(),
+            })
+            .collect(),
+        options: g.options.clone(),
+        provenance: Provenance { scenes: g.trained_on.clone(), tool: format!("scenegrammar {}", crate::VERSION) },
+    };
+    file.id = content_id(&file);
+    file
+}
+
+/// A short hash of the file's content with its `id` left empty.
+pub fn content_id(file: &GrammarFile) -> String {
+    let mut f = file.clone();
+    f.id.clear();
+    let bytes = serde_json::to_vec(&f).expect("grammar serialises");
+    let digest = Sha256::digest(&bytes);
+    digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+/// Saves a grammar atomically and returns its id.
+pub fn save(g: &Grammar, path: &Path) -> Result<String, GrammarError> {
+    let wire = to_wire(g);
+    write_json_atomic(path, &wire, false)?;
+    Ok(wire.id)
+}
+
+/// Loads and checks a grammar file.
+pub fn load(path: &Path) -> Result<Grammar, GrammarError> {
+    let wire: GrammarFile = read_json(path, FORMAT)?;
+    from_wire(wire, &path.display().to_string())
+}
+
+/// Loads a grammar from JSON text (for grammars embedded in the binary).
+pub fn load_str(text: &str, name: &str) -> Result<Grammar, GrammarError> {
+    let wire: GrammarFile = parse_json(Path::new(name), text, FORMAT)?;
+    from_wire(wire, name)
+}
+
+/// Checks a wire grammar and builds the in-memory one: labels referenced exist,
+/// probabilities are in range, dimensions match, and the rules are not recursive.
+pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
+    let bad = |problem: String| GrammarError::Integrity { file: file.to_owned(), problem };
+    let mut ids: HashMap<&str, LabelId> = HashMap::new();
+    for (i, l) in w.labels.iter().enumerate() {
+        if ids.insert(l.name.as_str(), i).is_some() {
+            return Err(bad(format!("labels[{i}]: duplicate label {:?}", l.name)));
+        }
+    }
+    let id = |name: &str, at: &str| ids.get(name).copied().ok_or_else(|| bad(format!("{at}: unknown label {name:?}")));
+    let axiom = id(&w.axiom, "axiom")?;
+    if w.labels[axiom].kind != LabelKind::Axiom {
+        return Err(bad(format!("axiom {:?} is not of kind axiom", w.axiom)));
+    }
+    let mut labels = Vec::with_capacity(w.labels.len());
+    for (i, l) in w.labels.iter().enumerate() {
+        let part_of = match (&l.part_of, l.kind) {
+            (Some(o), LabelKind::Part) => Some(id(o, &format!("labels[{i}].part_of"))?),
+            (None, LabelKind::Part) => return Err(bad(format!("labels[{i}]: part label {:?} has no part_of", l.name))),
+            (Some(_), _) => return Err(bad(format!("labels[{i}]: only part labels have part_of"))),
+            (None, _) => None,
+        };
+        labels.push(Label { name: l.name.clone(), kind: l.kind, part_of });
+    }
+    let mut rules: Vec<Option<Rule>> = vec![None; labels.len()];
+    for (i, r) in w.rules.iter().enumerate() {
+        let at = format!("rules[{i}]");
+        let lhs = id(&r.lhs, &format!("{at}.lhs"))?;
+        if rules[lhs].is_some() {
+            return Err(bad(format!("{at}: second rule for {:?}", r.lhs)));
+        }
+        if labels[lhs].kind == LabelKind::Part {
+            return Err(bad(format!("{at}: part label {:?} cannot have a rule", r.lhs)));
+        }
+        let mut rhs = r.rhs.iter().map(|n| id(n, &format!("{at}.rhs"))).collect::<Result<Vec<_>, _>>()?;
+        if r.cardinality.len() != rhs.len() {
+            return Err(bad(format!("{at}: {} cardinality rows for {} right-hand labels", r.cardinality.len(), rhs.len())));
+        }
+        let in_range = |p: f64| p.is_finite() && p > 0.0 && p <= 1.0;
+        if !in_range(r.p_nt) || (labels[lhs].kind == LabelKind::Object && r.p_nt >= 1.0) {
+            return Err(bad(format!("{at}: p_nt {} out of range", r.p_nt)));
+        }
+        if let Some(p) = r.cardinality.iter().flatten().find(|p| !in_range(**p)) {
+            return Err(bad(format!("{at}: cardinality probability {p} out of range (0, 1]")));
+        }
+        let mut order: Vec<usize> = (0..rhs.len()).collect();
+        order.sort_by_key(|&k| rhs[k]);
+        let log_card = order.iter().map(|&k| r.cardinality[k].map(f64::ln)).collect();
+        rhs.sort_unstable();
+        if rhs.windows(2).any(|p| p[0] == p[1]) {
+            return Err(bad(format!("{at}: a right-hand label appears twice")));
+        }
+        rules[lhs] = Some(Rule { lhs, rhs, instances: r.instances, p_nt: r.p_nt, log_card, spatial: Vec::new() });
+    }
+    if w.geometry.len() != labels.len() {
+        return Err(bad(format!("{} geometry attributes for {} labels", w.geometry.len(), labels.len())));
+    }
+    let mut geometry = Vec::with_capacity(labels.len());
+    for (i, gw) in w.geometry.iter().enumerate() {
+        if gw.label != labels[i].name {
+            return Err(bad(format!("geometry[{i}] is for {:?}, expected {:?}", gw.label, labels[i].name)));
+        }
+        if gw.mean.len() != SHAPE_DIMS || gw.std.len() != SHAPE_DIMS {
+            return Err(bad(format!("geometry[{i}]: mean and std need {SHAPE_DIMS} values")));
+        }
+        if gw.mean.iter().any(|v| !v.is_finite()) || gw.std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(bad(format!("geometry[{i}]: means must be finite and deviations positive")));
+        }
+        geometry.push(DiagGaussian { mean: gw.mean.clone(), std: gw.std.clone(), count: gw.count });
+    }
+    let mut spatial = Vec::with_capacity(w.spatial.len());
+    for (i, s) in w.spatial.iter().enumerate() {
+        let at = format!("spatial[{i}]");
+        let (p, x, y) = (id(&s.parent, &at)?, id(&s.x, &at)?, id(&s.y, &at)?);
+        let rule = rules[p].as_ref().ok_or_else(|| bad(format!("{at}: parent {:?} has no rule", s.parent)))?;
+        if rule.position(x).is_none() || rule.position(y).is_none() {
+            return Err(bad(format!("{at}: {:?} and {:?} are not both children of {:?}", s.x, s.y, s.parent)));
+        }
+        if s.exemplars.is_empty() || s.exemplars.len() != s.ground_bandwidths.len() {
+            return Err(bad(format!("{at}: needs one ground bandwidth per exemplar, and at least one exemplar")));
+        }
+        if s.exemplars.iter().flatten().any(|v| !v.is_finite())
+            || s.ground_bandwidths.iter().any(|h| !(h.is_finite() && *h > 0.0))
+        {
+            return Err(bad(format!("{at}: exemplars must be finite and bandwidths positive")));
+        }
+        let bandwidths = s.ground_bandwidths.iter().map(|&g| super::learn::bandwidth_row(&w.options, g)).collect();
+        spatial.push(SpatialModel::new(p, x, y, s.exemplars.clone(), bandwidths));
+    }
+    check_not_recursive(&rules, &labels).map_err(bad)?;
+    let floor = w.options.spatial_density_floor;
+    if !(floor.is_finite() && floor > 0.0) {
+        return Err(bad("options.spatial_density_floor must be positive".into()));
+    }
+    Ok(Grammar::assemble(w.id, axiom, labels, rules, geometry, spatial, w.options, w.provenance.scenes))
+}
+
+fn check_not_recursive(rules: &[Option<Rule>], labels: &[Label]) -> Result<(), String> {
+    // Kahn's algorithm: any label left over lies on a cycle.
+    let mut indegree: BTreeMap<LabelId, usize> = (0..labels.len()).map(|l| (l, 0)).collect();
+    for r in rules.iter().flatten() {
+        for &c in &r.rhs {
+            *indegree.get_mut(&c).expect("label ids checked") += 1;
+        }
+    }
+    let mut ready: Vec<LabelId> = indegree.iter().filter(|(_, &d)| d == 0).map(|(&l, _)| l).collect();
+    let mut done = 0;
+    while let Some(l) = ready.pop() {
+        done += 1;
+        for &c in rules[l].as_ref().map(|r| r.rhs.as_slice()).unwrap_or(&[]) {
+            let d = indegree.get_mut(&c).expect("label ids checked");
+            *d -= 1;
+            if *d == 0 {
+                ready.push(c);
+            }
+        }
+    }
+    if done < labels.len() {
+        let on_cycle: Vec<&str> = indegree.iter().filter(|(_, &d)| d > 0).map(|(&l, _)| labels[l].name.as_str()).collect();
+        return Err(format!("recursive rules through {on_cycle:?}"));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grammar::learn::{learn, tests::tiny_collection};
+
+    #[test]
+    fn grammar_files_round_trip() {
+        let g = learn(&tiny_collection(), None, &LearnOptions::default()).unwrap();
+        let wire = to_wire(&g);
+        let text = serde_json::to_string(&wire).unwrap();
+        let back = load_str(&text, "test").unwrap();
+        assert_eq!(to_wire(&back), wire, "load(save(g)) == g");
+        assert_eq!(back.id, g.id);
+    }
+
+    #[test]
+    fn integrity_errors_are_clear() {
+        let g = learn(&tiny_collection(), None, &LearnOptions::default()).unwrap();
+        let wire = to_wire(&g);
+        type Breaker = Box<dyn Fn(&mut GrammarFile)>;
+        let cases: Vec<(Breaker, &str)> = vec![
+            (Box::new(|w| w.rules[0].rhs.push("ghost".into())), "unknown label \"ghost\""),
+            (Box::new(|w| w.rules[1].p_nt = 1.5), "p_nt 1.5 out of range"),
+            (Box::new(|w| w.rules[0].cardinality[0][2] = 0.0), "out of range"),
+            (Box::new(|w| w.geometry[0].std[3] = 0.0), "deviations positive"),
+            (Box::new(|w| w.labels[1].name = "room".into()), "duplicate label"),
+            (
+                Box::new(|w| {
+                    // bedside → room makes the rules recursive
+                    let i = w.rules.iter().position(|r| r.lhs == "bedside").unwrap();
+                    w.rules[i].rhs.push("room".into());
+                    w.rules[i].cardinality.push([0.2; 5]);
+                }),
+                "recursive",
+            ),
+        ];
+        for (break_it, expected) in cases {
+            let mut w = wire.clone();
+            break_it(&mut w);
+            let e = from_wire(w, "g.json").unwrap_err().to_string();
+            assert!(e.starts_with("g.json: ") && e.contains(expected), "{e}");
+        }
+        let e = load_str("{\"format\": \"scenegrammar.grammar/9\"}", "old.json").unwrap_err().to_string();
+        assert!(e.contains("scenegrammar.grammar/9"), "{e}");
+    }
+}

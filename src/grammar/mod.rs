@@ -1,0 +1,56 @@
+//! The probabilistic grammar G = <L, R, P> of paper Sec. 4: the model ([`model`]),
+//! learning it from annotated scenes ([`learn`]), scoring any hierarchy with the energy of
+//! Eq. 2-9 ([`energy`]), and its file ([`file`]).
+
+pub mod energy;
+pub mod file;
+pub mod learn;
+pub mod model;
+pub mod show;
+
+pub use energy::{ParseNode, Terms};
+pub use learn::{learn, LearnOptions};
+pub use model::{Grammar, LabelId, LabelKind, TermMask};
+
+/// Why a grammar could not be learned, loaded or applied.
+#[derive(Debug, thiserror::Error)]
+pub enum GrammarError {
+    /// No training scene carries a true hierarchy.
+    #[error("no annotated scenes to learn from (scenes without a true hierarchy: {0})")]
+    NoTrainingData(String),
+    /// Scenes disagree on the scene type (axiom).
+    #[error("the training scenes have different scene types: {0}; choose one with --scene-type")]
+    MixedSceneTypes(String),
+    /// A label is used as a group in one place and as an object in another.
+    #[error("label {label:?} is a group in scene {group_scene:?} but an object in scene {object_scene:?}")]
+    KindConflict {
+        /// The label.
+        label: String,
+        /// A scene where it has child nodes.
+        group_scene: String,
+        /// A scene where it holds leaves.
+        object_scene: String,
+    },
+    /// The annotations make the grammar recursive (Sec. 4.1 requires it is not).
+    #[error("recursive annotation: {cycle} (seen in scenes {scenes}); a label may not contain itself")]
+    Recursive {
+        /// The cycle of labels, `a → b → a`.
+        cycle: String,
+        /// Scenes with the edges of the cycle.
+        scenes: String,
+    },
+    /// A grammar file is inconsistent.
+    #[error("{file}: {problem}")]
+    Integrity {
+        /// The file.
+        file: String,
+        /// What is inconsistent.
+        problem: String,
+    },
+    /// A hierarchy is not a valid parse under the grammar.
+    #[error("not a valid parse: {0}")]
+    InvalidParse(String),
+    /// Reading or writing failed.
+    #[error(transparent)]
+    Interchange(#[from] crate::interchange::InterchangeError),
+}

@@ -1,0 +1,214 @@
+//! The grammar in memory: labels, one rule per non-terminal, and the attribute models,
+//! indexed for the parser's inner loops.
+
+use std::collections::HashMap;
+
+use crate::density::{DiagGaussian, Kde1d};
+use crate::descriptor::LAYOUT_DIMS;
+
+use super::learn::LearnOptions;
+
+/// Index of a label in [`Grammar::labels`].
+pub type LabelId = usize;
+
+/// What role a label plays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LabelKind {
+    /// The scene type, the root of every parse.
+    Axiom,
+    /// A functional group of objects or groups.
+    Group,
+    /// An object: a leaf, or a node over its subparts.
+    Object,
+    /// A non-semantic subpart of an object (`chair#part`).
+    Part,
+}
+
+/// One label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Label {
+    /// The label string, verbatim.
+    pub name: String,
+    /// Its role.
+    pub kind: LabelKind,
+    /// For a part label, its object.
+    pub part_of: Option<LabelId>,
+}
+
+/// The one rule of a non-terminal (Sec. 4.1): its right-hand labels, derivation
+/// probability and per-child cardinality distributions.
+#[derive(Debug, Clone)]
+pub struct Rule {
+    /// The left-hand label.
+    pub lhs: LabelId,
+    /// Right-hand labels, sorted by id.
+    pub rhs: Vec<LabelId>,
+    /// Training nodes with this label.
+    pub instances: usize,
+    /// `P_nt`: for objects the probability of being split into subparts; 1 for groups.
+    pub p_nt: f64,
+    /// `log P_card[lhs, rhs[i]](c)` for c = 0, 1, 2, 3, 4+.
+    pub log_card: Vec<[f64; 5]>,
+    /// Spatial model index for each ordered pair of right-hand positions, row-major.
+    pub spatial: Vec<Option<usize>>,
+}
+
+impl Rule {
+    /// Position of `label` in the right-hand side.
+    pub fn position(&self, label: LabelId) -> Option<usize> {
+        self.rhs.binary_search(&label).ok()
+    }
+}
+
+/// The pairwise layout model of one (parent, x, y) label triple (Eq. 4).
+#[derive(Debug, Clone)]
+pub struct SpatialModel {
+    /// Parent label.
+    pub parent: LabelId,
+    /// First child label.
+    pub x: LabelId,
+    /// Second child label.
+    pub y: LabelId,
+    /// Exemplar layout descriptors `W[lp, lx, ly]`.
+    pub exemplars: Vec<[f64; LAYOUT_DIMS]>,
+    /// Kernel bandwidths of each exemplar, per dimension (Sec. 4.2).
+    pub bandwidths: Vec<[f64; LAYOUT_DIMS]>,
+    /// The per-dimension KDEs, tabulated.
+    pub kdes: Vec<Kde1d>,
+}
+
+impl SpatialModel {
+    /// Builds the model and tabulates its KDEs.
+    pub fn new(
+        parent: LabelId,
+        x: LabelId,
+        y: LabelId,
+        exemplars: Vec<[f64; LAYOUT_DIMS]>,
+        bandwidths: Vec<[f64; LAYOUT_DIMS]>,
+    ) -> Self {
+        let kdes = (0..LAYOUT_DIMS)
+            .map(|d| {
+                let c: Vec<f64> = exemplars.iter().map(|e| e[d]).collect();
+                let h: Vec<f64> = bandwidths.iter().map(|b| b[d]).collect();
+                Kde1d::tabulate(&c, &h)
+            })
+            .collect();
+        SpatialModel { parent, x, y, exemplars, bandwidths, kdes }
+    }
+}
+
+/// Which energy terms are switched on (for the ablation of Sec. 6.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TermMask {
+    /// The geometry term (Eq. 3).
+    pub geometry: bool,
+    /// The spatial term (Eq. 4, 8).
+    pub spatial: bool,
+    /// The cardinality factors of Eq. 2.
+    pub cardinality: bool,
+}
+
+impl Default for TermMask {
+    fn default() -> Self {
+        TermMask { geometry: true, spatial: true, cardinality: true }
+    }
+}
+
+/// A learned grammar, ready to score and parse.
+#[derive(Debug, Clone)]
+pub struct Grammar {
+    /// Content hash of the grammar file.
+    pub id: String,
+    /// The axiom (scene type).
+    pub axiom: LabelId,
+    /// All labels; ids are indices.
+    pub labels: Vec<Label>,
+    /// The rule of each label, `None` for terminals.
+    pub rules: Vec<Option<Rule>>,
+    /// The geometry attribute of each label.
+    pub geometry: Vec<DiagGaussian>,
+    /// All spatial models.
+    pub spatial: Vec<SpatialModel>,
+    /// The options it was learned with (they also fix how it scores).
+    pub options: LearnOptions,
+    /// Scenes it was learned from.
+    pub trained_on: Vec<String>,
+    /// Terms in use; all on unless an ablation turns one off.
+    pub terms: TermMask,
+    by_name: HashMap<String, LabelId>,
+}
+
+impl Grammar {
+    /// Assembles a grammar and its look-up tables.
+    #[allow(clippy::too_many_arguments)]
+    pub fn assemble(
+        id: String,
+        axiom: LabelId,
+        labels: Vec<Label>,
+        mut rules: Vec<Option<Rule>>,
+        geometry: Vec<DiagGaussian>,
+        spatial: Vec<SpatialModel>,
+        options: LearnOptions,
+        trained_on: Vec<String>,
+    ) -> Grammar {
+        for rule in rules.iter_mut().flatten() {
+            let n = rule.rhs.len();
+            rule.spatial = vec![None; n * n];
+        }
+        for (i, m) in spatial.iter().enumerate() {
+            if let Some(rule) = rules[m.parent].as_mut() {
+                if let (Some(px), Some(py)) = (rule.position(m.x), rule.position(m.y)) {
+                    let n = rule.rhs.len();
+                    rule.spatial[px * n + py] = Some(i);
+                }
+            }
+        }
+        let by_name = labels.iter().enumerate().map(|(i, l)| (l.name.clone(), i)).collect();
+        Grammar { id, axiom, labels, rules, geometry, spatial, options, trained_on, terms: TermMask::default(), by_name }
+    }
+
+    /// The id of a label name.
+    pub fn label(&self, name: &str) -> Option<LabelId> {
+        self.by_name.get(name).copied()
+    }
+
+    /// The name of a label id.
+    pub fn name(&self, id: LabelId) -> &str {
+        &self.labels[id].name
+    }
+
+    /// The part label of an object, if the grammar has seen it split into parts.
+    pub fn part_label(&self, object: LabelId) -> Option<LabelId> {
+        self.rules[object].as_ref().and_then(|r| r.rhs.first().copied())
+    }
+
+    /// Labels a single input leaf may take: objects and parts.
+    pub fn terminal_labels(&self) -> impl Iterator<Item = LabelId> + '_ {
+        self.labels.iter().enumerate().filter(|(_, l)| matches!(l.kind, LabelKind::Object | LabelKind::Part)).map(|(i, _)| i)
+    }
+
+    /// Labels in an order where every label comes after all labels it can derive
+    /// (children first), which the DP needs for unary rules (Sec. 5.2.3).
+    pub fn children_first_order(&self) -> Vec<LabelId> {
+        let mut order = Vec::with_capacity(self.labels.len());
+        let mut state = vec![0u8; self.labels.len()];
+        fn visit(g: &Grammar, l: LabelId, state: &mut [u8], order: &mut Vec<LabelId>) {
+            if state[l] != 0 {
+                return;
+            }
+            state[l] = 1;
+            if let Some(rule) = &g.rules[l] {
+                for &c in &rule.rhs {
+                    visit(g, c, state, order);
+                }
+            }
+            state[l] = 2;
+            order.push(l);
+        }
+        for l in 0..self.labels.len() {
+            visit(self, l, &mut state, &mut order);
+        }
+        order
+    }
+}

@@ -1,0 +1,152 @@
+//! The hierarchy file (`schemas/hierarchy.schema.json`): a parse with its energies.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{read_json, write_json_atomic, InterchangeError};
+use crate::grammar::{Grammar, LabelKind, ParseNode, Terms};
+use crate::parse::Parse;
+use crate::scene::Scene;
+
+/// The `format` value this build reads and writes.
+pub const FORMAT: &str = "scenegrammar.hierarchy/1";
+
+/// Wire form of a hierarchy file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HierarchyFile {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Scene id.
+    pub scene_id: String,
+    /// Grammar id.
+    pub grammar_id: String,
+    /// `hierarchical`, `flat`, `shape-only`, `exact` or `truth`.
+    pub method: String,
+    /// The tree.
+    pub root: HNode,
+    /// E(H) by term.
+    pub energy: EnergyWire,
+    /// Search statistics.
+    pub stats: StatsWire,
+    /// Seconds per phase, only when asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<BTreeMap<String, f64>>,
+}
+
+/// A node of the hierarchy file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HNode {
+    /// Label.
+    pub label: String,
+    /// Child nodes (groups).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub children: Option<Vec<HNode>>,
+    /// Leaf ids (objects).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leaves: Option<Vec<String>>,
+    /// This node's own energy, including its part children for an object over parts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy: Option<EnergyWire>,
+    /// Share of the scene's surface under this node.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area_share: Option<f64>,
+}
+
+/// Energy terms.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EnergyWire {
+    /// Sum of the terms.
+    pub total: f64,
+    /// Production term.
+    pub production: f64,
+    /// Geometry term.
+    pub geometry: f64,
+    /// Spatial term.
+    pub spatial: f64,
+}
+
+impl From<Terms> for EnergyWire {
+    fn from(t: Terms) -> Self {
+        EnergyWire { total: t.total(), production: t.production, geometry: t.geometry, spatial: t.spatial }
+    }
+}
+
+/// Search statistics.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StatsWire {
+    /// Input leaves.
+    pub leaves: usize,
+    /// Candidate groups.
+    pub candidates: usize,
+    /// DP states.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub states: Option<usize>,
+    /// Share of true internal nodes not proposed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub missing_true_internal: Option<f64>,
+    /// Bytes of DP state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_state_bytes: Option<usize>,
+}
+
+/// Builds the file for a parse of `scene` under `g`.
+pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: Option<BTreeMap<String, f64>>) -> HierarchyFile {
+    let total_area = scene.area_m2().max(f64::MIN_POSITIVE);
+    let mut energies = parse.node_energies.iter().copied();
+    let root = node_to_wire(g, scene, &parse.tree, &mut energies, total_area);
+    let s = &parse.stats;
+    HierarchyFile {
+        format: FORMAT.into(),
+        scene_id: scene.id.clone(),
+        grammar_id: g.id.clone(),
+        method: method.into(),
+        root,
+        energy: parse.energy.into(),
+        stats: StatsWire {
+            leaves: s.leaves,
+            candidates: s.candidates,
+            states: (s.states > 0).then_some(s.states),
+            missing_true_internal: s.missing_true_internal,
+            peak_state_bytes: (s.peak_state_bytes > 0).then_some(s.peak_state_bytes),
+        },
+        timing,
+    }
+}
+
+fn node_to_wire(g: &Grammar, scene: &Scene, n: &ParseNode, energies: &mut impl Iterator<Item = Terms>, total_area: f64) -> HNode {
+    let mut own = energies.next().unwrap_or_default();
+    let area: f64 = n.leaves.iter().map(|&l| scene.leaves[l].area_m2).sum();
+    let over_parts = !n.children.is_empty() && n.children.iter().all(|c| g.labels[c.label].kind == LabelKind::Part);
+    let (children, leaves) = if n.children.is_empty() || over_parts {
+        // Part children fold into their object; their energies join the object's.
+        for _ in &n.children {
+            own += energies.next().unwrap_or_default();
+        }
+        (None, Some(n.leaves.iter().map(|&l| scene.leaves[l].id.clone()).collect()))
+    } else {
+        (Some(n.children.iter().map(|c| node_to_wire(g, scene, c, energies, total_area)).collect()), None)
+    };
+    HNode {
+        label: g.name(n.label).to_owned(),
+        children,
+        leaves,
+        energy: Some(own.into()),
+        area_share: Some((area / total_area).clamp(0.0, 1.0)),
+    }
+}
+
+/// Writes a hierarchy file atomically.
+pub fn write(file: &Path, h: &HierarchyFile) -> Result<(), InterchangeError> {
+    write_json_atomic(file, h, true)
+}
+
+/// Reads a hierarchy file.
+pub fn read(file: &Path) -> Result<HierarchyFile, InterchangeError> {
+    read_json(file, FORMAT)
+}

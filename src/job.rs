@@ -1,0 +1,127 @@
+//! One parse job, as the CLI, the Python module and batch runs all do it: choose the
+//! grammar (a file, an embedded default, or the default with the lowest energy), run the
+//! method, and return the winning grammar with its parse.
+
+use std::path::PathBuf;
+
+use crate::grammar::{file, Grammar, GrammarError, TermMask};
+use crate::parse::{parse_scene, DpOptions, Parse, ParseError};
+use crate::scene::Scene;
+use crate::{baseline, defaults};
+
+/// Where the grammar comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GrammarSource {
+    /// A grammar file.
+    File(PathBuf),
+    /// The embedded grammar of a scene type.
+    SceneType(String),
+    /// Every embedded grammar; the parse with the lowest energy wins.
+    Auto,
+}
+
+/// Parsing method (paper Sec. 6.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Hierarchical grammar, candidate groups and DP: the paper's method.
+    Hierarchical,
+    /// The DP with a flat grammar (axiom → objects).
+    Flat,
+    /// Each leaf labeled by its geometry term alone.
+    ShapeOnly,
+}
+
+impl Method {
+    /// The name written in hierarchy files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Hierarchical => "hierarchical",
+            Method::Flat => "flat",
+            Method::ShapeOnly => "shape-only",
+        }
+    }
+
+    /// Parses a method name as written in hierarchy files and on the command line.
+    pub fn from_name(name: &str) -> Option<Method> {
+        [Method::Hierarchical, Method::Flat, Method::ShapeOnly].into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// Why a job failed.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The grammar could not be loaded.
+    #[error(transparent)]
+    Grammar(#[from] GrammarError),
+    /// The scene could not be parsed.
+    #[error(transparent)]
+    Parse(#[from] ParseError),
+    /// The grammar source names nothing usable.
+    #[error("{0}")]
+    BadGrammarChoice(String),
+}
+
+/// A parse job's settings.
+#[derive(Debug, Clone)]
+pub struct ParseJob {
+    /// The grammar.
+    pub grammar: GrammarSource,
+    /// The method.
+    pub method: Method,
+    /// DP settings.
+    pub dp: DpOptions,
+    /// Energy terms in use.
+    pub terms: TermMask,
+}
+
+impl Default for ParseJob {
+    fn default() -> Self {
+        ParseJob {
+            grammar: GrammarSource::Auto,
+            method: Method::Hierarchical,
+            dp: DpOptions::default(),
+            terms: TermMask::default(),
+        }
+    }
+}
+
+/// Loads a grammar file, or the embedded grammar of that name.
+pub fn load_grammar(source: &GrammarSource) -> Result<Vec<Grammar>, JobError> {
+    let embedded = |t: &str| {
+        defaults::grammar(t).ok_or_else(|| {
+            JobError::BadGrammarChoice(format!(
+                "no embedded grammar for scene type {t:?} (embedded: {})",
+                defaults::scene_types().join(", ")
+            ))
+        })
+    };
+    Ok(match source {
+        GrammarSource::File(p) => vec![file::load(p)?],
+        GrammarSource::SceneType(t) => vec![embedded(t)??],
+        GrammarSource::Auto => defaults::scene_types().into_iter().map(|t| Ok(embedded(t)??)).collect::<Result<_, JobError>>()?,
+    })
+}
+
+/// Runs the job on a scene with already-loaded grammars.
+pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result<(Grammar, Parse), JobError> {
+    if job.method == Method::Flat && !matches!(job.grammar, GrammarSource::File(_)) {
+        return Err(JobError::BadGrammarChoice("the flat method needs a flat grammar file (scenegrammar train --flat)".into()));
+    }
+    let mut best: Option<(Grammar, Parse)> = None;
+    for mut g in grammars {
+        g.terms = job.terms;
+        let p = match job.method {
+            Method::ShapeOnly => baseline::shape_only(&g, scene),
+            Method::Hierarchical | Method::Flat => parse_scene(&g, scene, &job.dp)?,
+        };
+        if best.as_ref().is_none_or(|(_, b)| p.energy.total() < b.energy.total()) {
+            best = Some((g, p));
+        }
+    }
+    best.ok_or_else(|| JobError::BadGrammarChoice("no grammar to parse with".into()))
+}
+
+/// Loads the grammars and runs the job.
+pub fn run(job: &ParseJob, scene: &Scene) -> Result<(Grammar, Parse), JobError> {
+    run_with(job, load_grammar(&job.grammar)?, scene)
+}

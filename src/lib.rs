@@ -1,0 +1,26 @@
+//! scenegrammar: consistent, labeled scene hierarchies from raw 3D scenes, after
+//! Liu et al., "Creating Consistent Scene Graphs Using a Probabilistic Grammar" (2014).
+//!
+//! Data flow: `interchange` reads leaves files into a [`scene::Scene`]; `descriptor`
+//! summarises leaves and groups (Appendices A, B); `grammar` learns the model (Sec. 4) and
+//! scores hierarchies (Eq. 2-9); `parse` finds the lowest-energy hierarchy (Sec. 5);
+//! `baseline` holds the paper's comparison methods; `interchange` writes the result.
+#![warn(missing_docs)]
+
+pub mod baseline;
+pub mod bench;
+pub mod bridge;
+pub mod defaults;
+pub mod density;
+pub mod descriptor;
+pub mod grammar;
+pub mod interchange;
+pub mod job;
+pub mod mesh;
+pub mod parse;
+#[cfg(feature = "python")]
+mod python;
+pub mod scene;
+
+/// The engine's version, recorded in every file it writes.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,289 @@
+//! Candidate groups (paper Sec. 5.2.1), with the two-way partitions the DP combines.
+//!
+//! The paper grows subsets one cardinality at a time and keeps "the c most compact new
+//! subsets", compactness being the cost of a minimum spanning tree over box-to-box
+//! distances, and bounds the total at O(c·n²). We read that as a beam of width `c` per
+//! seed leaf: from every leaf, the `c` most compact sets of each size that contain it,
+//! each grown from a set of the size below by one of its `extensions` nearest leaves.
+//! Growing by the nearest leaf is Prim's algorithm, so a set's score is the cost of the
+//! spanning tree it was grown along (the MST cost when grown in nearest-first order).
+//!
+//! Every candidate of size k > 1 records the partitions (y, z) into two smaller
+//! candidates that the DP may combine: (parent, {leaf}) from its growth, and, for each
+//! partition (a, b) of the parent, (a ∪ {leaf}, b) and (a, b ∪ {leaf}) when those are
+//! candidates too. See docs/algorithm.md for the choice and its measured effect.
+
+use std::collections::HashMap;
+
+use rayon::prelude::*;
+
+use crate::mesh::Aabb;
+
+/// Candidate generation settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CandidateOptions {
+    /// Beam width per seed leaf and size (paper: c = 5).
+    pub beam: usize,
+    /// Nearest outside leaves tried when growing a set.
+    pub extensions: usize,
+    /// Most partitions kept per candidate.
+    pub max_partitions: usize,
+    /// Weight of the centre distance added to the box distance, to break the many ties
+    /// between touching boxes (distance 0) in favour of tight arrangements.
+    pub centre_tiebreak: f64,
+}
+
+impl Default for CandidateOptions {
+    fn default() -> Self {
+        CandidateOptions { beam: 5, extensions: 3, max_partitions: 48, centre_tiebreak: 0.01 }
+    }
+}
+
+/// Index of a candidate.
+pub type CandId = u32;
+
+/// The candidate groups of one scene, by increasing size.
+#[derive(Debug, Clone)]
+pub struct Candidates {
+    words: usize,
+    bits: Vec<u64>,
+    /// Each candidate's leaves, ascending.
+    pub leaves: Vec<Vec<u32>>,
+    /// Each candidate's two-way partitions into smaller candidates.
+    pub partitions: Vec<Vec<(CandId, CandId)>>,
+    /// Candidate ids of each size: `by_size[k]` holds the candidates of k leaves.
+    pub by_size: Vec<Vec<CandId>>,
+    index: HashMap<Vec<u64>, CandId>,
+}
+
+impl Candidates {
+    /// Number of candidates.
+    pub fn len(&self) -> usize {
+        self.leaves.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.leaves.is_empty()
+    }
+
+    /// The candidate with exactly these leaves, if proposed.
+    pub fn find(&self, leaves: &[usize]) -> Option<CandId> {
+        let mut key = vec![0u64; self.words];
+        for &l in leaves {
+            key[l / 64] |= 1 << (l % 64);
+        }
+        self.index.get(&key).copied()
+    }
+
+    fn set(&self, c: CandId) -> &[u64] {
+        &self.bits[c as usize * self.words..(c as usize + 1) * self.words]
+    }
+
+    fn insert(&mut self, set: Vec<u64>) -> (CandId, bool) {
+        if let Some(&id) = self.index.get(&set) {
+            return (id, false);
+        }
+        let id = self.leaves.len() as CandId;
+        let leaves = bits_to_leaves(&set);
+        let size = leaves.len();
+        if self.by_size.len() <= size {
+            self.by_size.resize(size + 1, Vec::new());
+        }
+        self.by_size[size].push(id);
+        self.bits.extend_from_slice(&set);
+        self.leaves.push(leaves);
+        self.partitions.push(Vec::new());
+        self.index.insert(set, id);
+        (id, true)
+    }
+
+    fn add_partition(&mut self, x: CandId, a: CandId, b: CandId, cap: usize) {
+        let p = if a < b { (a, b) } else { (b, a) };
+        let list = &mut self.partitions[x as usize];
+        if list.len() < cap && !list.contains(&p) {
+            list.push(p);
+        }
+    }
+
+    /// Total partitions recorded.
+    pub fn partition_count(&self) -> usize {
+        self.partitions.iter().map(Vec::len).sum()
+    }
+}
+
+fn bits_to_leaves(set: &[u64]) -> Vec<u32> {
+    let mut out = Vec::new();
+    for (w, &word) in set.iter().enumerate() {
+        let mut x = word;
+        while x != 0 {
+            out.push((w * 64) as u32 + x.trailing_zeros());
+            x &= x - 1;
+        }
+    }
+    out
+}
+
+fn has(set: &[u64], l: usize) -> bool {
+    set[l / 64] & (1 << (l % 64)) != 0
+}
+
+fn with(set: &[u64], l: usize) -> Vec<u64> {
+    let mut s = set.to_vec();
+    s[l / 64] |= 1 << (l % 64);
+    s
+}
+
+/// A set proposed for a seed's beam: `parent` (entry `entry` of the beam) plus `leaf`.
+struct Proposal {
+    cost: f64,
+    set: Vec<u64>,
+    parent: CandId,
+    leaf: usize,
+    entry: usize,
+}
+
+/// One set in a seed's beam.
+struct BeamEntry {
+    cand: CandId,
+    cost: f64,
+    /// Distance from the set to every leaf (min over members).
+    dist_to: Vec<f32>,
+}
+
+/// Proposes the candidate groups of a scene from its leaves' boxes.
+pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
+    let n = boxes.len();
+    let words = n.div_ceil(64).max(1);
+    let distance: Vec<f32> = (0..n * n)
+        .into_par_iter()
+        .map(|ij| {
+            let (i, j) = (ij / n, ij % n);
+            let (a, b) = (&boxes[i], &boxes[j]);
+            let centre = ((a.min + a.max) * 0.5).distance((b.min + b.max) * 0.5);
+            (box_distance(a, b) + options.centre_tiebreak * centre) as f32
+        })
+        .collect();
+    let mut c = Candidates {
+        words,
+        bits: Vec::new(),
+        leaves: Vec::new(),
+        partitions: Vec::new(),
+        by_size: vec![Vec::new()],
+        index: HashMap::new(),
+    };
+    let mut beams: Vec<Vec<BeamEntry>> = (0..n)
+        .map(|s| {
+            let (id, _) = c.insert(with(&vec![0; words], s));
+            vec![BeamEntry { cand: id, cost: 0.0, dist_to: distance[s * n..(s + 1) * n].to_vec() }]
+        })
+        .collect();
+    for _size in 2..=n {
+        let grown: Vec<Vec<Proposal>> = beams
+            .par_iter()
+            .map(|beam| {
+                let mut proposals: Vec<Proposal> = Vec::new();
+                for (e, entry) in beam.iter().enumerate() {
+                    let set = c.set(entry.cand);
+                    let mut outside: Vec<(f32, usize)> =
+                        (0..n).filter(|&v| !has(set, v)).map(|v| (entry.dist_to[v], v)).collect();
+                    let k = options.extensions.min(outside.len());
+                    if k == 0 {
+                        continue;
+                    }
+                    outside.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    for &(d, v) in &outside[..k] {
+                        proposals.push(Proposal {
+                            cost: entry.cost + f64::from(d),
+                            set: with(set, v),
+                            parent: entry.cand,
+                            leaf: v,
+                            entry: e,
+                        });
+                    }
+                }
+                // The same set grown two ways keeps its cheapest growth.
+                proposals.sort_by(|a, b| a.set.cmp(&b.set).then(a.cost.total_cmp(&b.cost)));
+                proposals.dedup_by(|later, first| later.set == first.set);
+                proposals.sort_by(|a, b| a.cost.total_cmp(&b.cost).then_with(|| a.set.cmp(&b.set)));
+                proposals.truncate(options.beam);
+                proposals
+            })
+            .collect();
+        let mut next: Vec<Vec<BeamEntry>> = Vec::with_capacity(n);
+        for (seed, proposals) in grown.into_iter().enumerate() {
+            let mut beam = Vec::with_capacity(proposals.len());
+            for Proposal { cost, set, parent, leaf: v, entry: e } in proposals {
+                let (id, _) = c.insert(set);
+                record_partitions(&mut c, id, parent, v, options.max_partitions);
+                let parent_dist = &beams[seed][e].dist_to;
+                let row = &distance[v * n..(v + 1) * n];
+                beam.push(BeamEntry { cand: id, cost, dist_to: parent_dist.iter().zip(row).map(|(a, b)| a.min(*b)).collect() });
+            }
+            next.push(beam);
+        }
+        beams = next;
+    }
+    c
+}
+
+/// Partitions of `x = parent ∪ {v}`: (parent, {v}), and the parent's partitions with `v`
+/// joined to either side when that side plus `v` is itself a candidate.
+fn record_partitions(c: &mut Candidates, x: CandId, parent: CandId, v: usize, cap: usize) {
+    let single = c.find(&[v]).expect("singletons are candidates");
+    c.add_partition(x, parent, single, cap);
+    let parent_parts = c.partitions[parent as usize].clone();
+    for (a, b) in parent_parts {
+        if let Some(av) = c.index.get(&with(c.set(a), v)).copied() {
+            c.add_partition(x, av, b, cap);
+        }
+        if let Some(bv) = c.index.get(&with(c.set(b), v)).copied() {
+            c.add_partition(x, a, bv, cap);
+        }
+    }
+}
+
+/// Distance between two boxes in 3-d (0 when they touch or overlap).
+pub fn box_distance(a: &Aabb, b: &Aabb) -> f64 {
+    let gap = (a.min - b.max).max(b.min - a.max).max(glam::DVec3::ZERO);
+    gap.length()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    fn unit_at(x: f64) -> Aabb {
+        Aabb { min: DVec3::new(x, 0.0, 0.0), max: DVec3::new(x + 1.0, 1.0, 1.0) }
+    }
+
+    #[test]
+    fn two_clusters_are_both_proposed_with_the_partition_between_them() {
+        // leaves 0,1,2 touch each other; 3,4 touch each other, 10 m away
+        let boxes = [unit_at(0.0), unit_at(1.0), unit_at(2.0), unit_at(13.0), unit_at(14.0)];
+        let c = propose(&boxes, &CandidateOptions::default());
+        let left = c.find(&[0, 1, 2]).expect("left cluster");
+        let right = c.find(&[3, 4]).expect("right cluster");
+        let all = c.find(&[0, 1, 2, 3, 4]).expect("the whole scene");
+        let p = if left < right { (left, right) } else { (right, left) };
+        assert!(c.partitions[all as usize].contains(&p), "{:?}", c.partitions[all as usize]);
+        // every candidate's partitions really split it
+        for (x, parts) in c.partitions.iter().enumerate() {
+            for &(a, b) in parts {
+                let mut u = [c.leaves[a as usize].clone(), c.leaves[b as usize].clone()].concat();
+                u.sort_unstable();
+                assert_eq!(u, c.leaves[x]);
+            }
+        }
+    }
+
+    #[test]
+    fn size_is_bounded_by_c_n_squared() {
+        let boxes: Vec<Aabb> = (0..30).map(|i| unit_at((i * 2) as f64 + (i % 3) as f64 * 0.3)).collect();
+        let o = CandidateOptions::default();
+        let c = propose(&boxes, &o);
+        assert!(c.len() <= o.beam * 30 * 30 + 30);
+        assert!(c.find(&(0..30).collect::<Vec<_>>()).is_some());
+    }
+}

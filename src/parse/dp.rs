@@ -1,0 +1,311 @@
+//! Grammar binarization and the dynamic programme (paper Sec. 5.2.2-5.2.3, Eq. 11-12).
+//!
+//! Each non-terminal l gets a full label l and a partial label l′ (Eq. 11). A state
+//! (x, l) for a candidate x and a full label holds Q(x, l), the lowest energy found of a
+//! subtree over x rooted at l, with K(x, l), its children (full-labeled candidates). A
+//! partial state (x, l′) holds a set K of at least two full-labeled children of a
+//! future l node that together cover x. States combine over the recorded partitions
+//! (y, z) of x by the binarized rules: l → j k, l → l′ k, l → l′ l′ and the same for l′;
+//! unary rules l → k apply in children-first label order. Partial labels carry no energy
+//! of their own: a full node's energy is always E(x) of Eq. 9 on its flattened children,
+//! so removing partial nodes (flattening K) gives a parse of the original grammar whose
+//! energy is exactly Q. Which K a partial state keeps is chosen by the production and
+//! spatial energy it would give an l node (docs/algorithm.md).
+
+use rayon::prelude::*;
+
+use crate::descriptor::{sample_scene, shape_descriptor, SHAPE_DIMS};
+use crate::grammar::energy::union_box;
+use crate::grammar::{Grammar, LabelId, LabelKind, ParseNode};
+use crate::mesh::Aabb;
+use crate::scene::Scene;
+
+use super::candidates::{propose, CandId, CandidateOptions, Candidates};
+use super::{missing_true_internal, Parse, ParseError, ParseStats};
+
+/// Settings of the DP parser.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DpOptions {
+    /// Candidate generation.
+    pub candidates: CandidateOptions,
+    /// Keep only this many full and this many partial states per candidate (lowest
+    /// energy first); `None` keeps all. The axiom's state is never pruned.
+    pub label_beam: Option<usize>,
+}
+
+/// A child in K: a candidate and its full label.
+type Kid = (CandId, LabelId);
+
+#[derive(Debug, Clone)]
+struct Full {
+    label: LabelId,
+    q: f64,
+    kids: Vec<Kid>,
+}
+
+#[derive(Debug, Clone)]
+struct Partial {
+    /// The full label this is a partial of.
+    label: LabelId,
+    /// Production + spatial energy an l node with these children would have, plus `s`.
+    score: f64,
+    /// Σ Q over the children.
+    s: f64,
+    /// Σ over ordered child pairs of log P_s under `label`.
+    pair_sum: f64,
+    kids: Vec<Kid>,
+    /// Children per right-hand position of `label`'s rule.
+    counts: Vec<u16>,
+}
+
+#[derive(Debug, Default, Clone)]
+struct States {
+    full: Vec<Full>,
+    partial: Vec<Partial>,
+}
+
+impl States {
+    fn q(&self, label: LabelId) -> Option<&Full> {
+        self.full.iter().find(|f| f.label == label)
+    }
+    fn bytes(&self) -> usize {
+        let kid = std::mem::size_of::<Kid>();
+        self.full.iter().map(|f| std::mem::size_of::<Full>() + f.kids.len() * kid).sum::<usize>()
+            + self.partial.iter().map(|p| std::mem::size_of::<Partial>() + p.kids.len() * kid + p.counts.len() * 2).sum::<usize>()
+    }
+}
+
+/// Per-scene tables shared by all candidates.
+struct Context<'a> {
+    g: &'a Grammar,
+    /// `pos[l][c]`: position of c in l's right-hand side, or −1.
+    pos: Vec<Vec<i16>>,
+    /// Non-terminals whose right-hand side holds each label.
+    parents: Vec<Vec<LabelId>>,
+    order: Vec<LabelId>,
+    boxes: Vec<Aabb>,
+    descriptors: Vec<[f64; SHAPE_DIMS]>,
+}
+
+impl Context<'_> {
+    fn spatial(&self, l: LabelId, a: Kid, b: Kid) -> f64 {
+        let (pa, pb) = (self.pos[l][a.1] as usize, self.pos[l][b.1] as usize);
+        self.g.log_spatial(l, pa, pb, &self.boxes[a.0 as usize], &self.boxes[b.0 as usize])
+    }
+
+    /// Σ log P_s over ordered pairs across the two child lists.
+    fn cross(&self, l: LabelId, a: &[Kid], b: &[Kid]) -> f64 {
+        let mut sum = 0.0;
+        for &p in a {
+            for &q in b {
+                sum += self.spatial(l, p, q) + self.spatial(l, q, p);
+            }
+        }
+        sum
+    }
+}
+
+/// A way to cover a candidate with children: the K of Eq. 12 with what its energy needs.
+struct Cover {
+    kids: Vec<Kid>,
+    /// Children per right-hand position of the parent's rule.
+    counts: Vec<u16>,
+    /// Σ over ordered child pairs of log P_s.
+    pair_sum: f64,
+    /// Σ Q over the children.
+    s: f64,
+}
+
+/// Best states of one candidate under construction.
+struct Builder {
+    full: Vec<Option<Full>>,
+    partial: Vec<Option<Partial>>,
+}
+
+impl Builder {
+    /// Offers a cover of `x` as an `l` node (full state) and as a partial `l′`.
+    fn offer(&mut self, ctx: &Context, x: CandId, l: LabelId, cover: Cover) {
+        let Cover { kids, counts, pair_sum, s } = cover;
+        let g = ctx.g;
+        let counts_usize: Vec<usize> = counts.iter().map(|&c| c as usize).collect();
+        let e = g.internal_energy(l, &ctx.descriptors[x as usize], kids.len(), &counts_usize, pair_sum);
+        let q = e.total() + s;
+        if self.full[l].as_ref().is_none_or(|f| q < f.q) {
+            self.full[l] = Some(Full { label: l, q, kids: kids.clone() });
+        }
+        let score = s + e.production + e.spatial;
+        if self.partial[l].as_ref().is_none_or(|p| score < p.score) {
+            self.partial[l] = Some(Partial { label: l, score, s, pair_sum, kids, counts });
+        }
+    }
+}
+
+fn counts_of(ctx: &Context, l: LabelId, kids: &[Kid]) -> Vec<u16> {
+    let rule = ctx.g.rules[l].as_ref().expect("non-terminal");
+    let mut counts = vec![0u16; rule.rhs.len()];
+    for k in kids {
+        counts[ctx.pos[l][k.1] as usize] += 1;
+    }
+    counts
+}
+
+fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandId, beam: Option<usize>) -> States {
+    let g = ctx.g;
+    let n_labels = g.labels.len();
+    let mut b = Builder { full: vec![None; n_labels], partial: vec![None; n_labels] };
+    let desc = &ctx.descriptors[x as usize];
+    if cands.leaves[x as usize].len() == 1 {
+        for l in g.terminal_labels() {
+            let q = g.leaf_energy(l, desc).total();
+            b.full[l] = Some(Full { label: l, q, kids: vec![] });
+        }
+    }
+    for &(y, z) in &cands.partitions[x as usize] {
+        let (sy, sz) = (&states[y as usize], &states[z as usize]);
+        // full + full: l → j k and l′ → j k
+        for fy in &sy.full {
+            for fz in &sz.full {
+                for &l in &ctx.parents[fy.label] {
+                    if ctx.pos[l][fz.label] < 0 {
+                        continue;
+                    }
+                    let kids = vec![(y, fy.label), (z, fz.label)];
+                    let pair = ctx.cross(l, &kids[..1], &kids[1..]);
+                    let counts = counts_of(ctx, l, &kids);
+                    b.offer(ctx, x, l, Cover { kids, counts, pair_sum: pair, s: fy.q + fz.q });
+                }
+            }
+        }
+        // partial + full (either side): l → l′ k and l′ → l′ k
+        for (ps, fs, fc) in [(sy, sz, z), (sz, sy, y)] {
+            for p in &ps.partial {
+                for f in &fs.full {
+                    let l = p.label;
+                    let at = ctx.pos[l][f.label];
+                    if at < 0 {
+                        continue;
+                    }
+                    let kid = (fc, f.label);
+                    let pair = p.pair_sum + ctx.cross(l, &p.kids, &[kid]);
+                    let mut kids = p.kids.clone();
+                    kids.push(kid);
+                    let mut counts = p.counts.clone();
+                    counts[at as usize] += 1;
+                    b.offer(ctx, x, l, Cover { kids, counts, pair_sum: pair, s: p.s + f.q });
+                }
+            }
+        }
+        // partial + partial of the same label: l → l′ l′ and l′ → l′ l′
+        for py in &sy.partial {
+            for pz in sz.partial.iter().filter(|p| p.label == py.label) {
+                let l = py.label;
+                let pair = py.pair_sum + pz.pair_sum + ctx.cross(l, &py.kids, &pz.kids);
+                let kids = [py.kids.as_slice(), pz.kids.as_slice()].concat();
+                let counts = py.counts.iter().zip(&pz.counts).map(|(a, c)| a + c).collect();
+                b.offer(ctx, x, l, Cover { kids, counts, pair_sum: pair, s: py.s + pz.s });
+            }
+        }
+    }
+    // unary rules l → k, children first; an object over a single part would duplicate
+    // the object leaf, so parts take no unary parent.
+    for &l in &ctx.order {
+        let Some(rule) = &g.rules[l] else { continue };
+        for (at, &c) in rule.rhs.iter().enumerate() {
+            if g.labels[c].kind == LabelKind::Part {
+                continue;
+            }
+            let Some(child) = &b.full[c] else { continue };
+            let mut counts = vec![0usize; rule.rhs.len()];
+            counts[at] = 1;
+            let q = g.internal_energy(l, desc, 1, &counts, 0.0).total() + child.q;
+            if b.full[l].as_ref().is_none_or(|f| q < f.q) {
+                b.full[l] = Some(Full { label: l, q, kids: vec![(x, c)] });
+            }
+        }
+    }
+    let mut full: Vec<Full> = b.full.into_iter().flatten().collect();
+    let mut partial: Vec<Partial> = b.partial.into_iter().flatten().collect();
+    if let Some(k) = beam {
+        full.sort_by(|a, b| a.q.total_cmp(&b.q).then(a.label.cmp(&b.label)));
+        // A kept unary state names a state of this same candidate: keep that one too.
+        let mut keep: Vec<bool> = (0..full.len()).map(|i| i < k || full[i].label == g.axiom).collect();
+        loop {
+            let needed: Vec<LabelId> = full
+                .iter()
+                .zip(&keep)
+                .filter(|(_, &kept)| kept)
+                .flat_map(|(f, _)| f.kids.iter().filter(|kid| kid.0 == x).map(|kid| kid.1))
+                .collect();
+            let mut changed = false;
+            for (i, f) in full.iter().enumerate() {
+                if !keep[i] && needed.contains(&f.label) {
+                    keep[i] = true;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let mut flags = keep.into_iter();
+        full.retain(|_| flags.next().unwrap_or(false));
+        partial.sort_by(|a, b| a.score.total_cmp(&b.score).then(a.label.cmp(&b.label)));
+        partial.truncate(k);
+    }
+    full.sort_by_key(|f| f.label);
+    States { full, partial }
+}
+
+/// Parses a scene with the DP: the lowest-energy hierarchy found, always a valid parse.
+pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
+    let samples = sample_scene(scene, g.options.sample_seed);
+    let leaf_boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
+    let cands = propose(&leaf_boxes, &options.candidates);
+    let leaves_usize: Vec<Vec<usize>> = cands.leaves.iter().map(|l| l.iter().map(|&i| i as usize).collect()).collect();
+    let descriptors: Vec<[f64; SHAPE_DIMS]> = leaves_usize.par_iter().map(|l| shape_descriptor(&samples, l)).collect();
+    let boxes: Vec<Aabb> = leaves_usize.iter().map(|l| union_box(&samples, l)).collect();
+    let n_labels = g.labels.len();
+    let mut pos = vec![vec![-1i16; n_labels]; n_labels];
+    let mut parents = vec![Vec::new(); n_labels];
+    for rule in g.rules.iter().flatten() {
+        for (i, &c) in rule.rhs.iter().enumerate() {
+            pos[rule.lhs][c] = i as i16;
+            parents[c].push(rule.lhs);
+        }
+    }
+    let ctx = Context { g, pos, parents, order: g.children_first_order(), boxes, descriptors };
+    let mut states: Vec<States> = vec![States::default(); cands.len()];
+    for size in 1..cands.by_size.len() {
+        let computed: Vec<(CandId, States)> =
+            cands.by_size[size].par_iter().map(|&x| (x, compute_states(&ctx, &cands, &states, x, options.label_beam))).collect();
+        for (x, s) in computed {
+            states[x as usize] = s;
+        }
+    }
+    let all: Vec<usize> = (0..scene.leaves.len()).collect();
+    let no_parse = |why: String| ParseError::NoParse { scene: scene.id.clone(), grammar: g.id.clone(), why };
+    let root = cands.find(&all).ok_or_else(|| no_parse("the whole scene is not a candidate".into()))?;
+    if states[root as usize].q(g.axiom).is_none() {
+        return Err(no_parse(format!("no state labels the whole scene {:?}", g.name(g.axiom))));
+    }
+    let tree = rebuild(&states, &leaves_usize, root, g.axiom);
+    let (energy, node_energies) = g.tree_energy(&samples, &tree);
+    let stats = ParseStats {
+        leaves: scene.leaves.len(),
+        candidates: cands.len(),
+        partitions: cands.partition_count(),
+        states: states.iter().map(|s| s.full.len() + s.partial.len()).sum(),
+        missing_true_internal: scene.truth.as_ref().map(|t| missing_true_internal(t, &cands)),
+        peak_state_bytes: states.iter().map(States::bytes).sum(),
+    };
+    Ok(Parse { tree, energy, node_energies, stats })
+}
+
+fn rebuild(states: &[States], leaves: &[Vec<usize>], x: CandId, label: LabelId) -> ParseNode {
+    let state = states[x as usize].q(label).expect("back-pointers name kept states");
+    ParseNode {
+        label,
+        leaves: leaves[x as usize].clone(),
+        children: state.kids.iter().map(|&(c, l)| rebuild(states, leaves, c, l)).collect(),
+    }
+}

@@ -1,0 +1,98 @@
+//! Scene parsing (paper Sec. 5): propose candidate groups ([`candidates`]), then find the
+//! lowest-energy hierarchy over them with the binarized grammar's dynamic programme
+//! ([`dp`]).
+
+pub mod candidates;
+pub mod dp;
+
+use crate::grammar::{Grammar, ParseNode, Terms};
+use crate::scene::{Node, Scene};
+
+pub use candidates::{CandidateOptions, Candidates};
+pub use dp::{parse_scene, DpOptions};
+
+/// Why a scene could not be parsed.
+#[derive(Debug, thiserror::Error)]
+pub enum ParseError {
+    /// The grammar admits no hierarchy over these leaves and candidates.
+    #[error("scene {scene:?}: no valid parse under grammar {grammar}: {why}")]
+    NoParse {
+        /// Scene id.
+        scene: String,
+        /// Grammar id.
+        grammar: String,
+        /// What was missing.
+        why: String,
+    },
+    /// The scene is too large for the chosen method.
+    #[error("scene {scene:?} has {leaves} leaves; {method} is limited to {limit}")]
+    TooLarge {
+        /// Scene id.
+        scene: String,
+        /// Its leaves.
+        leaves: usize,
+        /// The method.
+        method: &'static str,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// What a parse found, with the figures a user or an evaluation wants.
+#[derive(Debug, Clone)]
+pub struct Parse {
+    /// The hierarchy, a valid parse under the grammar.
+    pub tree: ParseNode,
+    /// Its energy, E(H) of Eq. 9, by term.
+    pub energy: Terms,
+    /// Each node's own energy, in pre-order.
+    pub node_energies: Vec<Terms>,
+    /// Search statistics.
+    pub stats: ParseStats,
+}
+
+/// Search statistics of one parse.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ParseStats {
+    /// Input leaves.
+    pub leaves: usize,
+    /// Candidate groups proposed.
+    pub candidates: usize,
+    /// Two-way partitions recorded over all candidates.
+    pub partitions: usize,
+    /// DP states kept.
+    pub states: usize,
+    /// Share of the truth's internal nodes whose leaf set is not a candidate.
+    pub missing_true_internal: Option<f64>,
+    /// Bytes held by DP states at the end of the search (the peak: states are only added).
+    pub peak_state_bytes: usize,
+}
+
+/// Share of the internal nodes of `truth` (groups, and objects over several parts) whose
+/// leaf set is not among the candidates: the paper's Figure 13 measure.
+pub fn missing_true_internal(truth: &Node, candidates: &Candidates) -> f64 {
+    let mut internal = 0usize;
+    let mut missing = 0usize;
+    truth.walk(0, &mut |n, _| {
+        let leaves = n.leaf_indices();
+        if matches!(n.content, crate::scene::Content::Children(_)) || leaves.len() > 1 {
+            internal += 1;
+            if candidates.find(&leaves).is_none() {
+                missing += 1;
+            }
+        }
+    });
+    if internal == 0 {
+        0.0
+    } else {
+        missing as f64 / internal as f64
+    }
+}
+
+/// Energy and node energies of a tree, with the statistics left empty: for baselines and
+/// for scoring a given hierarchy.
+pub fn score(grammar: &Grammar, scene: &Scene, tree: ParseNode) -> Parse {
+    let samples = crate::descriptor::sample_scene(scene, grammar.options.sample_seed);
+    let (energy, node_energies) = grammar.tree_energy(&samples, &tree);
+    Parse { tree, energy, node_energies, stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() } }
+}

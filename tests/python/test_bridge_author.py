@@ -1,0 +1,219 @@
+"""Author: stage + hierarchy -> new labeled stage (scenegrammar.bridge.author)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+from conftest import (SHOWCASE_LEAVES, as_json, build_showcase, hierarchy_doc, leaf_map,
+                      run_bridge, showcase_hierarchy, validate_usd, world_bounds)
+from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
+
+from scenegrammar.bridge import author_stage, export_stage, write_json_atomic
+from scenegrammar.bridge.hierarchy import leaf_ids
+
+
+def _source_paths(stage: Usd.Stage) -> dict[str, str]:
+    """New leaf path -> the leaf id it came from (semantic:sourcePath)."""
+    out = {}
+    for prim in stage.Traverse():
+        attr = prim.GetAttribute("semantic:sourcePath")
+        if attr and attr.HasAuthoredValue():
+            out[str(prim.GetPath())] = attr.Get()
+    return out
+
+
+def _rename(node: dict, names: dict[str, str]) -> dict:
+    out = {"label": node["label"]}
+    if "children" in node:
+        out["children"] = [_rename(c, names) for c in node["children"]]
+    else:
+        out["leaves"] = [names[i] for i in node["leaves"]]
+    return out
+
+
+def _strip(node: dict) -> dict:
+    """A hierarchy node without its extras, as the truth convention carries it."""
+    return _rename(node, {i: i for i in leaf_ids(node)})
+
+
+def _digest(directory) -> dict:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()}
+
+
+@pytest.fixture(params=[("Z", 1.0), ("Y", 0.01)], ids=["z_up_m", "y_up_cm"])
+def showcase(request, tmp_path):
+    up, mpu = request.param
+    return build_showcase(tmp_path / "in", up=up, mpu=mpu)
+
+
+@pytest.mark.parametrize("ext", [".usda", ".usdc", ".usdz"])
+def test_round_trip_preserves_every_leaf_world_geometry(showcase, tmp_path, ext):
+    before = export_stage(showcase)
+    out = tmp_path / f"labeled{ext}"
+    author_stage(showcase, showcase_hierarchy(), out)
+    after = export_stage(out)
+    stage = Usd.Stage.Open(str(out))
+    names = _source_paths(stage)
+    src = leaf_map(before)
+    assert sorted(names.values()) == sorted(SHOWCASE_LEAVES)
+    for leaf in after["leaves"]:
+        orig = src[names[leaf["id"]]]
+        scale = np.abs(orig["points"]).max()
+        np.testing.assert_allclose(leaf["points"], orig["points"], rtol=0, atol=1e-6 * scale)
+        np.testing.assert_array_equal(leaf["triangles"], orig["triangles"])
+        assert leaf["area_m2"] == pytest.approx(orig["area_m2"], rel=1e-9)
+    assert after["source"]["up_axis"] == before["source"]["up_axis"]
+    assert after["source"]["meters_per_unit"] == before["source"]["meters_per_unit"]
+
+
+def test_world_bounding_boxes_match_usd_bbox_cache(showcase, tmp_path):
+    out = tmp_path / "labeled.usda"
+    author_stage(showcase, showcase_hierarchy(), out)
+    src_stage, new_stage = Usd.Stage.Open(str(showcase)), Usd.Stage.Open(str(out))
+    cache_a = UsdGeom.BBoxCache(Usd.TimeCode.Default(), ["default", "render"])
+    cache_b = UsdGeom.BBoxCache(Usd.TimeCode.Default(), ["default", "render"])
+    checked = 0
+    for new_path, leaf_id in _source_paths(new_stage).items():
+        if "[" in leaf_id:
+            continue  # point instances: compared through export above
+        a = cache_a.ComputeWorldBound(src_stage.GetPrimAtPath(leaf_id)).ComputeAlignedRange()
+        b = cache_b.ComputeWorldBound(new_stage.GetPrimAtPath(new_path)).ComputeAlignedRange()
+        lo_a, hi_a, lo_b, hi_b = (np.array(v) for v in (a.GetMin(), a.GetMax(), b.GetMin(), b.GetMax()))
+        tol = 1e-6 * max(np.abs(lo_a).max(), np.abs(hi_a).max())
+        np.testing.assert_allclose(lo_b, lo_a, atol=tol)
+        np.testing.assert_allclose(hi_b, hi_a, atol=tol)
+        checked += 1
+    assert checked == 8
+
+
+def test_exporting_the_authored_stage_gives_back_the_hierarchy(showcase, tmp_path):
+    h = showcase_hierarchy()
+    out = tmp_path / "labeled.usda"
+    author_stage(showcase, h, out)
+    names = _source_paths(Usd.Stage.Open(str(out)))
+    truth = export_stage(out)["truth"]
+    assert _rename(truth, names) == _strip(h["root"])
+
+
+def test_truth_of_an_annotated_stage_round_trips_through_author(tmp_path):
+    from conftest import add_box, new_stage, set_label
+
+    s = new_stage(tmp_path / "ann.usda")
+    set_label(s.GetPrimAtPath("/World"), "bedroom")
+    g = UsdGeom.Xform.Define(s, "/World/g").GetPrim()
+    set_label(g, "bedside")
+    add_box(s, "/World/g/n1", label="nightstand")
+    lamp = UsdGeom.Xform.Define(s, "/World/g/l1").GetPrim()
+    set_label(lamp, "table_lamp")
+    add_box(s, "/World/g/l1/shade", label=None)
+    add_box(s, "/World/g/l1/stem")
+    s.Save()
+    doc = export_stage(tmp_path / "ann.usda")
+    # Regroup: the lamp's parts become separate objects -- old labels must not leak back.
+    h = hierarchy_doc({"label": "bedroom", "children": [
+        {"label": "nightstand", "leaves": ["/World/g/n1", "/World/g/l1/stem"]},
+        {"label": "shade", "leaves": ["/World/g/l1/shade"]},
+    ]})
+    author_stage(tmp_path / "ann.usda", h, tmp_path / "out.usda", leaves_doc=doc)
+    names = _source_paths(Usd.Stage.Open(str(tmp_path / "out.usda")))
+    assert _rename(export_stage(tmp_path / "out.usda")["truth"], names) == h["root"]
+
+
+def test_output_validates_clean(showcase, tmp_path):
+    for ext in (".usda", ".usdz"):
+        out = tmp_path / f"labeled{ext}"
+        author_stage(showcase, showcase_hierarchy(), out)
+        assert validate_usd(Usd.Stage.Open(str(out))) == []
+
+
+def test_materials_primvars_lights_and_cameras_are_kept(tmp_path):
+    src = build_showcase(tmp_path / "in")
+    out = tmp_path / "labeled.usdc"
+    author_stage(src, showcase_hierarchy(), out)
+    a, b = Usd.Stage.Open(str(src)), Usd.Stage.Open(str(out))
+    names = {v: k for k, v in _source_paths(b).items()}
+    for leaf_id in ("/World/room/table/top", "/World/room/ball", "/World/room/lamp/shade"):
+        want, _ = UsdShade.MaterialBindingAPI(a.GetPrimAtPath(leaf_id)).ComputeBoundMaterial()
+        got, _ = UsdShade.MaterialBindingAPI(b.GetPrimAtPath(names[leaf_id])).ComputeBoundMaterial()
+        assert want and got.GetPath() == want.GetPath()
+    top_a = UsdGeom.Mesh(a.GetPrimAtPath("/World/room/table/top"))
+    top_b = UsdGeom.Mesh(b.GetPrimAtPath(names["/World/room/table/top"]))
+    for pv in ("displayColor", "st"):
+        pa, pb = UsdGeom.PrimvarsAPI(top_a).GetPrimvar(pv), UsdGeom.PrimvarsAPI(top_b).GetPrimvar(pv)
+        assert list(pb.Get()) == list(pa.Get()) and pb.GetInterpolation() == pa.GetInterpolation()
+    assert list(top_b.GetNormalsAttr().Get()) == list(top_a.GetNormalsAttr().Get())
+    assert b.GetPrimAtPath("/World/Light").IsA(UsdGeom.Xformable)
+    assert b.GetPrimAtPath("/World/Camera").IsA(UsdGeom.Camera)
+    assert UsdGeom.GetStageUpAxis(b) == "Z" and UsdGeom.GetStageMetersPerUnit(b) == 1.0
+
+
+def test_nodes_carry_labels_semantics_and_extras(tmp_path):
+    src = build_showcase(tmp_path / "in")
+    out = tmp_path / "labeled.usda"
+    author_stage(src, showcase_hierarchy(), out)
+    s = Usd.Stage.Open(str(out))
+    root = s.GetPrimAtPath("/World/living_room")
+    assert root and Usd.ModelAPI(root).GetKind() == "group"
+    area = s.GetPrimAtPath("/World/living_room/reading_area")
+    assert area.GetAttribute("semantic:label").Get() == "reading area"  # verbatim label
+    assert list(UsdSemantics.LabelsAPI(area, "scenegrammar_group").GetLabelsAttr().Get()) == ["reading area"]
+    dining = s.GetPrimAtPath("/World/living_room/dining_area")
+    assert dining.GetAttribute("semantic:energy").Get() == 1.5
+    assert dining.GetAttribute("semantic:areaShare").Get() == 0.4
+    assert "ScenegrammarNodeAPI" in dining.GetAppliedSchemas()
+    assert s.GetPrimAtPath("/World/living_room/dining_area/chair_1")
+    assert s.GetPrimAtPath("/World/living_room/dining_area/chair_2")
+    chair = s.GetPrimAtPath("/World/living_room/dining_area/chair_1")
+    assert chair.IsA(UsdGeom.Mesh)
+    assert list(UsdSemantics.LabelsAPI(chair, "class").GetLabelsAttr().Get()) == ["chair"]
+    assert chair.GetAttribute("semantic:sourcePath").Get() == "/World/room/chair_1/seat"
+    q = UsdSemantics.LabelsQuery("class", Usd.TimeCode.Default())
+    stem = s.GetPrimAtPath("/World/living_room/reading_area/table_lamp/stem")
+    assert list(q.ComputeUniqueInheritedLabels(stem)) == ["table_lamp"]
+
+
+def test_input_is_never_modified(tmp_path):
+    src = build_showcase(tmp_path / "in")
+    before = _digest(tmp_path / "in")
+    author_stage(src, showcase_hierarchy(), tmp_path / "labeled.usda")
+    assert _digest(tmp_path / "in") == before
+
+
+def test_cli_author_with_leaves_file(tmp_path, hierarchy_schema):
+    src = build_showcase(tmp_path / "in")
+    h = showcase_hierarchy()
+    hierarchy_schema.validate(h)
+    (tmp_path / "h.json").write_text(json.dumps(h))
+    write_json_atomic(export_stage(src), tmp_path / "leaves.json")
+    r = run_bridge("author", src, tmp_path / "h.json", "-o", tmp_path / "out.usdz", "--leaves", tmp_path / "leaves.json")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out.usdz").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["h.json", "in", "leaves.json", "out.usdz"]
+    # the package is self-contained: it still opens with the input gone
+    import shutil
+
+    shutil.rmtree(tmp_path / "in")
+    doc = export_stage(tmp_path / "out.usdz")
+    assert len(doc["leaves"]) == len(SHOWCASE_LEAVES)
+    assert json.dumps(as_json(doc)["truth"])
+
+
+def test_animated_leaf_transform_is_baked_per_sample(tmp_path):
+    from conftest import add_box, new_stage
+
+    s = new_stage(tmp_path / "anim.usda")
+    x = UsdGeom.Xform.Define(s, "/World/x")
+    op = x.AddTranslateOp()
+    op.Set((0.0, 0.0, 0.0), 1.0)
+    op.Set((10.0, 0.0, 0.0), 11.0)
+    add_box(s, "/World/x/box")
+    s.Save()
+    author_stage(tmp_path / "anim.usda", hierarchy_doc({"label": "room", "children": [
+        {"label": "box", "leaves": ["/World/x/box"]}]}), tmp_path / "out.usda")
+    for t in (1.0, 11.0):
+        a = export_stage(tmp_path / "anim.usda", time_code=t)["leaves"][0]
+        b = export_stage(tmp_path / "out.usda", time_code=t)["leaves"][0]
+        np.testing.assert_allclose(b["points"], a["points"], atol=1e-9)

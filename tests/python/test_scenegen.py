@@ -1,0 +1,378 @@
+"""Tests of the scene-dataset generator (scripts/scenegen, issue 4): every generated scene
+follows the annotation guide; generation is deterministic to the byte; leaf counts meet
+the targets; the `hard` look-alike pairs defeat a bounding-box classifier; raw twins
+carry the same world-space leaves; Y-up centimetre and instanced stages hold the same
+geometry; the checked-in fixtures are what the documented command writes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "scripts"))
+
+from scenegen import datasets as D  # noqa: E402
+from scenegen import lookalike, variants  # noqa: E402
+from scenegen.__main__ import FIXTURES, main  # noqa: E402
+from scenegen.layouts import count_leaves  # noqa: E402
+from scenegen.rooms import LEAF_TARGETS, SMALL_LEAF_TARGET, generate  # noqa: E402
+from scenegen.usdwrite import Y_UP_CM, Z_UP_M, write_stage  # noqa: E402
+from scenegen.vocabulary import SCENE_TYPES, TREES, parse_guide, vocabulary  # noqa: E402
+
+FIXTURE_DIR = REPO / "tests" / "fixtures" / "scenes"
+GUIDE_CANDIDATES = [REPO.parent / "shared" / "annotation-guide.md"]
+
+
+# --- reading stages back ----------------------------------------------------------------
+
+def _prims(stage: Usd.Stage):
+    return Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate))
+
+
+def _label(prim: Usd.Prim) -> str | None:
+    a = prim.GetAttribute("semantic:label")
+    return a.Get() if a and a.HasAuthoredValue() else None
+
+
+def semantic_tree(path: Path) -> dict:
+    """The true hierarchy of an annotated stage, by the rules of docs/formats.md."""
+    stage = Usd.Stage.Open(str(path))
+    nodes: dict[str, dict] = {}
+    root = None
+    unlabeled_leaves = []
+    for prim in _prims(stage):
+        label = _label(prim)
+        parent = prim.GetParent()
+        while parent and not parent.IsPseudoRoot() and str(parent.GetPath()) not in nodes:
+            parent = parent.GetParent()
+        owner = nodes.get(str(parent.GetPath())) if parent and not parent.IsPseudoRoot() else None
+        if label is not None:
+            node = {"label": label, "path": str(prim.GetPath()), "children": [], "meshes": 0,
+                    "is_mesh": prim.IsA(UsdGeom.Mesh)}
+            nodes[str(prim.GetPath())] = node
+            if owner is None:
+                assert root is None, f"{path}: two topmost labeled prims"
+                root = node
+            else:
+                owner["children"].append(node)
+            if prim.IsA(UsdGeom.Mesh):
+                node["meshes"] += 1
+        elif prim.IsA(UsdGeom.Mesh):
+            if owner is None:
+                unlabeled_leaves.append(str(prim.GetPath()))
+            else:
+                owner["meshes"] += 1
+    assert root is not None, f"{path}: no labeled prim"
+    assert not unlabeled_leaves, f"{path}: meshes outside any labeled node: {unlabeled_leaves[:3]}"
+    return root
+
+
+def is_object(node: dict) -> bool:
+    return node["is_mesh"] or (not node["children"] and node["meshes"] > 0)
+
+
+def check_against_guide(path: Path, scene_type: str) -> int:
+    """Only the guide's labels, only its parent-child pairs, objects as objects and
+    groups as groups, counts within the brackets. Returns the number of objects."""
+    voc = vocabulary(scene_type)
+    root = semantic_tree(path)
+    assert root["label"] == scene_type, f"{path}: root label {root['label']!r}"
+    n_objects = 0
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        lab = node["label"]
+        assert lab in voc.labels, f"{path}: label {lab!r} is not in the {scene_type} vocabulary"
+        if is_object(node):
+            assert lab in voc.objects, f"{path}: {node['path']} is an object but {lab!r} is a group label"
+            assert not node["children"]
+            n_objects += 1
+            continue
+        assert lab in voc.groups, f"{path}: {node['path']} is a group but {lab!r} is an object label"
+        assert node["meshes"] == 0, f"{path}: group {node['path']} holds meshes directly"
+        allowed = voc.children[lab]
+        counts: dict[str, int] = {}
+        for c in node["children"]:
+            assert c["label"] in allowed, f"{path}: {c['label']!r} under {lab!r} is not in the guide"
+            counts[c["label"]] = counts.get(c["label"], 0) + 1
+        for child_label, (lo, hi) in allowed.items():
+            n = counts.get(child_label, 0)
+            assert lo <= n <= hi, f"{path}: {n} x {child_label} under {node['path']}, guide says [{lo}-{hi}]"
+        stack += node["children"]
+    return n_objects
+
+
+def world_points(stage: Usd.Stage, prim: Usd.Prim) -> np.ndarray:
+    """World-space points of a mesh in the canonical frame (metres, Z up)."""
+    cache = UsdGeom.XformCache()
+    pts = np.asarray(UsdGeom.Mesh(prim).GetPointsAttr().Get(), dtype=np.float64)
+    m = np.asarray(cache.GetLocalToWorldTransform(prim))
+    w = (pts @ m[:3, :3] + m[3, :3]) * UsdGeom.GetStageMetersPerUnit(stage)
+    if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y:
+        w = np.column_stack([w[:, 0], -w[:, 2], w[:, 1]])
+    return w
+
+
+def meshes(stage: Usd.Stage) -> list[Usd.Prim]:
+    return [p for p in _prims(stage) if p.IsA(UsdGeom.Mesh)]
+
+
+# --- fixtures ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def quick_datasets(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("datasets")
+    D.build_datasets(out, seed=0, quick=True, log=lambda *_: None)
+    return out
+
+
+# --- the vocabulary ---------------------------------------------------------------------
+
+def test_vocabulary_matches_annotation_guide():
+    guide = next((p for p in GUIDE_CANDIDATES if p.is_file()), None)
+    if guide is None:
+        pytest.skip("shared/annotation-guide.md not found beside the repository")
+    parsed = parse_guide(guide.read_text(encoding="utf-8"))
+    assert set(parsed) == set(TREES)
+    for scene_type in TREES:
+        assert parsed[scene_type] == TREES[scene_type], f"vocabulary.py differs from the guide for {scene_type}"
+
+
+# --- conformance ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("spec", D.DATASETS, ids=lambda s: s.name)
+def test_every_generated_scene_follows_the_guide(quick_datasets, spec):
+    manifest = json.loads((quick_datasets / spec.name / "manifest.json").read_text())
+    assert len(manifest["scenes"]) == spec.quick_scenes
+    for entry in manifest["scenes"]:
+        n_objects = check_against_guide(quick_datasets / spec.name / entry["path"], spec.scene_type)
+        assert n_objects == entry["objects"]
+        stage = Usd.Stage.Open(str(quick_datasets / spec.name / entry["path"]))
+        assert len(meshes(stage)) == entry["leaves"]
+        assert UsdGeom.StageHasAuthoredMetersPerUnit(stage)
+        assert stage.GetDefaultPrim().GetName() == spec.scene_type
+        if spec.small:
+            assert entry["leaves"] <= 10
+
+
+def test_manifests_match_their_schemas(quick_datasets):
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((REPO / "schemas" / "manifest.schema.json").read_text())
+    index_schema = json.loads((REPO / "schemas" / "datasets.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    index = json.loads((quick_datasets / "manifest.json").read_text())
+    jsonschema.validate(index, index_schema, cls=jsonschema.Draft202012Validator)
+    assert [d["name"] for d in index["datasets"]] == [s.name for s in D.DATASETS]
+    for d in index["datasets"]:
+        m = json.loads((quick_datasets / d["manifest"]).read_text())
+        jsonschema.validate(m, schema, cls=jsonschema.Draft202012Validator)
+        for e in m["scenes"]:
+            assert (quick_datasets / d["name"] / e["path"]).is_file()
+            assert (quick_datasets / d["name"] / e["raw"]).is_file()
+
+
+def test_dataset_sizes_are_the_papers():
+    sizes = {s.name: s.scenes for s in D.DATASETS}
+    assert sizes == {"bedroom": 77, "classroom": 30, "library": 8, "small-bedroom": 17, "small-library": 8,
+                     "bedroom-overseg": 77, "bedroom-hard": 77, "classroom-hard": 30, "library-hard": 8}
+
+
+# --- determinism ------------------------------------------------------------------------
+
+def _all_files(d: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_same_seed_gives_identical_bytes_across_processes(tmp_path, quick_datasets):
+    """A second run in a fresh interpreter (other hash seed) writes the same bytes."""
+    only = ["bedroom", "bedroom-overseg", "small-library", "classroom-hard"]
+    env = dict(os.environ, PYTHONPATH=str(REPO / "scripts"), PYTHONHASHSEED="12345")
+    subprocess.run([sys.executable, "-m", "scenegen", "datasets", "--out", str(tmp_path / "b"), "--quick",
+                    "--only", *only], check=True, env=env, capture_output=True)
+    second = _all_files(tmp_path / "b")
+    first = {k: v for k, v in _all_files(quick_datasets).items() if k.split("/")[0] in only}
+    assert set(first) == {k for k in second if k != "manifest.json"}
+    for k, v in first.items():
+        assert v == second[k], f"{k} differs between runs"
+
+
+def test_other_seed_gives_other_scenes():
+    a = generate("bedroom", 1)
+    b = generate("bedroom", 2)
+    assert [n.obj.size.tolist() for n in a.root.objects()] != [n.obj.size.tolist() for n in b.root.objects()]
+
+
+# --- leaf-count targets -----------------------------------------------------------------
+
+@pytest.mark.parametrize("scene_type", SCENE_TYPES)
+def test_clean_leaf_counts_meet_targets(scene_type):
+    lo, hi = LEAF_TARGETS[scene_type]
+    for seed in range(6):
+        n = count_leaves(generate(scene_type, seed).root)
+        assert lo <= n <= hi, f"{scene_type} seed {seed}: {n} leaves"
+
+
+@pytest.mark.parametrize("scene_type", ["bedroom", "library"])
+def test_small_scenes_have_at_most_ten_leaves(scene_type):
+    for seed in range(8):
+        n = count_leaves(generate(scene_type, seed, small=True).root)
+        assert SMALL_LEAF_TARGET[0] <= n <= 10
+
+
+def test_overseg_bedrooms_meet_target_and_keep_the_layout():
+    lo, hi = variants.OVERSEG_LEAF_TARGET
+    for seed in range(6):
+        scene = generate("bedroom", seed)
+        clean = variants.annotated(scene, "clean", seed_tag=str(seed))
+        over = variants.annotated(scene, "overseg", seed_tag=str(seed))
+        n = len(variants.leaves(over))
+        assert lo <= n <= hi, f"seed {seed}: {n} over-segmented leaves"
+        # Same objects in the same places: the over-segmented scene covers the clean one.
+        assert sorted(lv.object_path for lv in variants.leaves(clean)) == sorted(
+            {lv.object_path for lv in variants.leaves(over)})
+
+
+# --- the hard option --------------------------------------------------------------------
+
+@pytest.mark.parametrize("scene_type", SCENE_TYPES)
+def test_hard_pairs_defeat_a_bbox_size_classifier(scene_type):
+    for c in lookalike.check(scene_type, lookalike.CHECK_SCENES[scene_type], hard=True):
+        assert c.n_per_label >= 60, c
+        assert abs(c.one_nn - 0.5) <= 0.1, f"{c.pair}: 1-NN {c.one_nn:.2f} on bbox sizes, chance is 0.5"
+        assert abs(c.centroid - 0.5) <= 0.1, f"{c.pair}: nearest centroid {c.centroid:.2f}"
+
+
+def test_standard_pairs_share_designs():
+    """Without `hard` the pairs still come from shared design families (the same part
+    structures), only their size distributions differ."""
+    bed = lookalike.bbox_features("bedroom", 20, hard=False)
+    assert {"table_lamp", "desk_lamp", "nightstand", "cabinet"} <= set(bed)
+    designs: dict[str, set[str]] = {}
+    for seed in range(20):
+        for n in generate("bedroom", seed).root.objects():
+            designs.setdefault(n.label, set()).add(n.obj.design)
+    assert designs["table_lamp"] & designs["desk_lamp"]
+    assert designs["nightstand"] & designs["cabinet"]
+
+
+# --- raw twins, units, instancing -------------------------------------------------------
+
+@pytest.mark.parametrize("variant,instanced", [("clean", False), ("overseg", False), ("clean", True)])
+def test_raw_twin_has_the_same_world_leaves(tmp_path, variant, instanced):
+    scene = generate("bedroom", 5)
+    ann_path, raw_path = tmp_path / "scene.usda", tmp_path / "raw" / "scene.usda"
+    D.write_scene_pair(scene, variant, ann_path, raw_path, instanced=instanced)
+    ann, raw = Usd.Stage.Open(str(ann_path)), Usd.Stage.Open(str(raw_path))
+    name_re = re.compile(r"^(mesh|group|model)_\d+$")
+    twins = []
+    for prim in _prims(raw):
+        assert not prim.HasAttribute("semantic:label"), f"raw prim {prim.GetPath()} carries a label"
+        if prim.IsPseudoRoot():
+            continue
+        assert name_re.match(prim.GetName()), prim.GetName()
+        if prim.IsA(UsdGeom.Mesh):
+            twin = prim.GetAttribute("semantic:twinPath").Get()
+            twins.append(twin)
+            target = ann.GetPrimAtPath(twin)
+            assert target and target.IsA(UsdGeom.Mesh), f"twin {twin} missing"
+            np.testing.assert_allclose(world_points(raw, prim), world_points(ann, target), atol=1e-5)
+    assert sorted(twins) == sorted(str(p.GetPath()) for p in meshes(ann))
+    assert len(set(twins)) == len(twins)
+
+
+def test_y_up_centimetre_stage_holds_the_same_geometry(tmp_path):
+    stage = D.build_stage(generate("library", 2), "overseg", instanced=True)
+    write_stage(stage, tmp_path / "m.usda", Z_UP_M)
+    write_stage(stage, tmp_path / "cm.usda", Y_UP_CM)
+    m, cm = Usd.Stage.Open(str(tmp_path / "m.usda")), Usd.Stage.Open(str(tmp_path / "cm.usda"))
+    assert UsdGeom.GetStageUpAxis(cm) == UsdGeom.Tokens.y and UsdGeom.GetStageMetersPerUnit(cm) == 0.01
+    assert UsdGeom.GetStageUpAxis(m) == UsdGeom.Tokens.z and UsdGeom.GetStageMetersPerUnit(m) == 1.0
+    pm, pcm = meshes(m), meshes(cm)
+    assert [p.GetPath() for p in pm] == [p.GetPath() for p in pcm]
+    for a, b in zip(pm, pcm):
+        np.testing.assert_allclose(world_points(m, a), world_points(cm, b), atol=2e-5)
+    # A bed-height object is ~0.5-1 m above the floor: in the cm file that is its y, in hundreds.
+    raw_cm = np.asarray(UsdGeom.Mesh(pcm[0]).GetPointsAttr().Get())
+    raw_m = np.asarray(UsdGeom.Mesh(pm[0]).GetPointsAttr().Get())
+    np.testing.assert_allclose(raw_cm[:, 1], raw_m[:, 2] * 100, atol=1e-3)
+
+
+def test_instanced_stage_has_instances_and_the_same_geometry(tmp_path):
+    scene = generate("classroom", 1)
+    write_stage(D.build_stage(scene, "clean"), tmp_path / "a.usda")
+    write_stage(D.build_stage(scene, "clean", instanced=True), tmp_path / "b.usda")
+    a, b = Usd.Stage.Open(str(tmp_path / "a.usda")), Usd.Stage.Open(str(tmp_path / "b.usda"))
+    assert sum(1 for p in b.Traverse() if p.IsInstance()) > 10
+    assert len(b.GetPrototypes()) >= 2
+
+    def signature(st):
+        return sorted((_label(p) or "", *np.round(world_points(st, p).mean(axis=0), 4)) for p in meshes(st))
+
+    assert signature(a) == signature(b)
+    check_against_guide(tmp_path / "b.usda", "classroom")
+
+
+def test_group_transforms_are_real(tmp_path):
+    """Groups and objects are placed by xformOps (translate + rotate), not baked points."""
+    write_stage(D.build_stage(generate("bedroom", 0), "clean"), tmp_path / "s.usda")
+    st = Usd.Stage.Open(str(tmp_path / "s.usda"))
+    rotated = [p for p in st.Traverse() if p.IsA(UsdGeom.Xform) and _label(p)
+               and abs(UsdGeom.Xformable(p).GetLocalTransformation().ExtractRotation().GetAngle()) > 1]
+    assert rotated, "no rotated group"
+    for p in meshes(st):
+        assert UsdGeom.Mesh(p).GetDisplayColorPrimvar().HasAuthoredValue()
+
+
+# --- fixtures and CLI -------------------------------------------------------------------
+
+def test_checked_in_fixtures_are_what_the_command_writes(tmp_path):
+    if not FIXTURE_DIR.is_dir():
+        pytest.skip("no fixtures checked in")
+    assert main(["fixtures", "--out", str(tmp_path)]) == 0
+    fresh = _all_files(tmp_path)
+    assert fresh == {k: v for k, v in _all_files(FIXTURE_DIR).items() if k.endswith(".usda")}, \
+        "fixtures are stale: regenerate them with the command in docs/datasets.md"
+    for name, scene_type, *_rest in FIXTURES:
+        if not name.endswith("_raw.usda"):
+            check_against_guide(FIXTURE_DIR / name, scene_type)
+
+
+def test_cli_scene_and_plan(tmp_path):
+    out = tmp_path / "s.usda"
+    assert main(["scene", "--type", "library", "--seed", "3", "--variant", "raw", "--hard", "-o", str(out)]) == 0
+    assert out.is_file() and (tmp_path / "s_annotated.usda").is_file()
+    check_against_guide(tmp_path / "s_annotated.usda", "library")
+    assert main(["plan", str(tmp_path / "s_annotated.usda"), "-o", str(tmp_path / "p.png")]) == 0
+    from PIL import Image
+
+    img = Image.open(tmp_path / "p.png")
+    assert img.size[0] > 300 and len(img.getcolors(1 << 20) or ()) > 10
+    with pytest.raises(SystemExit):
+        main(["scene", "--type", "nursery", "-o", str(out)])
+
+
+def test_fixtures_pass_usd_validation():
+    UsdValidation = pytest.importorskip("pxr.UsdValidation")
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    for f in sorted(FIXTURE_DIR.glob("*.usda")):
+        errors = ctx.Validate(Usd.Stage.Open(str(f)))
+        assert not errors, f"{f.name}: {[e.GetMessage() for e in errors][:3]}"
+
+
+def test_wrapper_script_builds_a_dataset(tmp_path):
+    out = tmp_path / "ds"
+    r = subprocess.run([str(REPO / "scripts" / "generate-datasets"), "--out", str(out), "--quick", "--only", "small-bedroom"],
+                       check=True, capture_output=True, text=True)
+    assert "small-bedroom: 3 scenes" in r.stdout
+    assert (out / "small-bedroom" / "manifest.json").is_file()
+    assert sorted(p.name for p in (out / "small-bedroom" / "raw").iterdir()) == [f"scene_00{i}.usda" for i in range(3)]

@@ -1,0 +1,146 @@
+"""Command line of the usd-core bridge; the Rust CLI runs it as a subprocess.
+
+    python -m scenegrammar.bridge export STAGE [STAGE ...] (-o OUT.json | --out-dir DIR)
+        [--time T] [--purpose default,render] [--scene-id ID] [--lenient]
+    python -m scenegrammar.bridge author STAGE HIERARCHY.json -o OUT.(usda|usdc|usdz)
+        [--leaves LEAVES.json] [--time T]
+    python -m scenegrammar.bridge check
+
+Exit status: 0 success, 2 bad input (one `error: <file>: <problem>` line per bad file
+on stderr), 1 anything unexpected.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import traceback
+from pathlib import Path
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # usage errors are bad input: exit 2
+        self.print_usage(sys.stderr)
+        print(f"error: {self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m scenegrammar.bridge", description="scenegrammar's usd-core bridge")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    e = sub.add_parser("export", help="USD stages to leaves files")
+    e.add_argument("stages", nargs="+", metavar="STAGE")
+    dest = e.add_mutually_exclusive_group(required=True)
+    dest.add_argument("-o", "--output", metavar="OUT.json", help="the leaves file (one stage)")
+    dest.add_argument("--out-dir", metavar="DIR", help="write <stem>.leaves.json per stage")
+    e.add_argument("--time", type=float, default=None, metavar="T", help="time code (default: the default time; first frame if animated)")
+    e.add_argument("--purpose", default="default,render", metavar="LIST", help="purposes kept, comma separated (default: default,render)")
+    e.add_argument("--scene-id", default=None, metavar="ID", help="scene id (default: the file stem; one stage only)")
+    e.add_argument("--lenient", action="store_true", help="skip unlabeled meshes outside objects of an annotated stage, with a warning")
+    a = sub.add_parser("author", help="a stage and a hierarchy to a new labeled stage")
+    a.add_argument("stage", metavar="STAGE")
+    a.add_argument("hierarchy", metavar="HIERARCHY.json")
+    a.add_argument("-o", "--output", required=True, metavar="OUT.usda")
+    a.add_argument("--leaves", default=None, metavar="LEAVES.json", help="the leaves file the hierarchy was parsed from (its time code is used)")
+    a.add_argument("--time", type=float, default=None, metavar="T")
+    a.add_argument("--purpose", default="default,render", metavar="LIST")
+    sub.add_parser("check", help="print the usd-core and bridge versions as JSON")
+    return p
+
+
+def _purposes(text: str) -> tuple[str, ...]:
+    return tuple(x.strip() for x in text.split(",") if x.strip())
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .errors import BridgeError
+    from .export import export_to_file
+
+    stages = args.stages
+    if args.output and len(stages) != 1:
+        print("error: export: -o takes one stage; use --out-dir for several", file=sys.stderr)
+        return 2
+    if args.scene_id and len(stages) != 1:
+        print("error: export: --scene-id takes one stage", file=sys.stderr)
+        return 2
+    if args.out_dir:
+        out_dir = Path(args.out_dir)
+        if not out_dir.is_dir():
+            print(f"error: {args.out_dir}: output directory does not exist", file=sys.stderr)
+            return 2
+        outs = [out_dir / f"{Path(s).stem}.leaves.json" for s in stages]
+        seen: dict[Path, str] = {}
+        for s, o in zip(stages, outs):
+            if o in seen:
+                print(f"error: {s}: same output name {o.name} as {seen[o]}", file=sys.stderr)
+                return 2
+            seen[o] = s
+    else:
+        outs = [Path(args.output)]
+    status = 0
+    for stage, out in zip(stages, outs):
+        try:
+            export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose),
+                           scene_id=args.scene_id, lenient=args.lenient)
+        except BridgeError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            status = status or 2
+        except Exception as exc:  # a bug: say so in one line, carry on with the batch
+            _internal(stage, exc)
+            status = 1
+    return status
+
+
+def _author(args: argparse.Namespace) -> int:
+    from .author import author_stage, load_hierarchy, load_leaves_source
+    from .errors import BridgeError
+
+    try:
+        hierarchy = load_hierarchy(args.hierarchy)
+        leaves = load_leaves_source(args.leaves) if args.leaves else None
+        author_stage(args.stage, hierarchy, args.output, leaves_doc=leaves, time_code=args.time,
+                     purposes=_purposes(args.purpose), hierarchy_path=args.hierarchy)
+    except BridgeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        _internal(args.stage, exc)
+        return 1
+    return 0
+
+
+def _check() -> int:
+    from pxr import Usd
+
+    from . import BRIDGE_VERSION, schema
+
+    v = Usd.GetVersion()
+    if not schema.registered():
+        print("warning: scenegrammar's USD schema is not registered with usd-core", file=sys.stderr)
+    print(json.dumps({"usd_core": f"{v[1]}.{v[2]:02d}", "bridge": BRIDGE_VERSION}))
+    return 0
+
+
+def _internal(path: str, exc: BaseException) -> None:
+    if os.environ.get("SCENEGRAMMAR_DEBUG"):
+        traceback.print_exc()
+    msg = " ".join(str(exc).split()) or type(exc).__name__
+    print(f"error: {path}: internal error ({type(exc).__name__}): {msg}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from . import schema  # registers the USD schema before any stage is opened
+
+    schema.register()
+    if args.command == "export":
+        return _export(args)
+    if args.command == "author":
+        return _author(args)
+    return _check()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

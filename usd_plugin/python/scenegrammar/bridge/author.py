@@ -1,0 +1,401 @@
+"""Author: a stage plus a hierarchy (schemas/hierarchy.schema.json) to a new labeled stage.
+
+The new stage's root layer sublayers the input, so every non-leaf prim (materials,
+lights, cameras, the original grouping) is kept at its own path and bindings keep
+resolving. The hierarchy becomes Xforms under the input's default prim; each leaf is a
+new prim that references the input's leaf prim (for a point instance, its prototype
+mesh), with its transform replaced by one matrix op that reproduces its world
+transform exactly (usd-notes.md: the reference approach). The original leaves are
+deactivated in the new layer (native instances holding them are de-instanced first;
+moved point instances are deactivated by id). The result reads back through the
+annotated-USD convention (hierarchy.py) to the hierarchy it was given.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdUtils
+
+from . import naming
+from .errors import BridgeError
+from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, open_stage, stage_frame, warn
+from .hierarchy import leaf_ids, validate_node
+from .schema import API_NAME, AREA_SHARE_ATTR, ENERGY_ATTR, LABEL_ATTR, SOURCE_PATH_ATTR
+
+HIERARCHY_FORMAT = "scenegrammar.hierarchy/1"
+OBJECT_TAXONOMY = "class"
+GROUP_TAXONOMY = "scenegrammar_group"
+OUTPUT_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
+_XFORM_SUFFIX = "scenegrammarWorld"
+
+
+def load_hierarchy(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a hierarchy JSON file. Raises BridgeError for a missing or malformed file."""
+    p = Path(path)
+    if not p.is_file():
+        raise BridgeError(path, "no such file")
+    try:
+        with p.open(encoding="utf-8") as f:
+            return json.load(f)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BridgeError(path, f"not valid JSON: {exc}") from None
+
+
+def load_leaves_source(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The `source` record of a leaves file, without parsing its geometry when the file
+    was written by export (which puts `source` before `leaves`)."""
+    p = Path(path)
+    if not p.is_file():
+        raise BridgeError(path, "no such file")
+    with p.open(encoding="utf-8") as f:
+        head = f.read(1 << 16)
+    cut = head.find('"leaves":')
+    if cut > 0:
+        try:
+            doc = json.loads(head[:cut].rstrip().rstrip(",") + "}")
+            if isinstance(doc.get("source"), dict):
+                return {"format": doc.get("format"), "source": doc["source"]}
+        except json.JSONDecodeError:
+            pass
+    doc = load_hierarchy(path)
+    if not isinstance(doc, dict) or not isinstance(doc.get("source"), dict):
+        raise BridgeError(path, "not a leaves file (no source record)")
+    return {"format": doc.get("format"), "source": doc["source"]}
+
+
+def _check_hierarchy(doc: Any, where: str) -> dict[str, Any]:
+    if not isinstance(doc, dict):
+        raise BridgeError(where, "a hierarchy document must be a JSON object")
+    if doc.get("format") != HIERARCHY_FORMAT:
+        raise BridgeError(where, f"format must be {HIERARCHY_FORMAT!r}, found {doc.get('format')!r}")
+    if "root" not in doc:
+        raise BridgeError(where, "missing root")
+    validate_node(doc["root"], "root", where)
+    return doc["root"]
+
+
+def _asset_path(target: Path, anchor_dir: Path) -> str:
+    try:
+        rel = os.path.relpath(target, anchor_dir)
+    except ValueError:  # another drive
+        return target.as_posix()
+    rel = Path(rel).as_posix()
+    return rel if rel.startswith("../") else "./" + rel
+
+
+def _set_label(prim: Usd.Prim, node: dict[str, Any], taxonomy: str) -> None:
+    label = node["label"]
+    prim.AddAppliedSchema(API_NAME)
+    prim.CreateAttribute(LABEL_ATTR, Sdf.ValueTypeNames.String).Set(label)
+    energy = node.get("energy")
+    if isinstance(energy, dict) and "total" in energy:
+        prim.CreateAttribute(ENERGY_ATTR, Sdf.ValueTypeNames.Double).Set(float(energy["total"]))
+    if "area_share" in node:
+        prim.CreateAttribute(AREA_SHARE_ATTR, Sdf.ValueTypeNames.Double).Set(float(node["area_share"]))
+    UsdSemantics.LabelsAPI.Apply(prim, taxonomy).CreateLabelsAttr([label])
+
+
+def _clear_source_labels(prim: Usd.Prim) -> None:
+    """Hide labels a referenced leaf brings from the input (it is re-labeled here)."""
+    attr = prim.GetAttribute(LABEL_ATTR)
+    if attr and attr.HasAuthoredValue():
+        attr.Block()
+    for name in prim.GetAppliedSchemas():
+        if name.startswith("SemanticsLabelsAPI:"):
+            prim.RemoveAppliedSchema(name)
+            a = prim.GetAttribute("semantics:labels:" + name.split(":", 1)[1])
+            if a:
+                a.Block()
+
+
+class _Author:
+    def __init__(self, src_path: str, stage: Usd.Stage, new: Usd.Stage, src_asset: str,
+                 sources: dict[str, LeafSource], time: Usd.TimeCode, parent_world: np.ndarray):
+        self.src_path = src_path
+        self.stage = stage
+        self.new = new
+        self.src_asset = src_asset
+        self.sources = sources
+        self.time = time
+        self.parent_world_inv = np.linalg.inv(parent_world)
+        self.parent_path: Sdf.Path | None = None
+        self.authored_leaves = 0
+        self.authored_nodes = 0
+
+    # -- nodes ---------------------------------------------------------------------
+    def node(self, node: dict[str, Any], path: Sdf.Path) -> None:
+        self.authored_nodes += 1
+        if "children" in node:
+            prim = UsdGeom.Xform.Define(self.new, path).GetPrim()
+            Usd.ModelAPI(prim).SetKind(Kind.Tokens.group)
+            _set_label(prim, node, GROUP_TAXONOMY)
+            names = naming.sibling_names([c["label"] for c in node["children"]])
+            for child, name in zip(node["children"], names):
+                self.node(child, path.AppendChild(name))
+            return
+        leaves = node["leaves"]
+        if len(leaves) == 1:
+            # A labeled mesh is an object with one leaf (docs/formats.md).
+            prim = self.leaf(self.sources[leaves[0]], path)
+            _set_label(prim, node, OBJECT_TAXONOMY)
+            return
+        prim = UsdGeom.Xform.Define(self.new, path).GetPrim()
+        _set_label(prim, node, OBJECT_TAXONOMY)
+        bases = []
+        for leaf_id in leaves:
+            src = self.sources[leaf_id]
+            base = src.prim.GetName()
+            bases.append(base if src.instance_index is None else f"{base}_{src.instance_index}")
+        for leaf_id, name in zip(leaves, naming.sibling_names(bases)):
+            self.leaf(self.sources[leaf_id], path.AppendChild(name))
+
+    # -- leaves --------------------------------------------------------------------
+    def leaf(self, src: LeafSource, path: Sdf.Path) -> Usd.Prim:
+        self.authored_leaves += 1
+        src_root = src.prim.GetPath()
+        prim = self.new.DefinePrim(path)
+        prim.GetReferences().AddReference(self.src_asset, src_root)
+        _clear_source_labels(prim)
+        prim.AddAppliedSchema(API_NAME)
+        prim.CreateAttribute(SOURCE_PATH_ATTR, Sdf.ValueTypeNames.String).Set(src.id)
+
+        xf = UsdGeom.Xformable(prim)
+        xf.ClearXformOpOrder()
+        op = xf.AddTransformOp(opSuffix=_XFORM_SUFFIX)
+        op.Set(Gf.Matrix4d((src.world @ self.parent_world_inv).tolist()))
+        if src.time_varying and src.instancer is None:
+            self._sample_transform(src, op)
+
+        self._retarget_relationships(src, prim)
+        self._keep_materials(src, prim)
+        return prim
+
+    def _sample_transform(self, src: LeafSource, op: UsdGeom.XformOp) -> None:
+        """Bake one matrix per time sample of the leaf's transform stack."""
+        times: set[float] = set()
+        p = src.prim
+        while p and not p.IsPseudoRoot():
+            if p.IsA(UsdGeom.Xformable):
+                times.update(UsdGeom.Xformable(p).GetTimeSamples())
+            p = p.GetParent()
+        parent = self.stage.GetPrimAtPath(self.parent_path) if self.parent_path else None
+        for t in sorted(times):
+            cache = UsdGeom.XformCache(Usd.TimeCode(t))
+            world = np.array(cache.GetLocalToWorldTransform(src.prim))
+            pw = np.array(cache.GetLocalToWorldTransform(parent)) if parent else np.eye(4)
+            op.Set(Gf.Matrix4d((world @ np.linalg.inv(pw)).tolist()), Usd.TimeCode(t))
+
+    def _retarget_relationships(self, src: LeafSource, prim: Usd.Prim) -> None:
+        """Relationship targets outside the referenced prim are dropped by composition;
+        re-author them (same paths: the input is sublayered, so they still resolve)."""
+        src_root = src.prim.GetPath()
+        new_root = prim.GetPath()
+        for sp in Usd.PrimRange(src.prim, Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
+            for rel in sp.GetRelationships():
+                targets = rel.GetTargets()
+                if not targets or all(t.HasPrefix(src_root) for t in targets):
+                    continue
+                mapped = [t.ReplacePrefix(src_root, new_root) if t.HasPrefix(src_root) else t for t in targets]
+                dst_path = sp.GetPath().ReplacePrefix(src_root, new_root)
+                dst = self.new.GetPrimAtPath(dst_path)
+                if not dst:
+                    continue
+                name = rel.GetName()
+                dst_rel = dst.GetRelationship(name) or dst.CreateRelationship(name, rel.IsCustom())
+                dst_rel.SetTargets(mapped)
+                if name.startswith("material:binding") and not dst.HasAPI(UsdShade.MaterialBindingAPI):
+                    UsdShade.MaterialBindingAPI.Apply(dst)
+
+    def _keep_materials(self, src: LeafSource, prim: Usd.Prim) -> None:
+        """Bindings inherited from the leaf's old ancestors or from collections do not
+        follow it: bind what the input resolved, directly."""
+        for purpose in (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full):
+            mat, _ = UsdShade.MaterialBindingAPI(src.prim).ComputeBoundMaterial(purpose)
+            if not mat:
+                continue
+            have, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial(purpose)
+            if have and have.GetPath() == mat.GetPath():
+                continue
+            target = UsdShade.Material(self.new.GetPrimAtPath(mat.GetPath()))
+            if not target:
+                warn(self.src_path, f"{src.id}: bound material {mat.GetPath()} is not in the output; binding dropped")
+                continue
+            UsdShade.MaterialBindingAPI.Apply(prim).Bind(target, materialPurpose=purpose)
+
+
+def _instance_ancestors(prim: Usd.Prim) -> list[Sdf.Path]:
+    out = []
+    p = prim
+    while p and not p.IsPseudoRoot():
+        if p.IsInstance():
+            out.append(p.GetPath())
+        p = p.GetParent()
+    return list(reversed(out))
+
+
+def _retire_sources(layer: Sdf.Layer, stage: Usd.Stage, moved: Sequence[LeafSource],
+                    all_sources: Sequence[LeafSource]) -> dict[Sdf.Path, list[int]]:
+    """Deactivate the moved leaves in the new root layer (Sdf level, so that paths
+    inside native instances can be de-instanced first). Returns point-instance ids to
+    deactivate per instancer path, for the Usd-level pass."""
+    per_instancer: dict[Sdf.Path, set[int]] = defaultdict(set)
+    with Sdf.ChangeBlock():
+        for src in moved:
+            holder = src.instancer if src.instancer is not None else src.prim
+            for inst in _instance_ancestors(holder):
+                Sdf.CreatePrimInLayer(layer, inst).instanceable = False
+            if src.instancer is None:
+                Sdf.CreatePrimInLayer(layer, src.prim.GetPath()).active = False
+            else:
+                per_instancer[src.instancer.GetPath()].add(int(src.instance_index))
+        ids: dict[Sdf.Path, list[int]] = {}
+        all_ids: dict[Sdf.Path, set[int]] = defaultdict(set)
+        for s in all_sources:
+            if s.instancer is not None:
+                all_ids[s.instancer.GetPath()].add(int(s.instance_index))
+        for ipath, moved_ids in per_instancer.items():
+            if moved_ids >= all_ids[ipath]:
+                Sdf.CreatePrimInLayer(layer, ipath).active = False
+            else:
+                ids[ipath] = sorted(moved_ids)
+        # Old labels would make the input's own hierarchy read back around the new one.
+        for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+            for attr in prim.GetAuthoredAttributes():
+                name = attr.GetName()
+                if name == LABEL_ATTR or name.startswith("semantics:labels:"):
+                    spec = Sdf.CreatePrimInLayer(layer, prim.GetPath())
+                    a = spec.attributes.get(name) or Sdf.AttributeSpec(spec, name, attr.GetTypeName())
+                    a.default = Sdf.ValueBlock()
+    return ids
+
+
+def author_stage(
+    stage_path: str | os.PathLike[str],
+    hierarchy_doc: dict[str, Any],
+    out_path: str | os.PathLike[str],
+    *,
+    leaves_doc: dict[str, Any] | None = None,
+    time_code: float | None = None,
+    purposes: Sequence[str] = DEFAULT_PURPOSES,
+    hierarchy_path: str | os.PathLike[str] | None = None,
+) -> dict[str, Any]:
+    """Write `out_path` (.usda, .usdc, .usd or .usdz): the stage at `stage_path` with
+    `hierarchy_doc` authored over it. The transforms are baked at `time_code`, else the
+    leaves document's `source.time_code`, else export's default rule. Returns a small
+    summary. The input is never modified; the output appears complete or not at all."""
+    src_path = os.fspath(stage_path)
+    hwhere = os.fspath(hierarchy_path) if hierarchy_path is not None else "hierarchy"
+    root = _check_hierarchy(hierarchy_doc, hwhere)
+
+    out = Path(out_path)
+    ext = out.suffix.lower()
+    if ext not in OUTPUT_EXTENSIONS:
+        raise BridgeError(out_path, f"output must end in {', '.join(OUTPUT_EXTENSIONS)}")
+    out_dir = out.parent if str(out.parent) else Path(".")
+    if not out_dir.is_dir():
+        raise BridgeError(out_path, "output directory does not exist")
+
+    stage = open_stage(src_path)
+    src_abs = Path(src_path).resolve()
+    used = {Path(l.realPath).resolve() for l in stage.GetUsedLayers() if l.realPath}
+    if out.resolve() in used or out.resolve() == src_abs:
+        raise BridgeError(out_path, "output would overwrite an input layer")
+    frame = stage_frame(stage, src_path)
+    if time_code is None and leaves_doc is not None:
+        time_code = (leaves_doc.get("source") or {}).get("time_code")
+    all_sources, t = collect_leaves(stage, path=src_path, time_code=time_code, purposes=purposes)
+    by_id = {s.id: s for s in all_sources}
+
+    wanted = list(leaf_ids(root))
+    missing = [i for i in wanted if i not in by_id]
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise BridgeError(hwhere, f"leaf id {missing[0]} is not a leaf of {src_path}{more}")
+    dupes = {i for i in wanted if wanted.count(i) > 1} if len(set(wanted)) != len(wanted) else set()
+    if dupes:
+        raise BridgeError(hwhere, f"leaf id {sorted(dupes)[0]} appears more than once")
+    left = len(all_sources) - len(wanted)
+    if left:
+        warn(src_path, f"{left} leaves are not in the hierarchy and stay where they are")
+
+    # Where the new hierarchy goes: under the input's default prim when it can hold it.
+    dp = stage.GetDefaultPrim()
+    leaf_paths = {s.prim.GetPath() for s in all_sources}
+    if dp and not dp.IsInstance() and not dp.IsInstanceProxy() and dp.GetPath() not in leaf_paths \
+            and not dp.IsA(UsdGeom.PointInstancer) and not dp.IsA(UsdGeom.Gprim):
+        parent = dp
+        parent_world = np.array(UsdGeom.XformCache(t).GetLocalToWorldTransform(dp))
+        taken = dp.GetAllChildrenNames()
+    else:
+        parent = None
+        parent_world = np.eye(4)
+        taken = [p.GetName() for p in stage.GetPseudoRoot().GetAllChildren()]
+    root_name = naming.unique_name(root["label"], taken)
+
+    if ext == ".usdz":
+        work = Path(tempfile.mkdtemp(prefix=f".{out.stem}.", dir=out_dir))
+        layer_file = work / f"{out.stem}.usdc"
+        anchor = work
+    else:
+        work = None
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=ext, dir=out_dir)
+        os.close(fd)
+        os.unlink(tmp)
+        layer_file = Path(tmp)
+        anchor = out_dir.resolve()
+    try:
+        new = Usd.Stage.CreateNew(str(layer_file), load=Usd.Stage.LoadAll)
+        layer = new.GetRootLayer()
+        src_asset = _asset_path(src_abs, anchor.resolve())
+        layer.subLayerPaths.append(src_asset)
+        UsdGeom.SetStageUpAxis(new, frame.up_axis)
+        UsdGeom.SetStageMetersPerUnit(new, frame.meters_per_unit)
+        src_layer = stage.GetRootLayer()
+        for key in ("timeCodesPerSecond", "framesPerSecond", "startTimeCode", "endTimeCode"):
+            if src_layer.pseudoRoot.HasInfo(key):
+                layer.pseudoRoot.SetInfo(key, src_layer.pseudoRoot.GetInfo(key))
+        layer.documentation = f"Labeled by scenegrammar from {Path(src_path).name}"
+
+        parent_path = parent.GetPath() if parent is not None else Sdf.Path.absoluteRootPath
+        moved = [by_id[i] for i in wanted]
+        inactive_ids = _retire_sources(layer, stage, moved, all_sources)
+        for ipath, ids in inactive_ids.items():
+            UsdGeom.PointInstancer(new.GetPrimAtPath(ipath)).DeactivateIds(ids)
+
+        a = _Author(src_path, stage, new, src_asset, by_id, t, parent_world)
+        a.parent_path = parent.GetPath() if parent is not None else None
+        root_path = parent_path.AppendChild(root_name)
+        a.node(root, root_path)
+        if parent is not None:
+            new.SetDefaultPrim(new.GetPrimAtPath(parent.GetPath()))
+        else:
+            new.SetDefaultPrim(new.GetPrimAtPath(root_path))
+        layer.Save()
+        del a
+        if ext == ".usdz":
+            packed = work / f"{out.stem}.usdz"
+            if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(layer_file)), str(packed)):
+                raise RuntimeError("usd-core could not write the usdz package")
+            os.replace(packed, out)
+        else:
+            os.replace(layer_file, out)
+        return {"out": os.fspath(out), "root": str(root_path), "nodes": a_nodes(root), "leaves": len(wanted)}
+    finally:
+        if work is not None:
+            shutil.rmtree(work, ignore_errors=True)
+        elif layer_file.exists():
+            layer_file.unlink()
+
+
+def a_nodes(node: dict[str, Any]) -> int:
+    return 1 + sum(a_nodes(c) for c in node.get("children", ()))

@@ -1,0 +1,551 @@
+"""Export: a USD stage to a leaves document (schemas/leaves.schema.json).
+
+Resolves what usd-core composes (references, payloads loaded, selected variants,
+sublayers, native instances, PointInstancers), keeps the renderable meshes and basic
+gprims, and writes their world-space triangles in the canonical frame (metres, Z up),
+with the true hierarchy when the stage follows the annotated-USD convention.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom
+
+from . import mesh as geom
+from .errors import BridgeError
+from .hierarchy import ChainCache, ChainLink, NodeKey, TruthEntry, build_truth
+
+LEAVES_FORMAT = "scenegrammar.leaves/1"
+ALL_PURPOSES = ("default", "render", "proxy", "guide")
+DEFAULT_PURPOSES = ("default", "render")
+
+_GPRIM_TYPES = ("Mesh", "Cube", "Sphere", "Cylinder", "Cone", "Capsule", "Plane")
+
+
+def warn(path: str | os.PathLike[str], message: str) -> None:
+    print(f"warning: {os.fspath(path)}: {message}", file=sys.stderr)
+
+
+# --- opening ----------------------------------------------------------------------------
+
+
+def _tf_message(exc: BaseException) -> str:
+    """The first error text of a Tf.ErrorException, without usd-core's C++ location."""
+    quoted = re.findall(r" : '(.*?)'\s*(?:\n|$)", str(exc))
+    return quoted[0] if quoted else str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
+    """Open `path` with every payload loaded. Raises BridgeError for a missing file, a
+    file usd-core has no format for, and a file it cannot read."""
+    p = Path(path)
+    if not p.exists():
+        raise BridgeError(path, "no such file")
+    if p.is_dir():
+        raise BridgeError(path, "is a directory, not a USD file")
+    if not p.suffix or not Sdf.FileFormat.FindByExtension(p.suffix.lstrip(".")):
+        raise BridgeError(path, f"not a USD file (usd-core has no file format for '{p.suffix or p.name}')")
+    try:
+        stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
+    except Tf.ErrorException as exc:
+        raise BridgeError(path, f"not a valid USD file: {_tf_message(exc)}") from None
+    if stage is None:
+        raise BridgeError(path, "usd-core could not open the stage")
+    try:
+        errors = stage.GetCompositionErrors()
+    except AttributeError:  # older usd-core
+        errors = []
+    for err in errors[:10]:
+        warn(path, f"composition: {err}")
+    return stage
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The stage's units and axis, and the matrix to the canonical frame."""
+
+    meters_per_unit: float
+    up_axis: str
+    to_canonical: np.ndarray  # 4x4 row-vector
+
+
+def stage_frame(stage: Usd.Stage, path: str) -> Frame:
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    if not UsdGeom.StageHasAuthoredMetersPerUnit(stage):
+        warn(path, f"metersPerUnit is not authored; using usd-core's fallback {mpu}")
+    if not (math.isfinite(mpu) and mpu > 0):
+        raise BridgeError(path, f"metersPerUnit must be positive, found {mpu}")
+    up = str(UsdGeom.GetStageUpAxis(stage))
+    if up not in ("Y", "Z"):
+        raise BridgeError(path, f"upAxis must be Y or Z, found {up!r}")
+    return Frame(mpu, up, geom.canonical_matrix(mpu, up))
+
+
+# --- leaf enumeration --------------------------------------------------------------------
+
+
+@dataclass
+class LeafSource:
+    """A leaf before its geometry is read: where it is and how it sits in the world."""
+
+    id: str
+    prim: Usd.Prim  # the mesh or gprim (for point instances, the prototype's)
+    instance_index: int | None
+    world: np.ndarray  # 4x4 local-to-world, stage units, row vectors
+    key: NodeKey
+    chain: tuple[ChainLink, ...]
+    instancer: Usd.Prim | None = None
+    time_varying: bool = False
+
+
+def _np_matrix(m: Gf.Matrix4d) -> np.ndarray:
+    return np.array(m, dtype=np.float64)
+
+
+def _is_leaf_type(prim: Usd.Prim) -> bool:
+    return prim.GetTypeName() in _GPRIM_TYPES or (
+        prim.IsA(UsdGeom.Gprim) and any(prim.IsA(getattr(UsdGeom, t)) for t in _GPRIM_TYPES)
+    )
+
+
+class _Walker:
+    """One traversal of a stage, yielding LeafSources in namespace order."""
+
+    def __init__(self, stage: Usd.Stage, time: Usd.TimeCode, purposes: Sequence[str], path: str):
+        self.stage = stage
+        self.time = time
+        self.purposes = set(purposes)
+        self.path = path
+        self.xcache = UsdGeom.XformCache(time)
+        self.chains = ChainCache()
+        self._xform_varies: dict[str, bool] = {}
+        self._skipped_types: set[str] = set()
+
+    def _visible_here(self, prim: Usd.Prim) -> bool:
+        """False when the prim's own visibility is invisible (which hides its subtree)."""
+        if not prim.IsA(UsdGeom.Imageable):
+            return True
+        vis = UsdGeom.Imageable(prim).GetVisibilityAttr().Get(self.time)
+        return vis != UsdGeom.Tokens.invisible
+
+    def _purpose_kept(self, prim: Usd.Prim) -> bool:
+        return str(UsdGeom.Imageable(prim).ComputePurpose()) in self.purposes
+
+    def _xform_might_vary(self, prim: Usd.Prim) -> bool:
+        key = str(prim.GetPath())
+        hit = self._xform_varies.get(key)
+        if hit is None:
+            parent = prim.GetParent()
+            own = prim.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(prim).TransformMightBeTimeVarying()
+            hit = own or (bool(parent) and not parent.IsPseudoRoot() and self._xform_might_vary(parent))
+            self._xform_varies[key] = hit
+        return hit
+
+    def _attrs_vary(self, prim: Usd.Prim) -> bool:
+        return any(a.ValueMightBeTimeVarying() for a in prim.GetAuthoredAttributes())
+
+    def _leaf_prims_under(self, root: Usd.Prim) -> Iterator[Usd.Prim]:
+        """Renderable leaf prims in `root`'s subtree (root included)."""
+        it = iter(Usd.PrimRange(root, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+        for prim in it:
+            if not self._visible_here(prim):
+                it.PruneChildren()
+                continue
+            if prim.IsA(UsdGeom.PointInstancer):
+                yield prim
+                it.PruneChildren()
+                continue
+            if prim.IsA(UsdGeom.Gprim):
+                if _is_leaf_type(prim):
+                    if self._purpose_kept(prim):
+                        yield prim
+                else:
+                    self._skipped_types.add(prim.GetTypeName())
+
+    def leaves(self) -> Iterator[LeafSource]:
+        for prim in self._leaf_prims_under(self.stage.GetPseudoRoot()):
+            if prim.IsA(UsdGeom.PointInstancer):
+                if self._purpose_kept(prim):
+                    yield from self._instances(prim)
+                continue
+            path = str(prim.GetPath())
+            yield LeafSource(
+                id=path,
+                prim=prim,
+                instance_index=None,
+                world=_np_matrix(self.xcache.GetLocalToWorldTransform(prim)),
+                key=(path, None),
+                chain=self.chains.chain(prim),
+                time_varying=self._xform_might_vary(prim) or self._attrs_vary(prim),
+            )
+        if self._skipped_types:
+            warn(self.path, "not tessellated, skipped: " + ", ".join(sorted(self._skipped_types)))
+
+    def _instances(self, prim: Usd.Prim) -> Iterator[LeafSource]:
+        pi = UsdGeom.PointInstancer(prim)
+        t = self.time
+        where = str(prim.GetPath())
+        protos = list(pi.GetPrototypesRel().GetForwardedTargets())
+        proto_indices = pi.GetProtoIndicesAttr().Get(t)
+        if not proto_indices or not protos:
+            return
+        proto_indices = np.asarray(proto_indices, dtype=np.int64)
+        if proto_indices.min() < 0 or proto_indices.max() >= len(protos):
+            raise BridgeError(
+                self.path,
+                f"{where}: protoIndices entry {int(proto_indices.max())} out of range for {len(protos)} prototypes",
+            )
+        xforms = pi.ComputeInstanceTransformsAtTime(
+            t, t, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask
+        )
+        xforms = np.array(xforms, dtype=np.float64).reshape(-1, 4, 4)
+        if xforms.shape[0] != proto_indices.size:
+            raise BridgeError(
+                self.path,
+                f"{where}: positions, orientations and scales do not match the {proto_indices.size} protoIndices",
+            )
+        mask = list(pi.ComputeMaskAtTime(t))
+        instancer_world = _np_matrix(self.xcache.GetLocalToWorldTransform(prim))
+        varies = self._xform_might_vary(prim) or self._attrs_vary(prim)
+        # Per prototype: its leaf prims and their transform relative to the prototype root.
+        per_proto: list[list[tuple[Usd.Prim, np.ndarray, bool]]] = []
+        for proto_path in protos:
+            root = self.stage.GetPrimAtPath(proto_path)
+            entries: list[tuple[Usd.Prim, np.ndarray, bool]] = []
+            if root and root.IsActive():
+                root_inv = np.linalg.inv(_np_matrix(self.xcache.GetLocalToWorldTransform(root)))
+                for leaf in self._leaf_prims_under(root):
+                    if leaf.IsA(UsdGeom.PointInstancer):
+                        warn(self.path, f"{leaf.GetPath()}: nested PointInstancer in a prototype, skipped")
+                        continue
+                    rel = _np_matrix(self.xcache.GetLocalToWorldTransform(leaf)) @ root_inv
+                    entries.append((leaf, rel, self._xform_might_vary(leaf) or self._attrs_vary(leaf)))
+            per_proto.append(entries)
+        for i in range(proto_indices.size):
+            if mask and not mask[i]:
+                continue
+            inst_world = xforms[i] @ instancer_world
+            for leaf, rel, leaf_varies in per_proto[proto_indices[i]]:
+                lp = str(leaf.GetPath())
+                yield LeafSource(
+                    id=f"{lp}[{i}]",
+                    prim=leaf,
+                    instance_index=i,
+                    world=rel @ inst_world,
+                    key=(lp, i),
+                    chain=self.chains.instance_chain(prim, leaf, i),
+                    instancer=prim,
+                    time_varying=varies or leaf_varies,
+                )
+
+
+def _first_sample_time(stage: Usd.Stage, sources: Sequence[LeafSource]) -> float | None:
+    if stage.HasAuthoredTimeCodeRange():
+        return float(stage.GetStartTimeCode())
+    times: list[float] = []
+    for s in sources:
+        if not s.time_varying:
+            continue
+        p = s.prim
+        while p and not p.IsPseudoRoot():
+            if p.IsA(UsdGeom.Xformable):
+                ts = UsdGeom.Xformable(p).GetTimeSamples()
+                if ts:
+                    times.append(ts[0])
+            p = p.GetParent()
+        for prim in (s.prim, s.instancer):
+            if prim is None:
+                continue
+            for a in prim.GetAuthoredAttributes():
+                ts = a.GetTimeSamples()
+                if ts:
+                    times.append(ts[0])
+    return min(times) if times else None
+
+
+def collect_leaves(
+    stage: Usd.Stage,
+    *,
+    path: str,
+    time_code: float | None,
+    purposes: Sequence[str] = DEFAULT_PURPOSES,
+) -> tuple[list[LeafSource], Usd.TimeCode]:
+    """All leaves of the stage, at `time_code`; for None, the default time, or the
+    first frame (startTimeCode, else the earliest time sample) when the leaves are
+    animated, since the default time ignores time samples."""
+    bad = set(purposes) - set(ALL_PURPOSES)
+    if bad or not purposes:
+        raise BridgeError(path, f"unknown purpose {sorted(bad)[0] if bad else '(none)'}; choose from {', '.join(ALL_PURPOSES)}")
+    if time_code is not None:
+        t = Usd.TimeCode(float(time_code))
+        return list(_Walker(stage, t, purposes, path).leaves()), t
+    t = Usd.TimeCode.Default()
+    sources = list(_Walker(stage, t, purposes, path).leaves())
+    if any(s.time_varying for s in sources):
+        first = _first_sample_time(stage, sources)
+        if first is not None:
+            t = Usd.TimeCode(first)
+            warn(path, f"stage is animated; reading time code {first:g} (use --time to choose)")
+            sources = list(_Walker(stage, t, purposes, path).leaves())
+    return sources, t
+
+
+# --- geometry --------------------------------------------------------------------------
+
+
+def _get(attr: Usd.Attribute, t: Usd.TimeCode, fallback: Any = None) -> Any:
+    v = attr.Get(t) if attr else None
+    return fallback if v is None else v
+
+
+def leaf_geometry(
+    src: LeafSource, t: Usd.TimeCode, frame: Frame, path: str
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """World-space canonical points (N, 3) float64, triangles (T, 3) uint32 and area in
+    m^2 of one leaf; None for an empty mesh."""
+    prim = src.prim
+    to_canonical = src.world @ frame.to_canonical
+    type_name = prim.GetTypeName()
+    left_handed = False
+    if prim.IsA(UsdGeom.Mesh):
+        m = UsdGeom.Mesh(prim)
+        pts = m.GetPointsAttr().Get(t)
+        counts = m.GetFaceVertexCountsAttr().Get(t)
+        indices = m.GetFaceVertexIndicesAttr().Get(t)
+        if not counts and not indices:
+            return None
+        pts = np.asarray(pts if pts is not None else [], dtype=np.float32).reshape(-1, 3)
+        holes = m.GetHoleIndicesAttr().Get(t)
+        tris = geom.triangulate(
+            np.asarray(counts if counts is not None else [], dtype=np.int64),
+            np.asarray(indices if indices is not None else [], dtype=np.int64),
+            pts.shape[0],
+            np.asarray(holes) if holes else None,
+            where=src.id,
+            path=path,
+        )
+        left_handed = m.GetOrientationAttr().Get(t) == UsdGeom.Tokens.leftHanded
+    else:
+        g = UsdGeom.Gprim(prim)
+        if type_name == "Cube":
+            pts, tris = geom.tessellate_cube(float(_get(UsdGeom.Cube(prim).GetSizeAttr(), t, 2.0)))
+        elif type_name == "Sphere":
+            pts, tris = geom.tessellate_sphere(float(_get(UsdGeom.Sphere(prim).GetRadiusAttr(), t, 1.0)))
+        elif type_name in ("Cylinder", "Cone", "Capsule"):
+            schema = getattr(UsdGeom, type_name)(prim)
+            r = float(_get(schema.GetRadiusAttr(), t, 1.0 if type_name != "Capsule" else 0.5))
+            h = float(_get(schema.GetHeightAttr(), t, 2.0 if type_name != "Capsule" else 1.0))
+            axis = str(_get(schema.GetAxisAttr(), t, "Z"))
+            fn = {"Cylinder": geom.tessellate_cylinder, "Cone": geom.tessellate_cone, "Capsule": geom.tessellate_capsule}[type_name]
+            pts, tris = fn(r, h, axis)
+        elif type_name == "Plane":
+            pl = UsdGeom.Plane(prim)
+            w = float(_get(pl.GetWidthAttr(), t, 2.0)) / 2
+            ln = float(_get(pl.GetLengthAttr(), t, 2.0)) / 2
+            axis = str(_get(pl.GetAxisAttr(), t, "Z"))
+            # Counter-clockwise seen from +axis (the plane's normal), as usd-core's extent.
+            if axis == "X":
+                pts = np.array([[0, -ln, -w], [0, ln, -w], [0, ln, w], [0, -ln, w]], dtype=np.float64)
+            elif axis == "Y":
+                pts = np.array([[-w, 0, -ln], [-w, 0, ln], [w, 0, ln], [w, 0, -ln]], dtype=np.float64)
+            else:
+                pts = np.array([[-w, -ln, 0], [w, -ln, 0], [w, ln, 0], [-w, ln, 0]], dtype=np.float64)
+            tris = np.array([[0, 1, 2], [0, 2, 3]])
+        else:  # pragma: no cover - _is_leaf_type filters
+            return None
+        left_handed = g.GetOrientationAttr().Get(t) == UsdGeom.Tokens.leftHanded
+    if tris.shape[0] == 0:
+        return None
+    return geom.finish_leaf(pts, tris, to_canonical, left_handed=left_handed, where=src.id, path=path)
+
+
+# --- the document ----------------------------------------------------------------------
+
+
+class _Export:
+    """The export of one stage, produced in order: header, leaves (one at a time),
+    truth. Only one leaf's geometry is alive at a time unless the caller keeps them."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        time_code: float | None,
+        purposes: Sequence[str],
+        scene_id: str | None,
+        lenient: bool,
+    ) -> None:
+        self.path = os.fspath(path)
+        self.lenient = lenient
+        self.stage = open_stage(path)
+        self.frame = stage_frame(self.stage, self.path)
+        self.sources, self.time = collect_leaves(
+            self.stage, path=self.path, time_code=time_code, purposes=purposes
+        )
+        if not self.sources:
+            raise BridgeError(self.path, "no renderable meshes (no visible Mesh or gprim with a kept purpose)")
+        seen: set[str] = set()
+        for s in self.sources:
+            if s.id in seen:  # pragma: no cover - paths are unique by construction
+                raise BridgeError(self.path, f"duplicate leaf id {s.id}")
+            seen.add(s.id)
+        # Fail fast on convention errors before any geometry is read.
+        _, self.dropped = build_truth(self._entries(self.sources), path=self.path, lenient=lenient)
+        self.scene_id = scene_id or Path(self.path).stem
+        self.kept: list[LeafSource] = []
+
+    @staticmethod
+    def _entries(sources: Sequence[LeafSource]) -> list[TruthEntry]:
+        return [TruthEntry(s.id, s.key, s.chain) for s in sources]
+
+    def header(self) -> dict[str, Any]:
+        t = None if self.time.IsDefault() else float(self.time.GetValue())
+        return {
+            "format": LEAVES_FORMAT,
+            "scene_id": self.scene_id,
+            "source": {
+                "path": self.path,
+                "meters_per_unit": self.frame.meters_per_unit,
+                "up_axis": self.frame.up_axis,
+                "time_code": t,
+            },
+        }
+
+    def leaves(self) -> Iterator[dict[str, Any]]:
+        for src in self.sources:
+            if src.id in self.dropped:
+                continue
+            g = leaf_geometry(src, self.time, self.frame, self.path)
+            if g is None:
+                warn(self.path, f"{src.id}: empty mesh, skipped")
+                continue
+            points, tris, area = g
+            self.kept.append(src)
+            yield {
+                "id": src.id,
+                "prim_path": str(src.prim.GetPath()),
+                "instance_index": src.instance_index,
+                "points": points,
+                "triangles": tris,
+                "area_m2": area,
+            }
+        if not self.kept:
+            raise BridgeError(self.path, "no renderable meshes (every mesh is empty)")
+
+    def truth(self) -> dict[str, Any] | None:
+        truth, _ = build_truth(self._entries(self.kept), path=self.path, lenient=True)
+        return truth
+
+
+def export_stage(
+    path: str | os.PathLike[str],
+    *,
+    time_code: float | None = None,
+    purposes: Sequence[str] = DEFAULT_PURPOSES,
+    scene_id: str | None = None,
+    lenient: bool = False,
+) -> dict[str, Any]:
+    """The leaves document of the stage at `path`. Leaves carry `points` as (N, 3)
+    float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
+    them as the flat lists of schemas/leaves.schema.json."""
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient)
+    doc = ex.header()
+    doc["leaves"] = list(ex.leaves())
+    doc["truth"] = ex.truth()
+    return doc
+
+
+def export_to_file(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    time_code: float | None = None,
+    purposes: Sequence[str] = DEFAULT_PURPOSES,
+    scene_id: str | None = None,
+    lenient: bool = False,
+) -> int:
+    """Export straight to a JSON file, streaming: one leaf's geometry in memory at a
+    time. Returns the number of leaves written. The file appears complete or not at
+    all."""
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient)
+
+    def body(f: IO[str]) -> None:
+        _write_document(f, ex.header(), ex.leaves(), ex.truth)
+
+    _atomic_text(out, body)
+    return len(ex.kept)
+
+
+# --- JSON writing ----------------------------------------------------------------------
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.ravel().tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _dumps(value: Any) -> str:
+    return json.dumps(value, separators=(",", ":"), allow_nan=False, default=_plain)
+
+
+def _write_document(
+    f: IO[str],
+    head: dict[str, Any],
+    leaves: Iterator[dict[str, Any]] | Sequence[dict[str, Any]],
+    truth: Callable[[], Any] | Any,
+) -> None:
+    f.write("{")
+    for k, v in head.items():
+        f.write(f"{json.dumps(k)}:{_dumps(v)},")
+    f.write('"leaves":[')
+    for i, leaf in enumerate(leaves):
+        if i:
+            f.write(",\n")
+        f.write(_dumps(leaf))
+    f.write("]")
+    t = truth() if callable(truth) else truth
+    f.write(f',"truth":{_dumps(t)}')
+    f.write("}\n")
+
+
+def _atomic_text(out: str | os.PathLike[str], body: Callable[[IO[str]], None]) -> None:
+    out_path = Path(out)
+    directory = out_path.parent if str(out_path.parent) else Path(".")
+    if not directory.is_dir():
+        raise BridgeError(out, "output directory does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            body(f)
+        os.replace(tmp, out_path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_json_atomic(doc: dict[str, Any], path: str | os.PathLike[str]) -> None:
+    """Write a JSON document (numpy arrays become flat lists) to `path` through a
+    temporary file in the same directory and os.replace. A leaves document is written
+    one leaf per line."""
+    if isinstance(doc.get("leaves"), list) and doc.get("format") == LEAVES_FORMAT:
+        head = {k: v for k, v in doc.items() if k not in ("leaves", "truth")}
+        _atomic_text(path, lambda f: _write_document(f, head, doc["leaves"], doc.get("truth")))
+    else:
+        _atomic_text(path, lambda f: (f.write(_dumps(doc)), f.write("\n")))
