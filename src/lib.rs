@@ -13,6 +13,8 @@ pub mod bridge;
 pub mod defaults;
 pub mod density;
 pub mod descriptor;
+pub mod eval;
+pub mod experiment;
 pub mod grammar;
 pub mod interchange;
 pub mod job;

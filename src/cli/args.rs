@@ -54,6 +54,8 @@ pub enum Command {
     },
     /// Parse a scene into a labeled hierarchy.
     Parse(ParseArgs),
+    /// Score the methods on an annotated dataset (paper Sec. 6).
+    Eval(EvalArgs),
     /// Print speed and memory figures of the descriptors and the parser.
     Bench(BenchArgs),
 }
@@ -155,9 +157,9 @@ pub struct ParseArgs {
     /// Candidate beam width per seed leaf and size (paper: c = 5).
     #[arg(long, default_value_t = 5)]
     pub candidates: usize,
-    /// Keep at most this many states per candidate (default: all).
-    #[arg(long)]
-    pub label_beam: Option<usize>,
+    /// Keep at most this many states per candidate; 0 keeps all.
+    #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
+    pub label_beam: usize,
     /// Switch an energy term off (ablation).
     #[arg(long, value_enum)]
     pub disable_term: Vec<Term>,
@@ -171,4 +173,48 @@ pub struct BenchArgs {
     /// Fewer repetitions and sizes, for a quick look.
     #[arg(long)]
     pub quick: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ProtocolArg {
+    /// Leave one out: each scene parsed with a grammar trained on the others.
+    Loo,
+    /// A seeded train/test split.
+    Split,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Annotated scenes: a dataset folder or manifest, stages or leaves files.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Protocol.
+    #[arg(long, value_enum, default_value_t = ProtocolArg::Loo)]
+    pub protocol: ProtocolArg,
+    /// Share of scenes parsed, with --protocol split.
+    #[arg(long, default_value_t = 0.3)]
+    pub test_share: f64,
+    /// Methods to compare.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Method::Hierarchical, Method::Flat, Method::ShapeOnly])]
+    pub methods: Vec<Method>,
+    /// Share of the training scenes used (paper Figure 11).
+    #[arg(long, default_value_t = 1.0)]
+    pub train_fraction: f64,
+    /// Switch an energy term off (paper Figure 12).
+    #[arg(long, value_enum)]
+    pub disable_term: Vec<Term>,
+    /// Seed of splits and training subsets.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Candidate beam width (paper: c = 5).
+    #[arg(long, default_value_t = 5)]
+    pub candidates: usize,
+    /// Keep at most this many states per candidate; 0 keeps all.
+    #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
+    pub label_beam: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub learning: LearningArgs,
 }

@@ -9,13 +9,16 @@ use anyhow::{Context, Result};
 use scenegrammar::baseline;
 use scenegrammar::bridge::{is_usd, Bridge};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
+use scenegrammar::experiment::{self, Experiment, Protocol};
 use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
 use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::parse::{self, CandidateOptions, DpOptions};
 use scenegrammar::scene::Scene;
 
-use super::args::{BenchArgs, Cli, Command, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, Term, TrainArgs};
+use super::args::{
+    BenchArgs, Cli, Command, EvalArgs, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, ProtocolArg, Term, TrainArgs,
+};
 use super::inputs::{expand, load_scenes};
 use super::BadInput;
 
@@ -31,6 +34,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         }
         Command::Energy { grammar, inputs, json } => energy(&grammar, &inputs, json, &bridge),
         Command::Parse(args) => parse_command(args, &bridge),
+        Command::Eval(args) => eval_command(args, &bridge),
         Command::Bench(args) => bench(args),
     }
 }
@@ -93,6 +97,16 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     let started = Instant::now();
     let files = expand(&args.inputs)?;
     let mut scenes = load_scenes(&files, bridge)?;
+    // Named by file here: the engine only knows scene ids, which repeat across datasets.
+    let unannotated: Vec<String> =
+        files.iter().zip(&scenes).filter(|(_, s)| s.truth.is_none()).map(|(f, _)| f.display().to_string()).collect();
+    if let Some(first) = unannotated.first() {
+        let more = if unannotated.len() > 1 { format!(" (and {} more)", unannotated.len() - 1) } else { String::new() };
+        return Err(BadInput(format!(
+            "{first}{more}: not annotated (no semantic:label, or a leaves file without truth); train needs annotated scenes"
+        ))
+        .into());
+    }
     let loaded = started.elapsed().as_secs_f64();
     if args.flat {
         scenes = scenes.iter().map(baseline::flatten_scene).collect();
@@ -210,14 +224,10 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             (None, Some(t)) => GrammarSource::SceneType(t.clone()),
             (None, None) => GrammarSource::Auto,
         },
-        method: match args.method {
-            MethodArg::Hierarchical => Method::Hierarchical,
-            MethodArg::Flat => Method::Flat,
-            MethodArg::ShapeOnly => Method::ShapeOnly,
-        },
+        method: method(args.method),
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
-            label_beam: args.label_beam,
+            label_beam: (args.label_beam > 0).then_some(args.label_beam),
         },
         terms: term_mask(&args.disable_term),
     };
@@ -263,11 +273,102 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A job error that is the user's choice of grammar or method is bad input.
+fn method(m: MethodArg) -> Method {
+    match m {
+        MethodArg::Hierarchical => Method::Hierarchical,
+        MethodArg::Flat => Method::Flat,
+        MethodArg::ShapeOnly => Method::ShapeOnly,
+    }
+}
+
+fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
+    let files = expand(&args.inputs)?;
+    let scenes = load_scenes(&files, bridge)?;
+    if let Some(s) = scenes.iter().find(|s| s.truth.is_none()) {
+        return Err(BadInput(format!("scene {:?} has no annotated hierarchy to score against", s.id)).into());
+    }
+    if scenes.len() < 2 {
+        return Err(BadInput("an evaluation needs at least two annotated scenes".into()).into());
+    }
+    let scene_type = scenes[0].truth.as_ref().map(|t| t.label.clone()).unwrap_or_default();
+    let e = Experiment {
+        protocol: match args.protocol {
+            ProtocolArg::Loo => Protocol::LeaveOneOut,
+            ProtocolArg::Split => Protocol::Split { test_share: args.test_share },
+        },
+        methods: args.methods.iter().map(|&m| method(m)).collect(),
+        train_fraction: args.train_fraction,
+        terms: term_mask(&args.disable_term),
+        learn: learn_options(&args.learning),
+        dp: DpOptions {
+            candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
+            label_beam: (args.label_beam > 0).then_some(args.label_beam),
+        },
+        seed: args.seed,
+    };
+    let started = Instant::now();
+    let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let progress = |done: usize, total: usize| {
+        let secs = started.elapsed().as_secs_f64();
+        let eta = secs / done as f64 * (total - done) as f64;
+        if interactive {
+            eprint!("\r  {done}/{total} scenes, {secs:.0} s, ETA {eta:.0} s   ");
+        } else if done == total || done % 10 == 0 {
+            eprintln!("  {done}/{total} scenes, {secs:.1} s");
+        }
+    };
+    let results = experiment::run(&scenes, &e, &progress);
+    if interactive {
+        eprintln!();
+    }
+    let summaries: Vec<_> = results.iter().map(|r| r.summary(&scene_type)).collect();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"scene_type": scene_type, "scenes": scenes.len(), "summaries": summaries, "results": results})
+            )?
+        );
+    } else {
+        let o = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
+        println!("{scene_type}: {} scenes, {:.1} s", scenes.len(), started.elapsed().as_secs_f64());
+        println!(
+            "{:<13} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>5}",
+            "method", "objF1", "hierF1", "lookF1", "meanF1", "instObj", "instGrp", "missing", "E<=truth", "secs", "fail"
+        );
+        for s in &summaries {
+            println!(
+                "{:<13} {:>7.3} {:>7.3} {:>7} {:>7} {:>7.3} {:>7.3} {:>8} {:>8} {:>8.3} {:>5}",
+                s.method,
+                s.object_f1,
+                s.hierarchy_f1,
+                o(s.lookalike_f1),
+                o(s.mean_object_f1),
+                s.object_instance_f1,
+                s.group_instance_f1,
+                o(s.missing_true_internal),
+                o(s.parse_at_most_truth),
+                s.mean_parse_secs,
+                s.failures
+            );
+        }
+        for r in &results {
+            for (scene, why) in r.failures.iter().take(3) {
+                eprintln!("  {} failed on {scene}: {why}", r.method);
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A job error that is the user's choice of grammar or method is bad input. The engine
+/// errors are unwrapped because `JobError`'s `transparent` variants hide them from the
+/// error chain, where `is_bad_input` looks for them (a bad grammar file exited 1, not 2).
 fn bad_choice(e: JobError) -> anyhow::Error {
     match e {
         JobError::BadGrammarChoice(m) => BadInput(m).into(),
-        other => other.into(),
+        JobError::Grammar(e) => e.into(),
+        JobError::Parse(e) => e.into(),
     }
 }
 

@@ -15,20 +15,21 @@ use serde::Serialize;
 #[derive(Debug, thiserror::Error)]
 pub enum InterchangeError {
     /// The file could not be opened or read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read: {io}")]
     Read {
         /// The file.
         file: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error. In the message rather than the error chain (not `source`),
+        /// so that `{:#}` does not print it twice.
+        io: std::io::Error,
     },
     /// The file could not be written (nothing partial is left behind).
-    #[error("{file}: cannot write: {source}")]
+    #[error("{file}: cannot write: {io}")]
     Write {
         /// The file.
         file: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, as for `Read`).
+        io: std::io::Error,
     },
     /// The file is not a file of the expected kind and version.
     #[error("{file}: format {found:?} is not {expected:?} (is this the right kind of file, from a compatible version?)")]
@@ -66,8 +67,7 @@ struct FormatOnly {
 /// Reads a JSON file into `T`, checking its `format` field first so that a file of another
 /// kind or version is named as such rather than as a confusing field error.
 pub(crate) fn read_json<T: DeserializeOwned>(file: &Path, expected: &'static str) -> Result<T, InterchangeError> {
-    let text =
-        std::fs::read_to_string(file).map_err(|source| InterchangeError::Read { file: file.display().to_string(), source })?;
+    let text = std::fs::read_to_string(file).map_err(|io| InterchangeError::Read { file: file.display().to_string(), io })?;
     parse_json(file, &text, expected)
 }
 
@@ -77,6 +77,23 @@ pub(crate) fn parse_json<T: DeserializeOwned>(file: &Path, text: &str, expected:
         let hint = non_finite_hint(text, &e);
         InterchangeError::invalid(file, format!("line {} column {}", e.line(), e.column()), format!("not valid JSON: {e}{hint}"))
     };
+    // serde reads a struct from an array too, which would take a whole document wrapped in
+    // `[...]` for its `format` field.
+    if !text.trim_start().starts_with('{') {
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+            let found = match value {
+                serde_json::Value::Array(_) => "an array",
+                serde_json::Value::String(_) => "a string",
+                serde_json::Value::Number(_) => "a number",
+                _ => "a boolean or null",
+            };
+            return Err(InterchangeError::invalid(
+                file,
+                "$",
+                format!("expected a JSON object (a {expected} file), found {found}"),
+            ));
+        }
+    }
     match serde_json::from_str::<FormatOnly>(text) {
         Err(e) if e.is_syntax() || e.is_eof() => return Err(syntax(e)),
         Err(e) => return Err(InterchangeError::invalid(file, "$", format!("{e}"))),
@@ -96,7 +113,11 @@ pub(crate) fn parse_json<T: DeserializeOwned>(file: &Path, text: &str, expected:
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        if inner.is_syntax() {
+        if inner.is_syntax() && inner.to_string().starts_with("trailing characters") {
+            // The first pass read the whole text, so this is no syntax error: serde_json
+            // reports a fixed-length array with extra values as "trailing characters".
+            InterchangeError::invalid(file, path, "too many values for a fixed-length array")
+        } else if inner.is_syntax() {
             syntax(inner)
         } else {
             InterchangeError::invalid(file, path, strip_position(&inner.to_string()))
@@ -127,7 +148,7 @@ fn strip_position(message: &str) -> String {
 /// Writes `value` as JSON to `file` atomically: a temporary file in the same folder,
 /// renamed over the target only once complete, so no reader ever sees a partial file.
 pub fn write_json_atomic<T: Serialize>(file: &Path, value: &T, pretty: bool) -> Result<(), InterchangeError> {
-    let err = |source: std::io::Error| InterchangeError::Write { file: file.display().to_string(), source };
+    let err = |io: std::io::Error| InterchangeError::Write { file: file.display().to_string(), io };
     let dir = match file.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

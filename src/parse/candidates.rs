@@ -31,11 +31,39 @@ pub struct CandidateOptions {
     /// Weight of the centre distance added to the box distance, to break the many ties
     /// between touching boxes (distance 0) in favour of tight arrangements.
     pub centre_tiebreak: f64,
+    /// Weight of the growth of the set's bounding-box diagonal in a growth step's cost.
+    /// Parts of one object touch their neighbours as much as each other; what sets them
+    /// apart is that they lie inside the object's box (docs/algorithm.md).
+    pub box_growth_weight: f64,
+    /// Sets up to this size get a beam `small_set_widening` times wider.
+    pub small_set_size: usize,
+    /// How much wider the beam is for small sets.
+    pub small_set_widening: usize,
+}
+
+impl CandidateOptions {
+    /// Beam width for sets of `size` leaves: wider for object-sized sets, where the parts
+    /// of an over-segmented object compete with the objects standing on or in it.
+    pub fn beam_at(&self, size: usize) -> usize {
+        if size <= self.small_set_size {
+            self.beam * self.small_set_widening
+        } else {
+            self.beam
+        }
+    }
 }
 
 impl Default for CandidateOptions {
     fn default() -> Self {
-        CandidateOptions { beam: 5, extensions: 3, max_partitions: 48, centre_tiebreak: 0.01 }
+        CandidateOptions {
+            beam: 5,
+            extensions: 3,
+            max_partitions: 48,
+            centre_tiebreak: 0.01,
+            box_growth_weight: 0.0,
+            small_set_size: 12,
+            small_set_widening: 4,
+        }
     }
 }
 
@@ -147,6 +175,7 @@ struct Proposal {
 struct BeamEntry {
     cand: CandId,
     cost: f64,
+    aabb: Aabb,
     /// Distance from the set to every leaf (min over members).
     dist_to: Vec<f32>,
 }
@@ -175,18 +204,22 @@ pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
     let mut beams: Vec<Vec<BeamEntry>> = (0..n)
         .map(|s| {
             let (id, _) = c.insert(with(&vec![0; words], s));
-            vec![BeamEntry { cand: id, cost: 0.0, dist_to: distance[s * n..(s + 1) * n].to_vec() }]
+            vec![BeamEntry { cand: id, cost: 0.0, aabb: boxes[s], dist_to: distance[s * n..(s + 1) * n].to_vec() }]
         })
         .collect();
-    for _size in 2..=n {
+    for size in 2..=n {
         let grown: Vec<Vec<Proposal>> = beams
             .par_iter()
             .map(|beam| {
                 let mut proposals: Vec<Proposal> = Vec::new();
                 for (e, entry) in beam.iter().enumerate() {
                     let set = c.set(entry.cand);
-                    let mut outside: Vec<(f32, usize)> =
-                        (0..n).filter(|&v| !has(set, v)).map(|v| (entry.dist_to[v], v)).collect();
+                    let diagonal = entry.aabb.diagonal();
+                    let step = |v: usize| {
+                        let growth = entry.aabb.union(&boxes[v]).diagonal() - diagonal;
+                        entry.dist_to[v] + (options.box_growth_weight * growth) as f32
+                    };
+                    let mut outside: Vec<(f32, usize)> = (0..n).filter(|&v| !has(set, v)).map(|v| (step(v), v)).collect();
                     let k = options.extensions.min(outside.len());
                     if k == 0 {
                         continue;
@@ -206,7 +239,7 @@ pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
                 proposals.sort_by(|a, b| a.set.cmp(&b.set).then(a.cost.total_cmp(&b.cost)));
                 proposals.dedup_by(|later, first| later.set == first.set);
                 proposals.sort_by(|a, b| a.cost.total_cmp(&b.cost).then_with(|| a.set.cmp(&b.set)));
-                proposals.truncate(options.beam);
+                proposals.truncate(options.beam_at(size));
                 proposals
             })
             .collect();
@@ -216,9 +249,14 @@ pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
             for Proposal { cost, set, parent, leaf: v, entry: e } in proposals {
                 let (id, _) = c.insert(set);
                 record_partitions(&mut c, id, parent, v, options.max_partitions);
-                let parent_dist = &beams[seed][e].dist_to;
+                let parent = &beams[seed][e];
                 let row = &distance[v * n..(v + 1) * n];
-                beam.push(BeamEntry { cand: id, cost, dist_to: parent_dist.iter().zip(row).map(|(a, b)| a.min(*b)).collect() });
+                beam.push(BeamEntry {
+                    cand: id,
+                    cost,
+                    aabb: parent.aabb.union(&boxes[v]),
+                    dist_to: parent.dist_to.iter().zip(row).map(|(a, b)| a.min(*b)).collect(),
+                });
             }
             next.push(beam);
         }

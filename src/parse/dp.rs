@@ -24,13 +24,23 @@ use super::candidates::{propose, CandId, CandidateOptions, Candidates};
 use super::{missing_true_internal, Parse, ParseError, ParseStats};
 
 /// Settings of the DP parser.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DpOptions {
     /// Candidate generation.
     pub candidates: CandidateOptions,
     /// Keep only this many full and this many partial states per candidate (lowest
     /// energy first); `None` keeps all. The axiom's state is never pruned.
     pub label_beam: Option<usize>,
+}
+
+/// States kept per candidate by default: on over-segmented bedrooms 12 finds the same
+/// energy as keeping all, 40× faster (docs/algorithm.md).
+pub const DEFAULT_LABEL_BEAM: usize = 12;
+
+impl Default for DpOptions {
+    fn default() -> Self {
+        DpOptions { candidates: CandidateOptions::default(), label_beam: Some(DEFAULT_LABEL_BEAM) }
+    }
 }
 
 /// A child in K: a candidate and its full label.

@@ -1,0 +1,281 @@
+//! Evaluation (paper Sec. 6.1, DESIGN.md Sec. 5): surface-area-weighted precision, recall
+//! and F1 per label, for object labels at the leaves and for all labels; instance-level
+//! scores (IoU of leaf surface ≥ 0.5, same label) for objects and for groups.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use serde::Serialize;
+
+use crate::scene::{Content, Node, Scene};
+
+/// The annotation guide's look-alike labels (⚠), per scene type: only context separates them.
+pub fn lookalikes(scene_type: &str) -> &'static [&'static str] {
+    match scene_type {
+        "bedroom" => &[
+            "bed_frame",
+            "sofa",
+            "nightstand",
+            "cabinet",
+            "dresser",
+            "table_lamp",
+            "desk_lamp",
+            "desk",
+            "coffee_table",
+            "desk_chair",
+            "armchair",
+        ],
+        "classroom" => &["teacher_desk", "student_desk", "teacher_chair", "student_chair"],
+        "library" => &["study_desk", "meeting_table", "short_bookshelf", "study_chair", "meeting_chair"],
+        _ => &[],
+    }
+}
+
+/// Surface areas behind one label's precision and recall.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct AreaCounts {
+    /// Area under nodes predicted with the label.
+    pub predicted: f64,
+    /// Area under nodes with the label in the truth.
+    pub truth: f64,
+    /// Area under both.
+    pub correct: f64,
+}
+
+impl AreaCounts {
+    fn add(&mut self, o: &AreaCounts) {
+        self.predicted += o.predicted;
+        self.truth += o.truth;
+        self.correct += o.correct;
+    }
+
+    /// Precision, recall and F1 (0 where undefined).
+    pub fn prf(&self) -> (f64, f64, f64) {
+        let p = if self.predicted > 0.0 { self.correct / self.predicted } else { 0.0 };
+        let r = if self.truth > 0.0 { self.correct / self.truth } else { 0.0 };
+        let f = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
+        (p, r, f)
+    }
+}
+
+/// Node counts behind instance-level precision and recall.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct InstanceCounts {
+    /// Predicted nodes.
+    pub predicted: usize,
+    /// True nodes.
+    pub truth: usize,
+    /// Predicted nodes matched to a true node of the same label with IoU ≥ 0.5.
+    pub matched: usize,
+}
+
+impl InstanceCounts {
+    fn add(&mut self, o: &InstanceCounts) {
+        self.predicted += o.predicted;
+        self.truth += o.truth;
+        self.matched += o.matched;
+    }
+
+    /// Precision, recall and F1.
+    pub fn prf(&self) -> (f64, f64, f64) {
+        let p = if self.predicted > 0 { self.matched as f64 / self.predicted as f64 } else { 0.0 };
+        let r = if self.truth > 0 { self.matched as f64 / self.truth as f64 } else { 0.0 };
+        let f = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
+        (p, r, f)
+    }
+}
+
+/// Scores of one or many parses against their truths; scores add up over scenes.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Score {
+    /// Per object label, the labels of the leaves' objects.
+    pub objects: BTreeMap<String, AreaCounts>,
+    /// Per label, over every labeled node but the root (objects and groups).
+    pub all: BTreeMap<String, AreaCounts>,
+    /// Object instances.
+    pub object_instances: InstanceCounts,
+    /// Group instances (every group but the root).
+    pub group_instances: InstanceCounts,
+    /// Scenes scored.
+    pub scenes: usize,
+}
+
+/// What a node of a tree covers: (label, is object, leaves).
+fn nodes(tree: &Node) -> Vec<(&str, bool, BTreeSet<usize>)> {
+    let mut out = Vec::new();
+    tree.walk(0, &mut |n, depth| {
+        if depth > 0 {
+            let is_object = matches!(n.content, Content::Leaves(_));
+            out.push((n.label.as_str(), is_object, n.leaf_indices().into_iter().collect()));
+        }
+    });
+    out
+}
+
+/// Labels on each leaf's path below the root, and the label of the leaf's object.
+fn leaf_labels(tree: &Node, n_leaves: usize) -> (Vec<BTreeSet<&str>>, Vec<Option<&str>>) {
+    let mut on_path = vec![BTreeSet::new(); n_leaves];
+    let mut object = vec![None; n_leaves];
+    for (label, is_object, leaves) in nodes(tree) {
+        for &l in &leaves {
+            if l < n_leaves {
+                on_path[l].insert(label);
+                if is_object {
+                    object[l] = Some(label);
+                }
+            }
+        }
+    }
+    (on_path, object)
+}
+
+fn area_of(leaves: &BTreeSet<usize>, areas: &[f64]) -> f64 {
+    leaves.iter().map(|&l| areas[l]).sum()
+}
+
+fn instances(
+    pred: &[(&str, bool, BTreeSet<usize>)],
+    truth: &[(&str, bool, BTreeSet<usize>)],
+    objects: bool,
+    areas: &[f64],
+) -> InstanceCounts {
+    let pred: Vec<_> = pred.iter().filter(|n| n.1 == objects).collect();
+    let truth: Vec<_> = truth.iter().filter(|n| n.1 == objects).collect();
+    let mut used = vec![false; truth.len()];
+    let mut matched = 0;
+    for p in &pred {
+        let best = truth
+            .iter()
+            .enumerate()
+            .filter(|(i, t)| !used[*i] && t.0 == p.0)
+            .map(|(i, t)| {
+                let inter: BTreeSet<usize> = p.2.intersection(&t.2).copied().collect();
+                let union: BTreeSet<usize> = p.2.union(&t.2).copied().collect();
+                let u = area_of(&union, areas);
+                (i, if u > 0.0 { area_of(&inter, areas) / u } else { 0.0 })
+            })
+            .filter(|(_, iou)| *iou >= 0.5)
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, _)) = best {
+            used[i] = true;
+            matched += 1;
+        }
+    }
+    InstanceCounts { predicted: pred.len(), truth: truth.len(), matched }
+}
+
+/// Scores a predicted tree against the true tree of the same scene's leaves.
+pub fn score(scene: &Scene, truth: &Node, predicted: &Node) -> Score {
+    let n = scene.leaves.len();
+    let areas: Vec<f64> = scene.leaves.iter().map(|l| l.area_m2).collect();
+    let (truth_path, truth_object) = leaf_labels(truth, n);
+    let (pred_path, pred_object) = leaf_labels(predicted, n);
+    let mut s = Score { scenes: 1, ..Score::default() };
+    for leaf in 0..n {
+        let a = areas[leaf];
+        for &l in &pred_path[leaf] {
+            s.all.entry(l.to_owned()).or_default().predicted += a;
+        }
+        for &l in &truth_path[leaf] {
+            let c = s.all.entry(l.to_owned()).or_default();
+            c.truth += a;
+            if pred_path[leaf].contains(l) {
+                c.correct += a;
+            }
+        }
+        if let Some(l) = pred_object[leaf] {
+            s.objects.entry(l.to_owned()).or_default().predicted += a;
+        }
+        if let Some(l) = truth_object[leaf] {
+            let c = s.objects.entry(l.to_owned()).or_default();
+            c.truth += a;
+            if pred_object[leaf] == Some(l) {
+                c.correct += a;
+            }
+        }
+    }
+    let (p, t) = (nodes(predicted), nodes(truth));
+    s.object_instances = instances(&p, &t, true, &areas);
+    s.group_instances = instances(&p, &t, false, &areas);
+    s
+}
+
+impl Score {
+    /// Adds another score (another scene).
+    pub fn add(&mut self, o: &Score) {
+        for (l, c) in &o.objects {
+            self.objects.entry(l.clone()).or_default().add(c);
+        }
+        for (l, c) in &o.all {
+            self.all.entry(l.clone()).or_default().add(c);
+        }
+        self.object_instances.add(&o.object_instances);
+        self.group_instances.add(&o.group_instances);
+        self.scenes += o.scenes;
+    }
+
+    /// F1 averaged over labels, weighted by each label's true surface area (the paper's
+    /// average), over the given per-label counts.
+    pub fn weighted_f1(per_label: &BTreeMap<String, AreaCounts>) -> f64 {
+        let total: f64 = per_label.values().map(|c| c.truth).sum();
+        if total <= 0.0 {
+            return 0.0;
+        }
+        per_label.values().map(|c| c.truth / total * c.prf().2).sum()
+    }
+
+    /// F1 averaged over the labels present in the truth, unweighted.
+    pub fn mean_f1(per_label: &BTreeMap<String, AreaCounts>, only: Option<&[&str]>) -> Option<f64> {
+        let f: Vec<f64> = per_label
+            .iter()
+            .filter(|(l, c)| c.truth > 0.0 && only.is_none_or(|o| o.contains(&l.as_str())))
+            .map(|(_, c)| c.prf().2)
+            .collect();
+        (!f.is_empty()).then(|| f.iter().sum::<f64>() / f.len() as f64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grammar::learn::tests::{group, obj, tiny_collection};
+
+    #[test]
+    fn a_perfect_parse_scores_one() {
+        let scene = &tiny_collection()[0];
+        let truth = scene.truth.clone().unwrap();
+        let s = score(scene, &truth, &truth);
+        assert_eq!(Score::weighted_f1(&s.objects), 1.0);
+        assert_eq!(Score::weighted_f1(&s.all), 1.0);
+        assert_eq!(s.object_instances.prf().2, 1.0);
+        assert_eq!(s.group_instances.prf().2, 1.0);
+    }
+
+    #[test]
+    fn known_mistakes_give_the_expected_fractions() {
+        // scene a: n1 (area 1.62), l1 (0.4), n2 (1.78), plant (1.38)
+        let scene = &tiny_collection()[0];
+        let area: Vec<f64> = scene.leaves.iter().map(|l| l.area_m2).collect();
+        let truth = scene.truth.clone().unwrap();
+        // the lamp called a plant, and the second bedside's group missing
+        let pred = group(
+            "room",
+            vec![
+                group("bedside", vec![obj("nightstand", &[0]), obj("plant", &[1])]),
+                obj("nightstand", &[2]),
+                obj("plant", &[3]),
+            ],
+        );
+        let s = score(scene, &truth, &pred);
+        let plant = s.objects["plant"];
+        assert!((plant.prf().0 - area[3] / (area[1] + area[3])).abs() < 1e-12, "precision of plant");
+        assert_eq!(plant.prf().1, 1.0);
+        assert_eq!(s.objects["lamp"].prf(), (0.0, 0.0, 0.0));
+        let bedside = s.all["bedside"];
+        // predicted bedside covers leaves 0, 1; truth bedsides cover 0, 1, 2
+        assert!((bedside.prf().0 - 1.0).abs() < 1e-12);
+        assert!((bedside.prf().1 - (area[0] + area[1]) / (area[0] + area[1] + area[2])).abs() < 1e-12);
+        // instances: 4 predicted objects, 3 match (nightstands and the plant); groups 1 of 2
+        assert_eq!(s.object_instances, InstanceCounts { predicted: 4, truth: 4, matched: 3 });
+        assert_eq!(s.group_instances, InstanceCounts { predicted: 1, truth: 2, matched: 1 });
+    }
+}

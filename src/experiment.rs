@@ -1,0 +1,224 @@
+//! Evaluation protocols of the paper's Sec. 6: leave-one-out and train/test splits, with a
+//! training fraction, term ablations and the three methods side by side.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::baseline;
+use crate::eval::{self, Score};
+use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
+use crate::job::Method;
+use crate::parse::{parse_scene, DpOptions};
+use crate::scene::Scene;
+
+/// How scenes are split into training and test sets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Protocol {
+    /// Each scene is parsed with a grammar trained on all the others.
+    LeaveOneOut,
+    /// The first `1 − test_share` of a seeded shuffle trains, the rest is parsed.
+    Split {
+        /// Share of scenes parsed.
+        test_share: f64,
+    },
+}
+
+/// Settings of one experiment.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    /// Protocol.
+    pub protocol: Protocol,
+    /// Methods compared.
+    pub methods: Vec<Method>,
+    /// Share of the available training scenes actually used (Sec. 6.4, Figure 11).
+    pub train_fraction: f64,
+    /// Energy terms in use (Figure 12).
+    pub terms: TermMask,
+    /// Learning constants.
+    pub learn: LearnOptions,
+    /// DP settings.
+    pub dp: DpOptions,
+    /// Seed of splits and training subsets.
+    pub seed: u64,
+}
+
+/// One method's results over a dataset.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct MethodResult {
+    /// The method's name.
+    pub method: String,
+    /// Pooled scores.
+    pub score: Score,
+    /// Per parsed scene: share of true internal nodes not proposed.
+    pub missing_true_internal: Vec<f64>,
+    /// Per parsed scene whose truth the grammar can score: (parse energy, truth energy).
+    pub energies: Vec<(f64, f64)>,
+    /// Per parsed scene: (leaves, parse seconds).
+    pub timings: Vec<(usize, f64)>,
+    /// Scenes that failed, with the reason.
+    pub failures: Vec<(String, String)>,
+}
+
+/// A summary line of a method's results, the figures of the paper's plots.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Method.
+    pub method: String,
+    /// Area-weighted F1 of object labels at the leaves (Figure 7).
+    pub object_f1: f64,
+    /// Area-weighted F1 over all labels, groups included (Figure 6).
+    pub hierarchy_f1: f64,
+    /// Mean F1 over the look-alike (⚠) labels.
+    pub lookalike_f1: Option<f64>,
+    /// Unweighted mean F1 over object labels.
+    pub mean_object_f1: Option<f64>,
+    /// Instance-level F1 of objects.
+    pub object_instance_f1: f64,
+    /// Instance-level F1 of groups.
+    pub group_instance_f1: f64,
+    /// Mean share of true internal nodes not proposed (Figure 13).
+    pub missing_true_internal: Option<f64>,
+    /// Share of scenes whose parse energy is at most the truth's.
+    pub parse_at_most_truth: Option<f64>,
+    /// Mean parse seconds.
+    pub mean_parse_secs: f64,
+    /// Scenes scored.
+    pub scenes: usize,
+    /// Scenes that failed.
+    pub failures: usize,
+}
+
+impl MethodResult {
+    /// The summary figures, with look-alikes of `scene_type`.
+    pub fn summary(&self, scene_type: &str) -> Summary {
+        let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+        let below: Vec<f64> =
+            self.energies.iter().map(|(p, t)| if *p <= *t + 1e-9 * t.abs().max(1.0) { 1.0 } else { 0.0 }).collect();
+        Summary {
+            method: self.method.clone(),
+            object_f1: Score::weighted_f1(&self.score.objects),
+            hierarchy_f1: Score::weighted_f1(&self.score.all),
+            lookalike_f1: Score::mean_f1(&self.score.objects, Some(eval::lookalikes(scene_type))),
+            mean_object_f1: Score::mean_f1(&self.score.objects, None),
+            object_instance_f1: self.score.object_instances.prf().2,
+            group_instance_f1: self.score.group_instances.prf().2,
+            missing_true_internal: mean(&self.missing_true_internal),
+            parse_at_most_truth: mean(&below),
+            mean_parse_secs: mean(&self.timings.iter().map(|t| t.1).collect::<Vec<_>>()).unwrap_or(0.0),
+            scenes: self.score.scenes,
+            failures: self.failures.len(),
+        }
+    }
+}
+
+/// What one method gave on one test scene.
+struct MethodOutcome {
+    score: Score,
+    missing_true_internal: Option<f64>,
+    /// (parse energy, truth energy), when the grammar can score the truth.
+    energies: Option<(f64, f64)>,
+    secs: f64,
+}
+
+/// What one test scene gave for each method.
+struct SceneOutcome {
+    per_method: Vec<Result<MethodOutcome, String>>,
+}
+
+fn learn_for(train: &[&Scene], flat: bool, options: &LearnOptions, terms: TermMask) -> Result<Grammar, GrammarError> {
+    let scenes: Vec<Scene> = train.iter().map(|s| if flat { baseline::flatten_scene(s) } else { (*s).clone() }).collect();
+    let mut g = grammar::learn(&scenes, None, options)?;
+    g.terms = terms;
+    Ok(g)
+}
+
+fn run_scene(e: &Experiment, train: &[&Scene], test: &Scene) -> SceneOutcome {
+    let truth = test.truth.as_ref().expect("evaluation scenes are annotated");
+    let hier = learn_for(train, false, &e.learn, e.terms);
+    let flat = if e.methods.contains(&Method::Flat) { Some(learn_for(train, true, &e.learn, e.terms)) } else { None };
+    let per_method = e
+        .methods
+        .iter()
+        .map(|&m| {
+            let g = match m {
+                Method::Flat => flat.as_ref().expect("learned when asked for"),
+                _ => &hier,
+            };
+            let g = g.as_ref().map_err(|err| err.to_string())?;
+            let started = Instant::now();
+            let parse = match m {
+                Method::ShapeOnly => baseline::shape_only(g, test),
+                _ => parse_scene(g, test, &e.dp).map_err(|err| err.to_string())?,
+            };
+            let secs = started.elapsed().as_secs_f64();
+            let predicted = g.to_scene_node(&parse.tree);
+            let true_tree = if m == Method::Flat { baseline::flatten(truth) } else { truth.clone() };
+            let score = eval::score(test, truth, &predicted);
+            let energies = (m != Method::ShapeOnly)
+                .then(|| g.parse_node(&true_tree).ok())
+                .flatten()
+                .filter(|t| g.validate(t, test.leaves.len()).is_ok())
+                .map(|t| (parse.energy.total(), crate::parse::score(g, test, t).energy.total()));
+            Ok(MethodOutcome { score, missing_true_internal: parse.stats.missing_true_internal, energies, secs })
+        })
+        .collect();
+    SceneOutcome { per_method }
+}
+
+/// Runs an experiment over annotated scenes; `progress(done, total)` is called as scenes finish.
+pub fn run(scenes: &[Scene], e: &Experiment, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<MethodResult> {
+    let mut rng = ChaCha8Rng::seed_from_u64(e.seed);
+    let tests: Vec<(usize, Vec<usize>)> = match e.protocol {
+        Protocol::LeaveOneOut => (0..scenes.len()).map(|i| (i, (0..scenes.len()).filter(|&j| j != i).collect())).collect(),
+        Protocol::Split { test_share } => {
+            let mut order: Vec<usize> = (0..scenes.len()).collect();
+            order.shuffle(&mut rng);
+            let n_test = ((scenes.len() as f64 * test_share).round() as usize).clamp(1, scenes.len().saturating_sub(1).max(1));
+            let (test, train) = order.split_at(n_test);
+            test.iter().map(|&i| (i, train.to_vec())).collect()
+        }
+    };
+    // Training subsets drawn up front, so results do not depend on thread scheduling.
+    let tests: Vec<(usize, Vec<usize>)> = tests
+        .into_iter()
+        .map(|(i, mut train)| {
+            train.shuffle(&mut rng);
+            let keep = ((train.len() as f64 * e.train_fraction).round() as usize).clamp(1, train.len().max(1));
+            train.truncate(keep);
+            train.sort_unstable();
+            (i, train)
+        })
+        .collect();
+    let done = AtomicUsize::new(0);
+    let outcomes: Vec<(usize, SceneOutcome)> = tests
+        .par_iter()
+        .map(|(i, train)| {
+            let train: Vec<&Scene> = train.iter().map(|&j| &scenes[j]).collect();
+            let outcome = run_scene(e, &train, &scenes[*i]);
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, tests.len());
+            (*i, outcome)
+        })
+        .collect();
+    let mut results: Vec<MethodResult> =
+        e.methods.iter().map(|m| MethodResult { method: m.name().to_owned(), ..MethodResult::default() }).collect();
+    for (i, outcome) in outcomes {
+        for (r, o) in results.iter_mut().zip(outcome.per_method) {
+            match o {
+                Ok(o) => {
+                    r.score.add(&o.score);
+                    r.missing_true_internal.extend(o.missing_true_internal);
+                    r.energies.extend(o.energies);
+                    r.timings.push((scenes[i].leaves.len(), o.secs));
+                }
+                Err(why) => r.failures.push((scenes[i].id.clone(), why)),
+            }
+        }
+    }
+    results
+}

@@ -1,0 +1,273 @@
+"""The engine's real outputs against the contracts in schemas/, and USD in, labeled USD out.
+
+Runs the release binary (`cargo build --release`) on scenes generated in a temporary
+folder by scripts/scenegen: a trained grammar, a hierarchy file and the bridge's leaves
+files are validated with their JSON Schemas; a raw stage is parsed to a labeled stage and
+read back with usd-core; the in-process engine (`scenegrammar.engine`) must agree with
+the command line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from decimal import Decimal
+from pathlib import Path
+
+import jsonschema
+import pytest
+from conftest import REPO
+from pxr import Usd, UsdGeom, UsdSemantics
+
+from scenegrammar.bridge import export_stage
+
+BIN = REPO / "target" / "release" / "scenegrammar"
+SCHEMAS = REPO / "schemas"
+
+pytestmark = pytest.mark.skipif(
+    not BIN.is_file(), reason=f"{BIN.relative_to(REPO)} is missing: run `cargo build --release` first"
+)
+
+
+def sg(*args, check: bool = True) -> subprocess.CompletedProcess:
+    """Runs the engine with this interpreter as its usd-core bridge."""
+    env = dict(os.environ, SCENEGRAMMAR_PYTHON=sys.executable)
+    p = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True, env=env)
+    if check:
+        assert p.returncode == 0, f"scenegrammar {' '.join(map(str, args))}: exit {p.returncode}\n{p.stderr}"
+    return p
+
+
+def scenegen(*args) -> None:
+    env = dict(os.environ, PYTHONPATH=str(REPO / "scripts"))
+    p = subprocess.run([sys.executable, "-m", "scenegen", "scene", *map(str, args)], capture_output=True, text=True,
+                       env=env)
+    assert p.returncode == 0, p.stderr
+
+
+def validator(name: str) -> jsonschema.Draft202012Validator:
+    schema = json.loads((SCHEMAS / name).read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema)
+
+
+def assert_valid(v: jsonschema.Draft202012Validator, doc: dict, what: str) -> None:
+    errors = sorted(v.iter_errors(doc), key=lambda e: list(e.absolute_path))
+    assert not errors, f"{what}: " + "; ".join(
+        f"at {'/'.join(map(str, e.absolute_path)) or '$'}: {e.message[:200]}" for e in errors[:5])
+
+
+def canonical(node: dict):
+    """A tree as (label, sorted leaf ids) or (label, sorted children): equal for two trees
+    with the same labels and leaf sets, whatever their order."""
+    if "leaves" in node:
+        return (node["label"], tuple(sorted(node["leaves"])))
+    return (node["label"], tuple(sorted(canonical(c) for c in node["children"])))
+
+
+def rename_leaves(node: dict, names: dict[str, str]) -> dict:
+    if "leaves" in node:
+        return {"label": node["label"], "leaves": [names[i] for i in node["leaves"]]}
+    return {"label": node["label"], "children": [rename_leaves(c, names) for c in node["children"]]}
+
+
+def all_leaf_ids(node: dict) -> list[str]:
+    if "leaves" in node:
+        return list(node["leaves"])
+    return [i for c in node["children"] for i in all_leaf_ids(c)]
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+# serde_json's compact form (floats as ryu writes them), to recompute a grammar's id.
+def _ryu(x: float) -> str:
+    if x == 0:
+        return "-0.0" if str(x).startswith("-") else "0.0"
+    t = Decimal(repr(abs(x))).normalize().as_tuple()
+    d, k = "".join(map(str, t.digits)), t.exponent
+    n = len(d)
+    kk = n + k
+    if 0 <= k and kk <= 16:
+        s = d + "0" * k + ".0"
+    elif 0 < kk <= 16:
+        s = d[:kk] + "." + d[kk:]
+    elif -5 < kk <= 0:
+        s = "0." + "0" * (-kk) + d
+    else:
+        s = f"{d[0]}{'.' + d[1:] if n > 1 else ''}e{kk - 1}"
+    return ("-" if x < 0 else "") + s
+
+
+def serde_compact(v) -> str:
+    if v is None or isinstance(v, bool):
+        return json.dumps(v)
+    if isinstance(v, float):
+        return _ryu(v)
+    if isinstance(v, (int, str)):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list):
+        return "[" + ",".join(serde_compact(x) for x in v) + "]"
+    return "{" + ",".join(json.dumps(k, ensure_ascii=False) + ":" + serde_compact(x) for k, x in v.items()) + "}"
+
+
+# --- scenes, generated once per module -------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    """Three annotated bedrooms (two clean, one over-segmented, so the grammar has part
+    labels and object rules) and a raw bedroom with its annotated twin."""
+    d = tmp_path_factory.mktemp("engine_outputs")
+    train = d / "train"
+    train.mkdir()
+    scenegen("--type", "bedroom", "--seed", 3, "--small", "-o", train / "a.usda")
+    scenegen("--type", "bedroom", "--seed", 4, "-o", train / "b.usda")
+    scenegen("--type", "bedroom", "--seed", 5, "--variant", "overseg", "-o", train / "c.usda")
+    scenegen("--type", "bedroom", "--seed", 21, "--variant", "raw", "-o", d / "raw.usda")
+    return d
+
+
+@pytest.fixture(scope="module")
+def grammar_file(work) -> Path:
+    out = work / "g.json"
+    sg("train", *sorted((work / "train").glob("*.usda")), "-o", out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def parsed(work) -> dict:
+    """`scenegrammar parse raw.usda -o out.usda` with the embedded bedroom grammar, and
+    the same parse to a hierarchy file; the input's hash before and after."""
+    raw = work / "raw.usda"
+    before = sha256(raw)
+    out = work / "out.usda"
+    sg("parse", raw, "--scene-type", "bedroom", "-o", out)
+    hjson = work / "out.json"
+    sg("parse", raw, "--scene-type", "bedroom", "-o", hjson)
+    return {"raw": raw, "out": out, "hierarchy": json.loads(hjson.read_text()), "before": before}
+
+
+# --- the files against their schemas ---------------------------------------------------
+
+
+def test_trained_grammar_matches_grammar_schema(grammar_file):
+    g = json.loads(grammar_file.read_text())
+    assert_valid(validator("grammar.schema.json"), g, "trained grammar")
+    kinds = {label["kind"] for label in g["labels"]}
+    assert kinds == {"axiom", "group", "object", "part"}, "the over-segmented scene gives part labels"
+    assert any(r["p_nt"] < 1 for r in g["rules"]), "and object rules"
+    assert g["provenance"]["scenes"] == ["a", "b", "c"]
+
+
+def test_grammar_id_is_the_hash_of_its_content(grammar_file):
+    text = grammar_file.read_text().strip()
+    g = json.loads(text)
+    assert serde_compact(g) == text, "the compact re-serialisation reproduces the file"
+    g["id"] = ""
+    assert hashlib.sha256(serde_compact(g).encode()).hexdigest()[:16] == json.loads(text)["id"]
+
+
+@pytest.mark.parametrize("name", ["bedroom", "classroom", "library"])
+def test_embedded_grammars_match_grammar_schema(name):
+    g = json.loads((REPO / "grammars" / f"{name}.json").read_text())
+    assert_valid(validator("grammar.schema.json"), g, f"grammars/{name}.json")
+    assert g["axiom"] == name
+
+
+def test_grammar_fixtures_against_grammar_schema():
+    v = validator("grammar.schema.json")
+    assert_valid(v, json.loads((REPO / "tests/fixtures/grammars/minimal_bedroom.grammar.json").read_text()),
+                 "minimal grammar")
+    # Defects a schema can see are refused by it too (the others need the loader).
+    for name in ["grammar_probability_out_of_range", "grammar_wrong_version", "grammar_wrong_descriptor_length",
+                 "grammar_unknown_option", "grammar_zero_bandwidth", "grammar_exemplar_wrong_length",
+                 "grammar_cardinality_zero", "grammar_leaves_file_instead"]:
+        doc = json.loads((REPO / "tests/fixtures/bad" / f"{name}.json").read_text())
+        assert not v.is_valid(doc), name
+
+
+def test_parse_output_matches_hierarchy_schema(parsed, grammar_file, work):
+    v = validator("hierarchy.schema.json")
+    assert_valid(v, parsed["hierarchy"], "parse with the embedded grammar")
+    out = work / "trained.json"
+    sg("parse", work / "train" / "a.usda", "--grammar", grammar_file, "-o", out, "--timing")
+    h = json.loads(out.read_text())
+    assert_valid(v, h, "parse with a trained grammar, with timing")
+    assert h["grammar_id"] == json.loads(grammar_file.read_text())["id"]
+    assert h["stats"]["missing_true_internal"] is not None, "an annotated input is scored against its truth"
+    energy = sg("energy", "--grammar", grammar_file, "--json", work / "train" / "a.usda")
+    assert_valid(v, json.loads(energy.stdout), "energy --json")
+
+
+def test_exported_leaves_match_leaves_schema(work, tmp_path):
+    v = validator("leaves.schema.json")
+    stages = [*sorted((work / "train").glob("*.usda")), work / "raw.usda", work / "raw_annotated.usda"]
+    p = subprocess.run([sys.executable, "-m", "scenegrammar.bridge", "export", *map(str, stages), "--out-dir",
+                        str(tmp_path)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    for s in stages:
+        doc = json.loads((tmp_path / f"{s.stem}.leaves.json").read_text())
+        assert_valid(v, doc, s.name)
+        assert (doc.get("truth") is None) == (s.name == "raw.usda")
+    for f in sorted((REPO / "tests/fixtures/leaves").glob("*.leaves.json")):
+        assert_valid(v, json.loads(f.read_text()), f.name)
+
+
+# --- USD in, labeled USD out -----------------------------------------------------------
+
+
+def _labeled_prims(stage: Usd.Stage) -> list[Usd.Prim]:
+    return [p for p in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies())
+            if p.GetAttribute("semantic:label") and p.GetAttribute("semantic:label").HasAuthoredValue()]
+
+
+def test_parse_usd_writes_a_labeled_stage_and_leaves_the_input_alone(parsed):
+    import scenegrammar.bridge  # noqa: F401  (registers the node schema)
+
+    assert sha256(parsed["raw"]) == parsed["before"], "the input stage is byte-identical afterwards"
+    raw_ids = sorted(leaf["id"] for leaf in export_stage(parsed["raw"])["leaves"])
+    stage = Usd.Stage.Open(str(parsed["out"]))
+    labeled = _labeled_prims(stage)
+    assert labeled, "the output has labeled prims"
+    for prim in labeled:
+        label = prim.GetAttribute("semantic:label").Get()
+        applied = [s for s in prim.GetAppliedSchemas() if s.startswith("SemanticsLabelsAPI:")]
+        assert len(applied) == 1, f"{prim.GetPath()}: SemanticsLabelsAPI applied once, found {applied}"
+        taxonomy = applied[0].split(":", 1)[1]
+        assert UsdSemantics.LabelsAPI(prim, taxonomy).GetLabelsAttr().Get() == [label], prim.GetPath()
+    root = min(labeled, key=lambda p: p.GetPath().pathElementCount)
+    assert root.GetAttribute("semantic:label").Get() == "bedroom"
+    meshes = [p for p in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies()) if p.IsA(UsdGeom.Mesh)]
+    sources = [p.GetAttribute("semantic:sourcePath").Get() for p in meshes]
+    assert sorted(sources) == raw_ids, "every original mesh exactly once, and nothing else"
+    assert all(p.GetPath().HasPrefix(root.GetPath()) for p in meshes), "every mesh is under the new hierarchy"
+
+
+def test_exporting_the_labeled_stage_gives_back_the_parse(parsed):
+    stage = Usd.Stage.Open(str(parsed["out"]))
+    doc = export_stage(parsed["out"])
+    assert doc["truth"] is not None, "the output reads as an annotated stage"
+    new_to_source = {leaf["id"]: stage.GetPrimAtPath(leaf["id"]).GetAttribute("semantic:sourcePath").Get()
+                     for leaf in doc["leaves"]}
+    truth = rename_leaves(doc["truth"], new_to_source)
+    assert canonical(truth) == canonical(parsed["hierarchy"]["root"])
+
+
+def test_in_process_engine_agrees_with_the_cli(parsed, tmp_path):
+    from scenegrammar import engine
+
+    before = sha256(parsed["raw"])
+    h = engine.parse_stage(parsed["raw"], tmp_path / "inproc.usda", scene_type="bedroom")
+    assert sha256(parsed["raw"]) == before
+    assert_valid(validator("hierarchy.schema.json"), h, "engine.parse_stage")
+    cli = parsed["hierarchy"]
+    assert canonical(h["root"]) == canonical(cli["root"]), "same labels over the same leaf sets"
+    assert sorted(all_leaf_ids(h["root"])) == sorted(all_leaf_ids(cli["root"]))
+    assert h["grammar_id"] == cli["grammar_id"]
+    assert h["energy"]["total"] == pytest.approx(cli["energy"]["total"], rel=1e-9, abs=1e-9)
+    assert (tmp_path / "inproc.usda").is_file()
