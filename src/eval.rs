@@ -30,6 +30,17 @@ pub fn lookalikes(scene_type: &str) -> &'static [&'static str] {
     }
 }
 
+/// A tree with its labels mapped (labels the map does not name are kept).
+pub fn map_labels(tree: &Node, map: &BTreeMap<String, String>) -> Node {
+    Node {
+        label: map.get(&tree.label).cloned().unwrap_or_else(|| tree.label.clone()),
+        content: match &tree.content {
+            Content::Children(c) => Content::Children(c.iter().map(|n| map_labels(n, map)).collect()),
+            Content::Leaves(l) => Content::Leaves(l.clone()),
+        },
+    }
+}
+
 /// Surface areas behind one label's precision and recall.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct AreaCounts {

@@ -1,6 +1,7 @@
 //! Evaluation protocols of the paper's Sec. 6: leave-one-out and train/test splits, with a
 //! training fraction, term ablations and the three methods side by side.
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -46,6 +47,9 @@ pub struct Experiment {
     pub dp: DpOptions,
     /// Seed of splits and training subsets.
     pub seed: u64,
+    /// Label mapping applied to parse and truth before scoring (Sec. 6.3: a coarser
+    /// vocabulary); labels it does not name are kept.
+    pub label_map: BTreeMap<String, String>,
 }
 
 /// One method's results over a dataset.
@@ -63,6 +67,25 @@ pub struct MethodResult {
     pub timings: Vec<(usize, f64)>,
     /// Scenes that failed, with the reason.
     pub failures: Vec<(String, String)>,
+    /// One record per parsed scene, in input order.
+    pub per_scene: Vec<SceneRecord>,
+}
+
+/// What one method gave on one scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct SceneRecord {
+    /// Scene id.
+    pub scene: String,
+    /// Input leaves.
+    pub leaves: usize,
+    /// Energy of the parse.
+    pub energy: f64,
+    /// Energy of the truth under the same grammar, when it can score it.
+    pub truth_energy: Option<f64>,
+    /// Area-weighted object F1 of this scene.
+    pub object_f1: f64,
+    /// Parse seconds.
+    pub secs: f64,
 }
 
 /// A summary line of a method's results, the figures of the paper's plots.
@@ -121,6 +144,8 @@ impl MethodResult {
 struct MethodOutcome {
     score: Score,
     missing_true_internal: Option<f64>,
+    /// Energy of the parse.
+    energy: f64,
     /// (parse energy, truth energy), when the grammar can score the truth.
     energies: Option<(f64, f64)>,
     secs: f64,
@@ -138,10 +163,17 @@ fn learn_for(train: &[&Scene], flat: bool, options: &LearnOptions, terms: TermMa
     Ok(g)
 }
 
-fn run_scene(e: &Experiment, train: &[&Scene], test: &Scene) -> SceneOutcome {
-    let truth = test.truth.as_ref().expect("evaluation scenes are annotated");
+/// The hierarchical grammar, and the flat one when the flat method is compared.
+type Grammars = (Result<Grammar, GrammarError>, Option<Result<Grammar, GrammarError>>);
+
+fn learn_grammars(e: &Experiment, train: &[&Scene]) -> Grammars {
     let hier = learn_for(train, false, &e.learn, e.terms);
-    let flat = if e.methods.contains(&Method::Flat) { Some(learn_for(train, true, &e.learn, e.terms)) } else { None };
+    let flat = e.methods.contains(&Method::Flat).then(|| learn_for(train, true, &e.learn, e.terms));
+    (hier, flat)
+}
+
+fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutcome {
+    let truth = test.truth.as_ref().expect("evaluation scenes are annotated");
     let per_method = e
         .methods
         .iter()
@@ -159,13 +191,19 @@ fn run_scene(e: &Experiment, train: &[&Scene], test: &Scene) -> SceneOutcome {
             let secs = started.elapsed().as_secs_f64();
             let predicted = g.to_scene_node(&parse.tree);
             let true_tree = if m == Method::Flat { baseline::flatten(truth) } else { truth.clone() };
-            let score = eval::score(test, truth, &predicted);
+            let score = eval::score(test, &eval::map_labels(truth, &e.label_map), &eval::map_labels(&predicted, &e.label_map));
             let energies = (m != Method::ShapeOnly)
                 .then(|| g.parse_node(&true_tree).ok())
                 .flatten()
                 .filter(|t| g.validate(t, test.leaves.len()).is_ok())
                 .map(|t| (parse.energy.total(), crate::parse::score(g, test, t).energy.total()));
-            Ok(MethodOutcome { score, missing_true_internal: parse.stats.missing_true_internal, energies, secs })
+            Ok(MethodOutcome {
+                score,
+                missing_true_internal: parse.stats.missing_true_internal,
+                energy: parse.energy.total(),
+                energies,
+                secs,
+            })
         })
         .collect();
     SceneOutcome { per_method }
@@ -200,17 +238,48 @@ pub fn run(scenes: &[Scene], e: &Experiment, progress: &(dyn Fn(usize, usize) + 
         .par_iter()
         .map(|(i, train)| {
             let train: Vec<&Scene> = train.iter().map(|&j| &scenes[j]).collect();
-            let outcome = run_scene(e, &train, &scenes[*i]);
+            let outcome = run_scene(e, &learn_grammars(e, &train), &scenes[*i]);
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, tests.len());
             (*i, outcome)
         })
         .collect();
+    collect(e, scenes, outcomes)
+}
+
+/// Cross-dataset transfer (Sec. 6.3): grammars learned once from `train` (a
+/// `train_fraction` of it), every scene of `test` parsed with them.
+pub fn run_cross(train: &[Scene], test: &[Scene], e: &Experiment, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<MethodResult> {
+    let mut order: Vec<&Scene> = train.iter().collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(e.seed));
+    order.truncate(((train.len() as f64 * e.train_fraction).round() as usize).clamp(1, train.len().max(1)));
+    let grammars = learn_grammars(e, &order);
+    let done = AtomicUsize::new(0);
+    let outcomes: Vec<(usize, SceneOutcome)> = (0..test.len())
+        .into_par_iter()
+        .map(|i| {
+            let outcome = run_scene(e, &grammars, &test[i]);
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, test.len());
+            (i, outcome)
+        })
+        .collect();
+    collect(e, test, outcomes)
+}
+
+fn collect(e: &Experiment, scenes: &[Scene], outcomes: Vec<(usize, SceneOutcome)>) -> Vec<MethodResult> {
     let mut results: Vec<MethodResult> =
         e.methods.iter().map(|m| MethodResult { method: m.name().to_owned(), ..MethodResult::default() }).collect();
     for (i, outcome) in outcomes {
         for (r, o) in results.iter_mut().zip(outcome.per_method) {
             match o {
                 Ok(o) => {
+                    r.per_scene.push(SceneRecord {
+                        scene: scenes[i].id.clone(),
+                        leaves: scenes[i].leaves.len(),
+                        energy: o.energy,
+                        truth_energy: o.energies.map(|e| e.1),
+                        object_f1: Score::weighted_f1(&o.score.objects),
+                        secs: o.secs,
+                    });
                     r.score.add(&o.score);
                     r.missing_true_internal.extend(o.missing_true_internal);
                     r.energies.extend(o.energies);

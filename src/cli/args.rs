@@ -212,6 +212,13 @@ pub struct EvalArgs {
     /// Keep at most this many states per candidate; 0 keeps all.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
     pub label_beam: usize,
+    /// Train on these scenes instead (cross-dataset transfer, paper Sec. 6.3); every
+    /// input scene is then parsed.
+    #[arg(long, num_args = 1..)]
+    pub train: Vec<PathBuf>,
+    /// Label mapping applied before scoring: a JSON object {"our_label": "their_label"}.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,

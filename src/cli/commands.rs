@@ -305,7 +305,16 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
         },
         seed: args.seed,
+        label_map: match &args.map {
+            None => BTreeMap::new(),
+            Some(path) => {
+                let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+                serde_json::from_str(&text)
+                    .map_err(|e| BadInput(format!("{}: not a JSON object of label → label: {e}", path.display())))?
+            }
+        },
     };
+    let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge)? };
     let started = Instant::now();
     let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress = |done: usize, total: usize| {
@@ -317,7 +326,11 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             eprintln!("  {done}/{total} scenes, {secs:.1} s");
         }
     };
-    let results = experiment::run(&scenes, &e, &progress);
+    let results = if train.is_empty() {
+        experiment::run(&scenes, &e, &progress)
+    } else {
+        experiment::run_cross(&train, &scenes, &e, &progress)
+    };
     if interactive {
         eprintln!();
     }
