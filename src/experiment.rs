@@ -180,7 +180,7 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
         .map(|&m| {
             let g = match m {
                 Method::Flat => flat.as_ref().expect("learned when asked for"),
-                _ => &hier,
+                _ => hier,
             };
             let g = g.as_ref().map_err(|err| err.to_string())?;
             let started = Instant::now();
