@@ -15,6 +15,7 @@ use crate::baseline;
 use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
+use crate::parse::exact::exact_parse;
 use crate::parse::{parse_scene, DpOptions};
 use crate::scene::Scene;
 
@@ -186,6 +187,7 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
             let started = Instant::now();
             let parse = match m {
                 Method::ShapeOnly => baseline::shape_only(g, test),
+                Method::Exact => exact_parse(g, test).map_err(|err| err.to_string())?,
                 _ => parse_scene(g, test, &e.dp).map_err(|err| err.to_string())?,
             };
             let secs = started.elapsed().as_secs_f64();

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::grammar::{file, Grammar, GrammarError, TermMask};
+use crate::parse::exact::exact_parse;
 use crate::parse::{parse_scene, DpOptions, Parse, ParseError};
 use crate::scene::Scene;
 use crate::{baseline, defaults};
@@ -29,6 +30,9 @@ pub enum Method {
     Flat,
     /// Each leaf labeled by its geometry term alone.
     ShapeOnly,
+    /// Exhaustive search of every hierarchy (scenes of at most 10 leaves), the reference
+    /// the DP is measured against.
+    Exact,
 }
 
 impl Method {
@@ -38,12 +42,13 @@ impl Method {
             Method::Hierarchical => "hierarchical",
             Method::Flat => "flat",
             Method::ShapeOnly => "shape-only",
+            Method::Exact => "exact",
         }
     }
 
     /// Parses a method name as written in hierarchy files and on the command line.
     pub fn from_name(name: &str) -> Option<Method> {
-        [Method::Hierarchical, Method::Flat, Method::ShapeOnly].into_iter().find(|m| m.name() == name)
+        [Method::Hierarchical, Method::Flat, Method::ShapeOnly, Method::Exact].into_iter().find(|m| m.name() == name)
     }
 }
 
@@ -112,6 +117,7 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
         g.terms = job.terms;
         let p = match job.method {
             Method::ShapeOnly => baseline::shape_only(&g, scene),
+            Method::Exact => exact_parse(&g, scene)?,
             Method::Hierarchical | Method::Flat => parse_scene(&g, scene, &job.dp)?,
         };
         if best.as_ref().is_none_or(|(_, b)| p.energy.total() < b.energy.total()) {

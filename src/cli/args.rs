@@ -125,6 +125,8 @@ pub enum Method {
     Flat,
     /// Baseline: each leaf labeled by its geometry term alone.
     ShapeOnly,
+    /// Exhaustive search over every hierarchy (at most 10 leaves): the DP's reference.
+    Exact,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

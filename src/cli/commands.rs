@@ -278,6 +278,7 @@ fn method(m: MethodArg) -> Method {
         MethodArg::Hierarchical => Method::Hierarchical,
         MethodArg::Flat => Method::Flat,
         MethodArg::ShapeOnly => Method::ShapeOnly,
+        MethodArg::Exact => Method::Exact,
     }
 }
 

@@ -307,6 +307,7 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
         states: states.iter().map(|s| s.full.len() + s.partial.len()).sum(),
         missing_true_internal: scene.truth.as_ref().map(|t| missing_true_internal(t, &cands)),
         peak_state_bytes: states.iter().map(States::bytes).sum(),
+        search_energy: states[root as usize].q(g.axiom).map(|f| f.q),
     };
     Ok(Parse { tree, energy, node_energies, stats })
 }

@@ -1,9 +1,10 @@
 //! Scene parsing (paper Sec. 5): propose candidate groups ([`candidates`]), then find the
 //! lowest-energy hierarchy over them with the binarized grammar's dynamic programme
-//! ([`dp`]).
+//! ([`dp`]); [`exact`] searches every hierarchy of small scenes for comparison.
 
 pub mod candidates;
 pub mod dp;
+pub mod exact;
 
 use crate::grammar::{Grammar, ParseNode, Terms};
 use crate::scene::{Node, Scene};
@@ -66,6 +67,9 @@ pub struct ParseStats {
     pub missing_true_internal: Option<f64>,
     /// Bytes held by DP states at the end of the search (the peak: states are only added).
     pub peak_state_bytes: usize,
+    /// The energy the search itself computed for its result (Q at the root), which must
+    /// equal the energy function evaluated on the tree.
+    pub search_energy: Option<f64>,
 }
 
 /// Share of the internal nodes of `truth` (groups, and objects over several parts) whose
