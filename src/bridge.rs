@@ -55,7 +55,7 @@ impl Bridge {
         Bridge { python, package_dir }
     }
 
-    fn command(&self) -> Command {
+    fn module_command(&self, module: &str) -> Command {
         let mut cmd = Command::new(&self.python);
         if let Some(dir) = &self.package_dir {
             let mut path = std::ffi::OsString::from(dir);
@@ -65,13 +65,23 @@ impl Bridge {
             }
             cmd.env("PYTHONPATH", path);
         }
-        cmd.args(["-m", "scenegrammar.bridge"]);
+        cmd.args(["-m", module]);
         cmd
     }
 
+    /// `python -m MODULE` with the package importable, for runners that stream its output
+    /// themselves (the Dask batch runner, `scenegrammar.batch`).
+    pub fn python_module(&self, module: &str) -> Command {
+        self.module_command(module)
+    }
+
     fn run(&self, args: &[&std::ffi::OsStr]) -> Result<String, BridgeError> {
+        self.run_module("scenegrammar.bridge", args)
+    }
+
+    fn run_module(&self, module: &str, args: &[&std::ffi::OsStr]) -> Result<String, BridgeError> {
         let output = self
-            .command()
+            .module_command(module)
             .args(args)
             .output()
             .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
@@ -104,9 +114,37 @@ impl Bridge {
             .collect())
     }
 
+    /// Draws a parse as a PNG (`python -m scenegrammar.render`): `scene` is the leaves
+    /// file or stage the hierarchy was parsed from.
+    pub fn render(&self, scene: &Path, hierarchy: &Path, out: &Path, width: u32, no_truth: bool) -> Result<(), BridgeError> {
+        let width = width.to_string();
+        let mut args: Vec<&std::ffi::OsStr> =
+            vec![scene.as_os_str(), hierarchy.as_os_str(), "-o".as_ref(), out.as_os_str(), "--width".as_ref(), width.as_ref()];
+        if no_truth {
+            args.push("--no-truth".as_ref());
+        }
+        self.run_module("scenegrammar.render", &args)?;
+        Ok(())
+    }
+
     /// Authors a new labeled stage from `stage` and a hierarchy file.
     pub fn author(&self, stage: &Path, hierarchy: &Path, out: &Path) -> Result<(), BridgeError> {
         self.run(&["author".as_ref(), stage.as_os_str(), hierarchy.as_os_str(), "-o".as_ref(), out.as_os_str()])?;
+        Ok(())
+    }
+
+    /// Authors as [`Bridge::author`] does, at the time code recorded in the leaves file the
+    /// hierarchy was parsed from (as the in-process `engine.parse_stage` does).
+    pub fn author_with_leaves(&self, stage: &Path, hierarchy: &Path, leaves: &Path, out: &Path) -> Result<(), BridgeError> {
+        self.run(&[
+            "author".as_ref(),
+            stage.as_os_str(),
+            hierarchy.as_os_str(),
+            "--leaves".as_ref(),
+            leaves.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ])?;
         Ok(())
     }
 }

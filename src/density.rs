@@ -2,8 +2,6 @@
 //! descriptors (Eq. 3) and per-dimension kernel density estimates over layout
 //! descriptors (Eq. 4).
 
-use serde::{Deserialize, Serialize};
-
 const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 
 /// `log N(x; mean, std²)`.
@@ -13,7 +11,7 @@ pub fn log_normal(x: f64, mean: f64, std: f64) -> f64 {
 }
 
 /// Independent Gaussians, one per descriptor dimension (Eq. 3).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DiagGaussian {
     /// Per-dimension means.
     pub mean: Vec<f64>,
@@ -21,9 +19,17 @@ pub struct DiagGaussian {
     pub std: Vec<f64>,
     /// How many observations the fit used.
     pub count: usize,
+    /// `Σ_i (−ln σ_i − ln √(2π))`, the part of the log density that does not depend on x.
+    log_norm: f64,
 }
 
 impl DiagGaussian {
+    /// A Gaussian from its parameters.
+    pub fn new(mean: Vec<f64>, std: Vec<f64>, count: usize) -> DiagGaussian {
+        let log_norm = std.iter().map(|s| -s.ln() - LN_SQRT_2PI).sum();
+        DiagGaussian { mean, std, count, log_norm }
+    }
+
     /// Fits means and variances; each variance becomes `var + floor²` so that a label seen
     /// once, or a feature constant in training, still has a usable spread.
     pub fn fit(observations: &[Vec<f64>], std_floor: &[f64]) -> DiagGaussian {
@@ -42,23 +48,34 @@ impl DiagGaussian {
             }
         }
         let std = var.iter().zip(std_floor).map(|(v, f)| (v + f * f).sqrt()).collect();
-        DiagGaussian { mean, std, count: observations.len() }
+        DiagGaussian::new(mean, std, observations.len())
     }
 
     /// `log P_g` of Eq. 3.
     pub fn log_pdf(&self, x: &[f64]) -> f64 {
-        x.iter().zip(&self.mean).zip(&self.std).map(|((&x, &m), &s)| log_normal(x, m, s)).sum()
+        let quadratic: f64 = x
+            .iter()
+            .zip(&self.mean)
+            .zip(&self.std)
+            .map(|((&x, &m), &s)| {
+                let z = (x - m) / s;
+                z * z
+            })
+            .sum();
+        self.log_norm - 0.5 * quadratic
     }
 }
 
 /// A 1-d kernel density estimate: the mean of Gaussian kernels, one per exemplar, each
-/// with its own bandwidth. Tabulated on a grid at load time, because the parser evaluates
-/// it millions of times; outside the grid the density is below any floor in use.
+/// with its own bandwidth, floored. Its logarithm is tabulated on a grid at load time,
+/// because the parser evaluates it millions of times; outside the grid (eight of the
+/// largest bandwidths beyond the exemplars) the density is the floor.
 #[derive(Debug, Clone)]
 pub struct Kde1d {
     lo: f64,
     step: f64,
-    table: Vec<f32>,
+    log_floor: f64,
+    log_table: Vec<f32>,
 }
 
 impl Kde1d {
@@ -70,7 +87,7 @@ impl Kde1d {
 
     /// Tabulates the KDE with at least four grid points per smallest bandwidth, over the
     /// exemplars' range widened by eight of the largest bandwidths.
-    pub fn tabulate(centres: &[f64], bandwidths: &[f64]) -> Kde1d {
+    pub fn tabulate(centres: &[f64], bandwidths: &[f64], floor: f64) -> Kde1d {
         let h_min = bandwidths.iter().copied().fold(f64::INFINITY, f64::min);
         let h_max = bandwidths.iter().copied().fold(0.0, f64::max);
         let c_min = centres.iter().copied().fold(f64::INFINITY, f64::min);
@@ -88,18 +105,18 @@ impl Kde1d {
                 *t += log_normal(lo + i as f64 * step, c, h).exp() / n;
             }
         }
-        Kde1d { lo, step, table: table.into_iter().map(|v| v as f32).collect() }
+        Kde1d { lo, step, log_floor: floor.ln(), log_table: table.into_iter().map(|v| v.max(floor).ln() as f32).collect() }
     }
 
-    /// The tabulated density at `x`, linearly interpolated; 0 outside the grid.
-    pub fn density(&self, x: f64) -> f64 {
+    /// `ln max(density(x), floor)`, linearly interpolated in the table.
+    pub fn log_density(&self, x: f64) -> f64 {
         let u = (x - self.lo) / self.step;
-        if u.is_nan() || u < 0.0 || u >= (self.table.len() - 1) as f64 {
-            return 0.0;
+        if u.is_nan() || u < 0.0 || u >= (self.log_table.len() - 1) as f64 {
+            return self.log_floor;
         }
         let i = u as usize;
         let f = u - i as f64;
-        f64::from(self.table[i]) * (1.0 - f) + f64::from(self.table[i + 1]) * f
+        f64::from(self.log_table[i]) * (1.0 - f) + f64::from(self.log_table[i + 1]) * f
     }
 }
 
@@ -132,20 +149,20 @@ mod tests {
         // each kernel gives N(0.5; c, 0.25) = exp(-0.5)/(0.5·sqrt(2π)); the mean is the same.
         let expected = (-0.5f64).exp() / (0.5 * (2.0 * std::f64::consts::PI).sqrt());
         assert!((Kde1d::exact(&[0.0, 1.0], &[0.5, 0.5], 0.5) - expected).abs() < 1e-12);
-        let table = Kde1d::tabulate(&[0.0, 1.0], &[0.5, 0.5]);
-        assert!((table.density(0.5) - expected).abs() < 1e-3 * expected);
-        assert_eq!(table.density(100.0), 0.0);
+        let table = Kde1d::tabulate(&[0.0, 1.0], &[0.5, 0.5], 1e-3);
+        assert!((table.log_density(0.5).exp() - expected).abs() < 1e-3 * expected);
+        assert!((table.log_density(100.0) - 1e-3f64.ln()).abs() < 1e-12, "the floor far away");
     }
 
     #[test]
     fn tabulated_kde_tracks_the_exact_one() {
         let centres = [0.0, 0.02, 0.5, 3.0];
         let h = [0.075, 0.075, 0.3, 0.01];
-        let t = Kde1d::tabulate(&centres, &h);
+        let t = Kde1d::tabulate(&centres, &h, 1e-3);
         for i in 0..400 {
             let x = -0.5 + i as f64 * 0.01;
-            let e = Kde1d::exact(&centres, &h, x);
-            assert!((t.density(x) - e).abs() < 0.01 * e.max(1.0), "x = {x}");
+            let e = Kde1d::exact(&centres, &h, x).max(1e-3).ln();
+            assert!((t.log_density(x) - e).abs() < 0.01 * e.abs().max(1.0), "x = {x}");
         }
     }
 }

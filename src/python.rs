@@ -30,7 +30,7 @@ fn job_err(e: JobError) -> PyErr {
 /// `points[i]` is leaf i's (N, 3) float64 world points in metres, Z up; `triangles[i]`
 /// its (T, 3) uint32 vertex indices.
 #[pyfunction]
-#[pyo3(signature = (*, scene_id, leaf_ids, points, triangles, grammar=None, scene_type=None, method="hierarchical", truth_json=None, source_path=None, meters_per_unit=1.0, up_axis="Z", time_code=None))]
+#[pyo3(signature = (*, scene_id, leaf_ids, points, triangles, grammar=None, scene_type=None, method="hierarchical", truth_json=None, source_path=None, meters_per_unit=1.0, up_axis="Z", time_code=None, areas=None))]
 #[allow(clippy::too_many_arguments)]
 fn parse(
     py: Python<'_>,
@@ -46,6 +46,7 @@ fn parse(
     meters_per_unit: f64,
     up_axis: &str,
     time_code: Option<f64>,
+    areas: Option<Vec<f64>>,
 ) -> PyResult<String> {
     if leaf_ids.len() != points.len() || leaf_ids.len() != triangles.len() {
         return Err(PyValueError::new_err("leaf_ids, points and triangles must have the same length"));
@@ -80,6 +81,9 @@ fn parse(
         terms: TermMask::default(),
         ..ParseJob::default()
     };
+    if areas.as_ref().is_some_and(|a| a.len() != wire_leaves.len()) {
+        return Err(PyValueError::new_err("areas must have one value per leaf"));
+    }
     let up_axis = up_axis.to_owned();
     py.detach(move || {
         let file = LeavesFile {
@@ -91,8 +95,10 @@ fn parse(
         };
         let name = Path::new("<arrays>");
         let mut scene = leaves::from_wire(name, file).map_err(|e: InterchangeError| to_py_err(e, true))?;
-        for leaf in &mut scene.leaves {
-            leaf.area_m2 = leaf.mesh.area_m2();
+        // The bridge's areas when given, so the in-process parse is the one the command
+        // line makes from the leaves file (byte-identical batch outputs).
+        for (i, leaf) in scene.leaves.iter_mut().enumerate() {
+            leaf.area_m2 = areas.as_ref().map_or_else(|| leaf.mesh.area_m2(), |a| a[i]);
         }
         let (g, p) = job::run(&job, &scene).map_err(job_err)?;
         let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), None);

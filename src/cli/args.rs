@@ -56,8 +56,17 @@ pub enum Command {
     Parse(ParseArgs),
     /// Score the methods on an annotated dataset (paper Sec. 6).
     Eval(EvalArgs),
+    /// Draw a parse as a PNG, like the paper's Figure 10: a plan view coloured by object
+    /// label, with group outlines, and the hierarchy as a tree (wrong labels in red when
+    /// the scene is annotated).
+    Render(RenderArgs),
     /// Print speed and memory figures of the descriptors and the parser.
     Bench(BenchArgs),
+    /// Convert many stages into labeled stages, resumably (see docs/batch.md).
+    Batch(super::batch::BatchArgs),
+    /// One file of a batch (internal: run by `batch` in a child process).
+    #[command(hide = true)]
+    BatchWorker(super::batch::WorkerArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -175,6 +184,12 @@ pub struct BenchArgs {
     /// Fewer repetitions and sizes, for a quick look.
     #[arg(long)]
     pub quick: bool,
+    /// Annotated clean rooms to assemble parse-benchmark scenes from.
+    #[arg(long, default_value = "datasets/bedroom")]
+    pub clean: PathBuf,
+    /// Annotated over-segmented rooms to assemble parse-benchmark scenes from.
+    #[arg(long, default_value = "datasets/bedroom-overseg")]
+    pub overseg: PathBuf,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -226,4 +241,21 @@ pub struct EvalArgs {
     pub json: bool,
     #[command(flatten)]
     pub learning: LearningArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The leaves file or USD stage the hierarchy was parsed from.
+    pub scene: PathBuf,
+    /// The hierarchy file (from `parse -o h.json`).
+    pub hierarchy: PathBuf,
+    /// Output picture (.png).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Approximate width of the picture in pixels.
+    #[arg(long, default_value_t = 1600)]
+    pub width: u32,
+    /// Do not mark wrong labels red, even when the scene is annotated.
+    #[arg(long)]
+    pub no_truth: bool,
 }

@@ -17,7 +17,8 @@ use scenegrammar::parse::{self, CandidateOptions, DpOptions};
 use scenegrammar::scene::Scene;
 
 use super::args::{
-    BenchArgs, Cli, Command, EvalArgs, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, ProtocolArg, Term, TrainArgs,
+    BenchArgs, Cli, Command, EvalArgs, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, ProtocolArg, RenderArgs,
+    Term, TrainArgs,
 };
 use super::inputs::{expand, load_scenes};
 use super::BadInput;
@@ -35,7 +36,10 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Energy { grammar, inputs, json } => energy(&grammar, &inputs, json, &bridge),
         Command::Parse(args) => parse_command(args, &bridge),
         Command::Eval(args) => eval_command(args, &bridge),
-        Command::Bench(args) => bench(args),
+        Command::Render(args) => render(args, &bridge),
+        Command::Bench(args) => bench(args, &bridge),
+        Command::Batch(args) => super::batch::batch(args, &bridge, cli.python.as_deref()),
+        Command::BatchWorker(args) => super::batch::worker(args, &bridge),
     }
 }
 
@@ -273,7 +277,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn method(m: MethodArg) -> Method {
+pub(super) fn method(m: MethodArg) -> Method {
     match m {
         MethodArg::Hierarchical => Method::Hierarchical,
         MethodArg::Flat => Method::Flat,
@@ -375,6 +379,20 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn render(args: RenderArgs, bridge: &Bridge) -> Result<ExitCode> {
+    for input in [&args.scene, &args.hierarchy] {
+        if !input.exists() {
+            return Err(BadInput(format!("{}: no such file", input.display())).into());
+        }
+    }
+    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        return Err(BadInput(format!("{}: output must be a .png file", args.output.display())).into());
+    }
+    bridge.render(&args.scene, &args.hierarchy, &args.output, args.width, args.no_truth)?;
+    eprintln!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
+    Ok(ExitCode::SUCCESS)
+}
+
 /// A job error that is the user's choice of grammar or method is bad input. The engine
 /// errors are unwrapped because `JobError`'s `transparent` variants hide them from the
 /// error chain, where `is_bad_input` looks for them (a bad grammar file exited 1, not 2).
@@ -386,7 +404,26 @@ fn bad_choice(e: JobError) -> anyhow::Error {
     }
 }
 
-fn bench(args: BenchArgs) -> Result<ExitCode> {
-    print!("{}", scenegrammar::bench::run(args.quick)?);
+fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
+    use scenegrammar::bench;
+    print!("{}", bench::descriptors(args.quick));
+    let sizes: &[usize] = if args.quick { &bench::SIZES[..3] } else { &bench::SIZES };
+    for (name, dir) in [("clean bedrooms", &args.clean), ("over-segmented bedrooms", &args.overseg)] {
+        if !dir.exists() {
+            println!(
+                "\n(skipping the parse benchmark on {name}: {} not found; scripts/generate-datasets --out datasets)",
+                dir.display()
+            );
+            continue;
+        }
+        let mut rooms = load_scenes(&expand(std::slice::from_ref(dir))?, bridge)?;
+        rooms.truncate(if args.quick { 10 } else { 77 });
+        let mut out = String::new();
+        bench::parse_times(name, &rooms, sizes, &mut out)?;
+        print!("{out}");
+    }
+    if let Some(mib) = bench::peak_rss_mib() {
+        println!("\npeak resident memory of the whole run: {mib:.0} MiB");
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -2,6 +2,7 @@
 //! [`commands`]. Exit codes: 0 success, 1 failure, 2 bad usage or bad input.
 
 mod args;
+mod batch;
 mod commands;
 mod inputs;
 

@@ -73,12 +73,11 @@ impl Grammar {
     /// pairs never seen together. `px`, `py` are right-hand positions in the parent's rule.
     pub fn log_spatial(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
         let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
-        let floor = self.options.spatial_density_floor;
         match rule.spatial[px * rule.rhs.len() + py] {
-            None => crate::descriptor::LAYOUT_DIMS as f64 * floor.ln(),
+            None => crate::descriptor::LAYOUT_DIMS as f64 * self.options.spatial_density_floor.ln(),
             Some(m) => {
                 let d = layout_descriptor(x, y);
-                self.spatial[m].kdes.iter().zip(d).map(|(k, v)| k.density(v).max(floor).ln()).sum()
+                self.spatial[m].kdes.iter().zip(d).map(|(k, v)| k.log_density(v)).sum()
             }
         }
     }
@@ -94,11 +93,11 @@ impl Grammar {
 
     /// `log P_prod` (Eq. 2) of an internal node whose children have the given right-hand
     /// positions' counts.
-    pub fn log_production(&self, label: LabelId, counts: &[usize]) -> f64 {
+    pub fn log_production<C: Copy + Into<usize>>(&self, label: LabelId, counts: &[C]) -> f64 {
         let rule = self.rules[label].as_ref().expect("production of a terminal");
         let mut lp = rule.p_nt.ln();
         if self.terms.cardinality {
-            lp += rule.log_card.iter().zip(counts).map(|(card, &c)| card[bucket(c)]).sum::<f64>();
+            lp += rule.log_card.iter().zip(counts).map(|(card, &c)| card[bucket(c.into())]).sum::<f64>();
         }
         lp
     }
@@ -111,12 +110,25 @@ impl Grammar {
     /// E(x) of an internal node from its children's labels and boxes. `spatial_pair_sum`
     /// is Σ over ordered child pairs of `log P_s` (so callers can accumulate it
     /// incrementally); `counts` are per right-hand position.
-    pub fn internal_energy(
+    pub fn internal_energy<C: Copy + Into<usize>>(
         &self,
         label: LabelId,
         descriptor: &[f64; SHAPE_DIMS],
         n_children: usize,
-        counts: &[usize],
+        counts: &[C],
+        spatial_pair_sum: f64,
+    ) -> Terms {
+        self.internal_energy_given_geometry(label, self.log_geometry(label, descriptor), n_children, counts, spatial_pair_sum)
+    }
+
+    /// [`Grammar::internal_energy`] with `log P_g` already known (the parser caches it per
+    /// candidate and label).
+    pub fn internal_energy_given_geometry<C: Copy + Into<usize>>(
+        &self,
+        label: LabelId,
+        log_geometry: f64,
+        n_children: usize,
+        counts: &[C],
         spatial_pair_sum: f64,
     ) -> Terms {
         let t = t_weight(n_children);
@@ -125,11 +137,7 @@ impl Grammar {
         } else {
             0.0
         };
-        Terms {
-            production: -t * self.log_production(label, counts),
-            geometry: -t * self.log_geometry(label, descriptor),
-            spatial,
-        }
+        Terms { production: -t * self.log_production(label, counts), geometry: -t * log_geometry, spatial }
     }
 
     /// Σ over ordered pairs of `log P_s` for children given as (right-hand position, box).
@@ -209,7 +217,7 @@ impl Grammar {
             self.leaf_energy(node.label, &descriptor)
         } else {
             let rule = self.rules[node.label].as_ref().expect("validated parse");
-            let mut counts = vec![0; rule.rhs.len()];
+            let mut counts = vec![0usize; rule.rhs.len()];
             let children: Vec<(usize, Aabb)> = node
                 .children
                 .iter()

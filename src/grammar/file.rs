@@ -253,7 +253,11 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         if gw.mean.iter().any(|v| !v.is_finite()) || gw.std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
             return Err(bad(format!("geometry[{i}]: means must be finite and deviations positive")));
         }
-        geometry.push(DiagGaussian { mean: gw.mean.clone(), std: gw.std.clone(), count: gw.count });
+        geometry.push(DiagGaussian::new(gw.mean.clone(), gw.std.clone(), gw.count));
+    }
+    let floor = w.options.spatial_density_floor;
+    if !(floor.is_finite() && floor > 0.0) {
+        return Err(bad("options.spatial_density_floor must be positive".into()));
     }
     let mut spatial = Vec::with_capacity(w.spatial.len());
     for (i, s) in w.spatial.iter().enumerate() {
@@ -272,13 +276,9 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
             return Err(bad(format!("{at}: exemplars must be finite and bandwidths positive")));
         }
         let bandwidths = s.ground_bandwidths.iter().map(|&g| super::learn::bandwidth_row(&w.options, g)).collect();
-        spatial.push(SpatialModel::new(p, x, y, s.exemplars.clone(), bandwidths));
+        spatial.push(SpatialModel::new(p, x, y, s.exemplars.clone(), bandwidths, floor));
     }
     check_not_recursive(&rules, &labels).map_err(bad)?;
-    let floor = w.options.spatial_density_floor;
-    if !(floor.is_finite() && floor > 0.0) {
-        return Err(bad("options.spatial_density_floor must be positive".into()));
-    }
     Ok(Grammar::assemble(w.id, axiom, labels, rules, geometry, spatial, w.options, w.provenance.scenes))
 }
 

@@ -158,7 +158,10 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
             Some(Rule { lhs: l, rhs, instances: instances[l], p_nt, log_card, spatial: Vec::new() })
         })
         .collect();
-    let spatial = exemplars.into_iter().map(|((p, x, y), (w, h))| SpatialModel::new(p, x, y, w, h)).collect();
+    let spatial = exemplars
+        .into_iter()
+        .map(|((p, x, y), (w, h))| SpatialModel::new(p, x, y, w, h, options.spatial_density_floor))
+        .collect();
     let mut trained_on: Vec<String> = scenes.iter().map(|s| s.id.clone()).collect();
     trained_on.sort();
     let mut grammar = Grammar::assemble(String::new(), 0, labels, rules, geometry, spatial, options.clone(), trained_on);

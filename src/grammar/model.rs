@@ -79,19 +79,21 @@ pub struct SpatialModel {
 }
 
 impl SpatialModel {
-    /// Builds the model and tabulates its KDEs.
+    /// Builds the model and tabulates its KDEs; `floor` is the per-dimension density floor
+    /// (`options.spatial_density_floor`).
     pub fn new(
         parent: LabelId,
         x: LabelId,
         y: LabelId,
         exemplars: Vec<[f64; LAYOUT_DIMS]>,
         bandwidths: Vec<[f64; LAYOUT_DIMS]>,
+        floor: f64,
     ) -> Self {
         let kdes = (0..LAYOUT_DIMS)
             .map(|d| {
                 let c: Vec<f64> = exemplars.iter().map(|e| e[d]).collect();
                 let h: Vec<f64> = bandwidths.iter().map(|b| b[d]).collect();
-                Kde1d::tabulate(&c, &h)
+                Kde1d::tabulate(&c, &h, floor)
             })
             .collect();
         SpatialModel { parent, x, y, exemplars, bandwidths, kdes }

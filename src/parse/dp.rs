@@ -115,11 +115,12 @@ impl Context<'_> {
     }
 }
 
-/// A way to cover a candidate with children: the K of Eq. 12 with what its energy needs.
-struct Cover {
-    kids: Vec<Kid>,
+/// A way to cover a candidate with children: the K of Eq. 12 (in two slices, so nothing
+/// is copied unless it is kept) with what its energy needs.
+struct Cover<'k> {
+    kids: [&'k [Kid]; 2],
     /// Children per right-hand position of the parent's rule.
-    counts: Vec<u16>,
+    counts: &'k [u16],
     /// Σ over ordered child pairs of log P_s.
     pair_sum: f64,
     /// Σ Q over the children.
@@ -130,46 +131,53 @@ struct Cover {
 struct Builder {
     full: Vec<Option<Full>>,
     partial: Vec<Option<Partial>>,
+    /// `log P_g(l, x)` per label, computed on first use (NaN until then).
+    log_geometry: Vec<f64>,
 }
 
 impl Builder {
+    fn log_geometry(&mut self, ctx: &Context, x: CandId, l: LabelId) -> f64 {
+        if self.log_geometry[l].is_nan() {
+            self.log_geometry[l] = ctx.g.log_geometry(l, &ctx.descriptors[x as usize]);
+        }
+        self.log_geometry[l]
+    }
+
     /// Offers a cover of `x` as an `l` node (full state) and as a partial `l′`.
     fn offer(&mut self, ctx: &Context, x: CandId, l: LabelId, cover: Cover) {
-        let Cover { kids, counts, pair_sum, s } = cover;
-        let g = ctx.g;
-        let counts_usize: Vec<usize> = counts.iter().map(|&c| c as usize).collect();
-        let e = g.internal_energy(l, &ctx.descriptors[x as usize], kids.len(), &counts_usize, pair_sum);
-        let q = e.total() + s;
+        let n = cover.kids[0].len() + cover.kids[1].len();
+        let lg = self.log_geometry(ctx, x, l);
+        let e = ctx.g.internal_energy_given_geometry(l, lg, n, cover.counts, cover.pair_sum);
+        let q = e.total() + cover.s;
+        let kids = || [cover.kids[0], cover.kids[1]].concat();
         if self.full[l].as_ref().is_none_or(|f| q < f.q) {
-            self.full[l] = Some(Full { label: l, q, kids: kids.clone() });
+            self.full[l] = Some(Full { label: l, q, kids: kids() });
         }
-        let score = s + e.production + e.spatial;
+        let score = cover.s + e.production + e.spatial;
         if self.partial[l].as_ref().is_none_or(|p| score < p.score) {
-            self.partial[l] = Some(Partial { label: l, score, s, pair_sum, kids, counts });
+            self.partial[l] = Some(Partial {
+                label: l,
+                score,
+                s: cover.s,
+                pair_sum: cover.pair_sum,
+                kids: kids(),
+                counts: cover.counts.to_vec(),
+            });
         }
     }
-}
-
-fn counts_of(ctx: &Context, l: LabelId, kids: &[Kid]) -> Vec<u16> {
-    let rule = ctx.g.rules[l].as_ref().expect("non-terminal");
-    let mut counts = vec![0u16; rule.rhs.len()];
-    for k in kids {
-        counts[ctx.pos[l][k.1] as usize] += 1;
-    }
-    counts
 }
 
 fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandId, beam: Option<usize>) -> States {
     let g = ctx.g;
     let n_labels = g.labels.len();
-    let mut b = Builder { full: vec![None; n_labels], partial: vec![None; n_labels] };
-    let desc = &ctx.descriptors[x as usize];
+    let mut b = Builder { full: vec![None; n_labels], partial: vec![None; n_labels], log_geometry: vec![f64::NAN; n_labels] };
     if cands.leaves[x as usize].len() == 1 {
         for l in g.terminal_labels() {
-            let q = g.leaf_energy(l, desc).total();
+            let q = g.leaf_energy(l, &ctx.descriptors[x as usize]).total();
             b.full[l] = Some(Full { label: l, q, kids: vec![] });
         }
     }
+    let mut counts: Vec<u16> = Vec::new();
     for &(y, z) in &cands.partitions[x as usize] {
         let (sy, sz) = (&states[y as usize], &states[z as usize]);
         // full + full: l → j k and l′ → j k
@@ -179,10 +187,13 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                     if ctx.pos[l][fz.label] < 0 {
                         continue;
                     }
-                    let kids = vec![(y, fy.label), (z, fz.label)];
-                    let pair = ctx.cross(l, &kids[..1], &kids[1..]);
-                    let counts = counts_of(ctx, l, &kids);
-                    b.offer(ctx, x, l, Cover { kids, counts, pair_sum: pair, s: fy.q + fz.q });
+                    let (ky, kz) = ([(y, fy.label)], [(z, fz.label)]);
+                    let pair = ctx.cross(l, &ky, &kz);
+                    counts.clear();
+                    counts.resize(ctx.g.rules[l].as_ref().map_or(0, |r| r.rhs.len()), 0);
+                    counts[ctx.pos[l][fy.label] as usize] += 1;
+                    counts[ctx.pos[l][fz.label] as usize] += 1;
+                    b.offer(ctx, x, l, Cover { kids: [&ky, &kz], counts: &counts, pair_sum: pair, s: fy.q + fz.q });
                 }
             }
         }
@@ -195,13 +206,12 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                     if at < 0 {
                         continue;
                     }
-                    let kid = (fc, f.label);
-                    let pair = p.pair_sum + ctx.cross(l, &p.kids, &[kid]);
-                    let mut kids = p.kids.clone();
-                    kids.push(kid);
-                    let mut counts = p.counts.clone();
+                    let kid = [(fc, f.label)];
+                    let pair = p.pair_sum + ctx.cross(l, &p.kids, &kid);
+                    counts.clear();
+                    counts.extend_from_slice(&p.counts);
                     counts[at as usize] += 1;
-                    b.offer(ctx, x, l, Cover { kids, counts, pair_sum: pair, s: p.s + f.q });
+                    b.offer(ctx, x, l, Cover { kids: [&p.kids, &kid], counts: &counts, pair_sum: pair, s: p.s + f.q });
                 }
             }
         }
@@ -210,9 +220,9 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
             for pz in sz.partial.iter().filter(|p| p.label == py.label) {
                 let l = py.label;
                 let pair = py.pair_sum + pz.pair_sum + ctx.cross(l, &py.kids, &pz.kids);
-                let kids = [py.kids.as_slice(), pz.kids.as_slice()].concat();
-                let counts = py.counts.iter().zip(&pz.counts).map(|(a, c)| a + c).collect();
-                b.offer(ctx, x, l, Cover { kids, counts, pair_sum: pair, s: py.s + pz.s });
+                counts.clear();
+                counts.extend(py.counts.iter().zip(&pz.counts).map(|(a, c)| a + c));
+                b.offer(ctx, x, l, Cover { kids: [&py.kids, &pz.kids], counts: &counts, pair_sum: pair, s: py.s + pz.s });
             }
         }
     }
@@ -224,10 +234,11 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
             if g.labels[c].kind == LabelKind::Part {
                 continue;
             }
-            let Some(child) = &b.full[c] else { continue };
+            let Some(child_q) = b.full[c].as_ref().map(|f| f.q) else { continue };
             let mut counts = vec![0usize; rule.rhs.len()];
             counts[at] = 1;
-            let q = g.internal_energy(l, desc, 1, &counts, 0.0).total() + child.q;
+            let lg = b.log_geometry(ctx, x, l);
+            let q = g.internal_energy_given_geometry(l, lg, 1, &counts, 0.0).total() + child_q;
             if b.full[l].as_ref().is_none_or(|f| q < f.q) {
                 b.full[l] = Some(Full { label: l, q, kids: vec![(x, c)] });
             }

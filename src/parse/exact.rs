@@ -132,7 +132,7 @@ pub fn exact_parse(g: &Grammar, scene: &Scene) -> Result<Parse, ParseError> {
                     continue;
                 }
                 let Some(child) = &search.best[mask][c] else { continue };
-                let mut counts = vec![0; rule.rhs.len()];
+                let mut counts = vec![0usize; rule.rhs.len()];
                 counts[at] = 1;
                 let q = g.internal_energy(l, &search.descriptors[mask], 1, &counts, 0.0).total() + child.q;
                 if out.as_ref().is_none_or(|b| q < b.q) {

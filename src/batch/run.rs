@@ -1,0 +1,381 @@
+//! The local runner: each file converted by a child process of this binary (the hidden
+//! `batch-worker` subcommand), N at a time, with a wall-clock limit (the child's whole
+//! process group is killed when it runs over) and its peak memory read from `wait4`'s
+//! rusage (the maximum resident set of the worker and the bridge processes it waited for).
+//! Records go to the report as files finish; progress goes to stderr.
+
+use std::ffi::OsString;
+use std::io::{IsTerminal, Read};
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use super::plan::{Action, Item, Plan};
+use super::report::{now_unix, FileRecord, ReportWriter, Status, SummaryRecord, FORMAT};
+use super::worker::WorkerSummary;
+use super::{hash_file, BatchError};
+
+/// How progress is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress {
+    /// A bar redrawn in place (stderr is a terminal).
+    Bar,
+    /// One log line per file.
+    Lines,
+    /// Nothing but the summary.
+    Quiet,
+}
+
+impl Progress {
+    /// A bar on a terminal, log lines otherwise.
+    pub fn auto() -> Progress {
+        if std::io::stderr().is_terminal() {
+            Progress::Bar
+        } else {
+            Progress::Lines
+        }
+    }
+}
+
+/// How the worker processes are started.
+#[derive(Debug, Clone)]
+pub struct WorkerCommand {
+    /// The executable (this binary).
+    pub exe: PathBuf,
+    /// Arguments before the subcommand (global flags such as `--python`).
+    pub global_args: Vec<OsString>,
+    /// Arguments after `batch-worker INPUT OUTPUT` (grammar and method flags).
+    pub job_args: Vec<OsString>,
+}
+
+/// Local runner settings.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Files converted at once.
+    pub jobs: usize,
+    /// Engine threads per worker (`--threads`), so jobs × threads ≈ cores.
+    pub threads_per_job: usize,
+    /// Wall-clock limit per file.
+    pub timeout: Duration,
+    /// The worker command.
+    pub worker: WorkerCommand,
+    /// Progress display.
+    pub progress: Progress,
+}
+
+/// Cores available to this process.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+/// Runs the plan's conversions and appends their records and a summary to the report.
+pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> {
+    let report_path = plan.options.report_path();
+    if let Some(dir) = report_path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| BatchError::io(dir, e))?;
+    }
+    let mut report = ReportWriter::open(&report_path)?;
+    let started = Instant::now();
+    let (_, skipped, _) = plan.counts();
+    let total = plan.items.len();
+    let mut bar = Bar { mode: opts.progress, total, skipped, done: 0, failed: 0, started, drawn: false };
+    for item in &plan.items {
+        if let Action::Reject(why) = &item.action {
+            let r = failed_record(item, format!("{}: {why}", item.input.display()), 0.0, None);
+            report.append(&r)?;
+            bar.file(&r);
+        }
+    }
+    let todo: Vec<&Item> = plan.items.iter().filter(|i| i.action == Action::Convert).collect();
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<FileRecord>();
+    let workers = opts.jobs.clamp(1, todo.len().max(1));
+    let result = std::thread::scope(|s| {
+        for _ in 0..workers {
+            let tx = tx.clone();
+            let (todo, next) = (&todo, &next);
+            s.spawn(move || loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(item) = todo.get(i) else { break };
+                if tx.send(convert_one(item, opts)).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        for r in rx {
+            report.append(&r)?;
+            bar.file(&r);
+        }
+        Ok::<(), BatchError>(())
+    });
+    result?;
+    bar.finish();
+    let seconds = started.elapsed().as_secs_f64();
+    let summary = SummaryRecord {
+        format: FORMAT.into(),
+        record: "summary".into(),
+        total,
+        done: bar.done,
+        skipped,
+        failed: bar.failed,
+        seconds,
+        files_per_sec: if seconds > 0.0 { bar.done as f64 / seconds } else { 0.0 },
+        runner: "local".into(),
+        workers,
+        finished_unix: now_unix(),
+    };
+    report.append(&summary)?;
+    Ok(summary)
+}
+
+fn failed_record(item: &Item, error: String, seconds: f64, peak: Option<u64>) -> FileRecord {
+    FileRecord {
+        format: FORMAT.into(),
+        record: "file".into(),
+        key: item.key.clone(),
+        input: item.input.clone(),
+        output: item.output.clone(),
+        status: Status::Failed,
+        scene_type: None,
+        leaves: None,
+        labels: None,
+        energy: None,
+        seconds,
+        peak_memory_bytes: peak,
+        error: Some(error),
+        output_bytes: None,
+        output_sha256: None,
+        phases: None,
+        runner: "local".into(),
+        finished_unix: now_unix(),
+    }
+}
+
+/// Author's temporary files (`.<stem>.XXXXXXXX<ext>`, or a folder for usdz) left by a
+/// worker killed mid-write.
+fn remove_stale_temporaries(output: &Path) {
+    let (Some(dir), Some(stem)) = (output.parent(), output.file_stem()) else { return };
+    let prefix = format!(".{}.", stem.to_string_lossy());
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(rest) = name.strip_prefix(&prefix) {
+            // mkstemp/mkdtemp names: 8 random characters, then the extension if any.
+            if rest.len() >= 8 && !rest[..8].contains('.') {
+                let p = e.path();
+                let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+            }
+        }
+    }
+}
+
+fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
+    let started = Instant::now();
+    let fail = |msg: String, peak| {
+        // A failed file has no output: a stale one from an earlier run would not match.
+        let _ = std::fs::remove_file(&item.output);
+        failed_record(item, msg, started.elapsed().as_secs_f64(), peak)
+    };
+    if let Some(dir) = item.output.parent() {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            return fail(format!("{}: cannot create the output folder: {e}", dir.display()), None);
+        }
+    }
+    remove_stale_temporaries(&item.output);
+    let mut cmd = Command::new(&opts.worker.exe);
+    cmd.args(&opts.worker.global_args)
+        .arg("--threads")
+        .arg(opts.threads_per_job.to_string())
+        .arg("batch-worker")
+        .arg(&item.input)
+        .arg(&item.output)
+        .args(&opts.worker.job_args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    // SAFETY: prctl is async-signal-safe; it only asks the kernel to kill the worker when
+    // this process dies (a killed batch leaves no workers behind).
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            Ok(())
+        });
+    }
+    let mut child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => return fail(format!("cannot start the worker {}: {e}", opts.worker.exe.display()), None),
+    };
+    let pid = child.id() as libc::pid_t;
+    let mut out_pipe = child.stdout.take();
+    let mut err_pipe = child.stderr.take();
+    let out_reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        if let Some(p) = out_pipe.as_mut() {
+            let _ = p.read_to_string(&mut s);
+        }
+        s
+    });
+    let err_reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        if let Some(p) = err_pipe.as_mut() {
+            let _ = p.read_to_string(&mut s);
+        }
+        s
+    });
+    let (status, rusage, timed_out) = wait_with_timeout(pid, opts.timeout);
+    let stdout = out_reader.join().unwrap_or_default();
+    let stderr = err_reader.join().unwrap_or_default();
+    let peak = rusage.map(|r| (r.ru_maxrss.max(0) as u64) * 1024);
+    let seconds = started.elapsed().as_secs_f64();
+    if timed_out {
+        return fail(
+            format!(
+                "{}: timed out after {:.0} s (per-file limit --timeout); the worker was killed",
+                item.input.display(),
+                opts.timeout.as_secs_f64()
+            ),
+            peak,
+        );
+    }
+    let status = std::process::ExitStatus::from_raw(status);
+    if !status.success() {
+        let msg = match status.signal() {
+            Some(sig) => format!("{}: the worker was killed by signal {sig}", item.input.display()),
+            None => error_message(&stderr).unwrap_or_else(|| {
+                format!("{}: the worker failed with exit code {}", item.input.display(), status.code().unwrap_or(-1))
+            }),
+        };
+        return fail(msg, peak);
+    }
+    let summary: WorkerSummary = match stdout.lines().rev().find_map(|l| serde_json::from_str(l).ok()) {
+        Some(s) => s,
+        None => return fail(format!("{}: the worker printed no summary", item.input.display()), peak),
+    };
+    let (sha, bytes) = match hash_file(&item.output) {
+        Ok(x) => x,
+        Err(e) => return fail(format!("{}: the output cannot be read back: {e}", item.output.display()), peak),
+    };
+    FileRecord {
+        format: FORMAT.into(),
+        record: "file".into(),
+        key: item.key.clone(),
+        input: item.input.clone(),
+        output: item.output.clone(),
+        status: Status::Done,
+        scene_type: Some(summary.scene_type),
+        leaves: Some(summary.leaves),
+        labels: Some(summary.labels),
+        energy: Some(summary.energy),
+        seconds,
+        peak_memory_bytes: peak,
+        error: None,
+        output_bytes: Some(bytes),
+        output_sha256: Some(sha),
+        phases: Some(summary.phases),
+        runner: "local".into(),
+        finished_unix: now_unix(),
+    }
+}
+
+/// The worker's `error: ...` lines, joined (the last one names the failure).
+fn error_message(stderr: &str) -> Option<String> {
+    let lines: Vec<&str> = stderr.lines().filter_map(|l| l.strip_prefix("error: ")).collect();
+    if lines.is_empty() {
+        let tail: Vec<&str> = stderr.lines().rev().take(3).collect();
+        return (!tail.is_empty()).then(|| tail.into_iter().rev().collect::<Vec<_>>().join(" | "));
+    }
+    Some(lines.join("; "))
+}
+
+/// Waits for `pid`, killing its process group after `timeout`. Returns the raw wait
+/// status, the child's rusage, and whether it was killed for time.
+fn wait_with_timeout(pid: libc::pid_t, timeout: Duration) -> (i32, Option<libc::rusage>, bool) {
+    let deadline = Instant::now() + timeout;
+    let mut timed_out = false;
+    let mut sleep = Duration::from_millis(2);
+    loop {
+        let mut status = 0;
+        // SAFETY: plain syscalls on our own child; rusage is a POD written by the kernel.
+        let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+        let flags = if timed_out { 0 } else { libc::WNOHANG };
+        let r = unsafe { libc::wait4(pid, &mut status, flags, &mut ru) };
+        if r == pid {
+            return (status, Some(ru), timed_out);
+        }
+        if r < 0 {
+            return (status, None, timed_out);
+        }
+        if Instant::now() >= deadline && !timed_out {
+            // SAFETY: signals the worker's own process group (it was started with
+            // process_group(0)), so its bridge subprocesses die with it.
+            unsafe {
+                libc::kill(-pid, libc::SIGKILL);
+            }
+            timed_out = true;
+            continue;
+        }
+        std::thread::sleep(sleep);
+        sleep = (sleep * 2).min(Duration::from_millis(50));
+    }
+}
+
+struct Bar {
+    mode: Progress,
+    total: usize,
+    skipped: usize,
+    done: usize,
+    failed: usize,
+    started: Instant,
+    drawn: bool,
+}
+
+impl Bar {
+    fn file(&mut self, r: &FileRecord) {
+        match r.status {
+            Status::Done => self.done += 1,
+            Status::Failed => self.failed += 1,
+        }
+        let finished = self.done + self.failed + self.skipped;
+        let secs = self.started.elapsed().as_secs_f64();
+        let attempted = self.done + self.failed;
+        let rate = if secs > 0.0 { attempted as f64 / secs } else { 0.0 };
+        let left = self.total - finished;
+        let eta = if rate > 0.0 { format!("{:.0} s", left as f64 / rate) } else { "?".into() };
+        match self.mode {
+            Progress::Quiet => {}
+            Progress::Lines => match r.status {
+                Status::Done => eprintln!("[{finished}/{}] done {} ({:.2} s)", self.total, r.output.display(), r.seconds),
+                Status::Failed => eprintln!("[{finished}/{}] FAILED {}", self.total, r.error.as_deref().unwrap_or("")),
+            },
+            Progress::Bar => {
+                if r.status == Status::Failed {
+                    eprint!("\r\x1b[2K");
+                    eprintln!("FAILED {}", r.error.as_deref().unwrap_or(""));
+                }
+                let width = 30;
+                let filled = finished * width / self.total.max(1);
+                eprint!(
+                    "\r\x1b[2K[{}{}] {finished}/{} done {} skipped {} failed {}  {rate:.2} files/s  ETA {eta}",
+                    "#".repeat(filled),
+                    "-".repeat(width - filled),
+                    self.total,
+                    self.done,
+                    self.skipped,
+                    self.failed
+                );
+                self.drawn = true;
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if self.drawn {
+            eprintln!();
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! One file's conversion, as a batch worker process runs it: export through the usd-core
+//! bridge, parse with the engine, author the labeled stage (which the bridge writes to a
+//! temporary file and renames, so the output is complete or absent).
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::report::PhaseSecs;
+use crate::bridge::{Bridge, BridgeError};
+use crate::grammar::Grammar;
+use crate::interchange::hierarchy::{self, HNode, HierarchyFile};
+use crate::interchange::{leaves, InterchangeError};
+use crate::job::{self, JobError, ParseJob};
+
+/// What a worker prints on stdout (one JSON line) after a conversion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorkerSummary {
+    /// The root label.
+    pub scene_type: String,
+    /// Leaves parsed.
+    pub leaves: usize,
+    /// Distinct labels below the root, sorted.
+    pub labels: Vec<String>,
+    /// Total energy.
+    pub energy: f64,
+    /// Seconds per phase.
+    pub phases: PhaseSecs,
+}
+
+/// Why a conversion failed; the message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkerError {
+    /// The bridge refused or failed.
+    #[error(transparent)]
+    Bridge(#[from] BridgeError),
+    /// A leaves or hierarchy file could not be read or written.
+    #[error(transparent)]
+    Interchange(#[from] InterchangeError),
+    /// The engine failed on this scene.
+    #[error("{path}: {source}")]
+    Engine {
+        /// The input.
+        path: String,
+        /// The engine's error.
+        source: JobError,
+    },
+    /// A temporary folder could not be made.
+    #[error("cannot create a temporary folder: {0}")]
+    Temp(std::io::Error),
+}
+
+/// Distinct labels below the root of a hierarchy, sorted.
+pub fn labels_below_root(root: &HNode) -> Vec<String> {
+    fn walk(n: &HNode, out: &mut std::collections::BTreeSet<String>) {
+        for c in n.children.iter().flatten() {
+            out.insert(c.label.clone());
+            walk(c, out);
+        }
+    }
+    let mut set = std::collections::BTreeSet::new();
+    walk(root, &mut set);
+    set.into_iter().collect()
+}
+
+/// Converts `input` to the labeled stage `output` with already-loaded grammars.
+pub fn convert(
+    input: &Path,
+    output: &Path,
+    job: &ParseJob,
+    grammars: Vec<Grammar>,
+    bridge: &Bridge,
+) -> Result<WorkerSummary, WorkerError> {
+    let tmp = tempfile::tempdir().map_err(WorkerError::Temp)?;
+    let t0 = Instant::now();
+    let leaves_file = bridge.export(&[input.to_path_buf()], tmp.path(), None)?.remove(0);
+    let mut scene = leaves::read(&leaves_file)?;
+    if scene.source.path.is_none() {
+        scene.source.path = Some(input.display().to_string());
+    }
+    let t1 = Instant::now();
+    let (g, p) = job::run_with(job, grammars, &scene)
+        .map_err(|source| WorkerError::Engine { path: input.display().to_string(), source })?;
+    // No timing in the file: outputs must be byte-identical run to run.
+    let h: HierarchyFile = hierarchy::to_wire(&g, &scene, &p, job.method.name(), None);
+    let hfile = tmp.path().join("hierarchy.json");
+    hierarchy::write(&hfile, &h)?;
+    let t2 = Instant::now();
+    bridge.author_with_leaves(input, &hfile, &leaves_file, output)?;
+    let t3 = Instant::now();
+    Ok(WorkerSummary {
+        scene_type: h.root.label.clone(),
+        leaves: h.stats.leaves,
+        labels: labels_below_root(&h.root),
+        energy: h.energy.total,
+        phases: PhaseSecs {
+            export_secs: (t1 - t0).as_secs_f64(),
+            engine_secs: (t2 - t1).as_secs_f64(),
+            author_secs: (t3 - t2).as_secs_f64(),
+        },
+    })
+}

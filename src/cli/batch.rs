@@ -1,0 +1,287 @@
+//! `scenegrammar batch` and its hidden per-file worker: flags to [`scenegrammar::batch`]
+//! configuration, then plan, run (locally or through the Dask runner) and print.
+//! Exit codes: 0 every file done (or already done), 1 some files failed, 2 bad usage.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use scenegrammar::batch::plan::{self, parse_items};
+use scenegrammar::batch::run::{self, Progress, RunOptions, WorkerCommand};
+use scenegrammar::batch::{worker as batch_worker, Action, BatchError, BatchOptions, OutputFormat};
+use scenegrammar::bridge::Bridge;
+use scenegrammar::job::{self, GrammarSource, ParseJob};
+
+use super::args::Method as MethodArg;
+use super::commands::method;
+use super::BadInput;
+
+/// Output format of a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FormatArg {
+    /// Text USD.
+    Usda,
+    /// Binary USD.
+    Usdc,
+    /// A usdz package.
+    Usdz,
+}
+
+#[derive(Debug, Args)]
+pub struct BatchArgs {
+    /// USD stages, folders (searched recursively for .usd/.usda/.usdc/.usdz) and manifests
+    /// (a dataset manifest.json, or a .txt/.list file with one path per line).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output folder: each output mirrors its input's path relative to its folder or manifest.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Grammar: a grammar file, the name of an embedded grammar (bedroom, classroom,
+    /// library), or `auto` (every embedded grammar, lowest energy wins).
+    #[arg(long, default_value = "auto")]
+    pub grammar: String,
+    /// Parsing method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Hierarchical)]
+    pub method: MethodArg,
+    /// Output stage format.
+    #[arg(long, value_enum, default_value_t = FormatArg::Usda)]
+    pub format: FormatArg,
+    /// Keep only files whose relative path matches (`*`, `?`, `**`; repeatable).
+    #[arg(long)]
+    pub include: Vec<String>,
+    /// Drop files whose relative path matches (repeatable).
+    #[arg(long)]
+    pub exclude: Vec<String>,
+    /// Files converted at once (default: all cores); each parse gets cores / jobs threads.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Per-file wall-clock limit in seconds; a file over it is killed and fails.
+    #[arg(long, default_value_t = 600.0)]
+    pub timeout: f64,
+    /// Per-file size limit (bytes, or with a K/M/G suffix); larger inputs fail unopened.
+    #[arg(long, default_value = "2G")]
+    pub max_size: String,
+    /// Report to append to (default: OUT/batch-report.jsonl).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Only these 1-based positions of the discovered list, e.g. `1-25` (render-farm chunks).
+    #[arg(long)]
+    pub items: Option<String>,
+    /// List what would be done, convert nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// With --dry-run: print the plan as JSON (what the Dask runner reads).
+    #[arg(long)]
+    pub json: bool,
+    /// Run on Dask distributed: a scheduler address (tcp://host:8786) or `local` for a
+    /// LocalCluster, through the Python package with the engine in-process.
+    #[arg(long, value_name = "ADDRESS")]
+    pub dask: Option<String>,
+    /// No progress, only the summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct WorkerArgs {
+    /// The input stage.
+    pub input: PathBuf,
+    /// The output stage.
+    pub output: PathBuf,
+    /// As `batch --grammar`.
+    #[arg(long, default_value = "auto")]
+    pub grammar: String,
+    /// Parsing method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Hierarchical)]
+    pub method: MethodArg,
+}
+
+fn grammar_source(g: &str) -> GrammarSource {
+    if g == "auto" {
+        GrammarSource::Auto
+    } else if Path::new(g).exists() || g.ends_with(".json") {
+        GrammarSource::File(g.into())
+    } else {
+        GrammarSource::SceneType(g.into())
+    }
+}
+
+fn parse_size(text: &str) -> Result<u64> {
+    let t = text.trim();
+    let (num, mult) = match t.chars().last().map(|c| c.to_ascii_uppercase()) {
+        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
+        Some('M') => (&t[..t.len() - 1], 1 << 20),
+        Some('G') => (&t[..t.len() - 1], 1 << 30),
+        _ => (t, 1),
+    };
+    let n: f64 = num.parse().map_err(|_| BadInput(format!("--max-size {text:?}: expected bytes, or a number with K, M or G")))?;
+    Ok((n * mult as f64) as u64)
+}
+
+fn method_name(m: MethodArg) -> &'static str {
+    method(m).name()
+}
+
+/// Batch errors that are the user's doing exit 2.
+fn bad(e: BatchError) -> anyhow::Error {
+    match e {
+        BatchError::Io { .. } => anyhow::Error::new(e),
+        other => BadInput(other.to_string()).into(),
+    }
+}
+
+pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<ExitCode> {
+    if !(args.timeout > 0.0) {
+        return Err(BadInput("--timeout must be a positive number of seconds".into()).into());
+    }
+    let options = BatchOptions {
+        out_dir: args.out.clone(),
+        format: match args.format {
+            FormatArg::Usda => OutputFormat::Usda,
+            FormatArg::Usdc => OutputFormat::Usdc,
+            FormatArg::Usdz => OutputFormat::Usdz,
+        },
+        grammar: grammar_source(&args.grammar),
+        method: method(args.method),
+        include: args.include.clone(),
+        exclude: args.exclude.clone(),
+        max_input_bytes: parse_size(&args.max_size)?,
+        report: args.report.clone(),
+        items: args.items.as_deref().map(parse_items).transpose().map_err(bad)?,
+    };
+    if let Some(address) = &args.dask {
+        if args.dry_run {
+            return Err(BadInput("--dask and --dry-run: the plan is the same; drop --dask".into()).into());
+        }
+        return dask(&args, address, bridge);
+    }
+    let plan = plan::plan(&args.inputs, &options).map_err(bad)?;
+    let (convert, skip, reject) = plan.counts();
+    if args.dry_run {
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&plan.to_json())?);
+        } else {
+            for it in &plan.items {
+                match &it.action {
+                    Action::Convert => println!("convert {} → {}", it.input.display(), it.output.display()),
+                    Action::Skip => println!("skip    {} (done: {})", it.input.display(), it.output.display()),
+                    Action::Reject(why) => println!("fail    {}: {why}", it.input.display()),
+                }
+            }
+            println!("{} files: {convert} to convert, {skip} already done, {reject} over a limit", plan.items.len());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    std::fs::create_dir_all(&options.out_dir)
+        .with_context(|| format!("{}: cannot create the output folder", options.out_dir.display()))?;
+    let cores = run::cores();
+    let jobs = args.jobs.unwrap_or(cores).max(1);
+    let mut global_args: Vec<OsString> = Vec::new();
+    if let Some(p) = python {
+        global_args.extend(["--python".into(), p.as_os_str().to_owned()]);
+    }
+    let grammar_arg = match &options.grammar {
+        GrammarSource::File(p) => std::path::absolute(p).unwrap_or_else(|_| p.clone()).into_os_string(),
+        _ => OsString::from(&args.grammar),
+    };
+    let opts = RunOptions {
+        jobs,
+        threads_per_job: (cores / jobs.min(convert.max(1))).max(1),
+        timeout: Duration::from_secs_f64(args.timeout),
+        worker: WorkerCommand {
+            exe: std::env::current_exe().context("cannot find this executable to start workers")?,
+            global_args,
+            job_args: vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
+        },
+        progress: if args.quiet { Progress::Quiet } else { Progress::auto() },
+    };
+    if !args.quiet {
+        eprintln!(
+            "batch: {} files ({convert} to convert, {skip} already done, {reject} over a limit), {} workers × {} threads → {}",
+            plan.items.len(),
+            opts.jobs.min(convert.max(1)),
+            opts.threads_per_job,
+            options.out_dir.display()
+        );
+    }
+    let summary = run::run(&plan, &opts).map_err(anyhow::Error::new)?;
+    eprintln!(
+        "batch: {} done, {} skipped, {} failed of {} in {:.1} s ({:.2} files/s); report {}",
+        summary.done,
+        summary.skipped,
+        summary.failed,
+        summary.total,
+        summary.seconds,
+        summary.files_per_sec,
+        options.report_path().display()
+    );
+    Ok(if summary.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// Hands the batch to the Python runner (`python -m scenegrammar.batch`), which takes its
+/// plan from this binary (`--dry-run --json`) and runs each file as a Dask task.
+fn dask(args: &BatchArgs, address: &str, bridge: &Bridge) -> Result<ExitCode> {
+    let exe = std::env::current_exe().context("cannot find this executable")?;
+    let mut cmd = bridge.python_module("scenegrammar.batch");
+    cmd.arg("--scenegrammar").arg(&exe).arg("--dask").arg(address);
+    cmd.arg("--timeout").arg(args.timeout.to_string());
+    if let Some(j) = args.jobs {
+        cmd.arg("--jobs").arg(j.to_string());
+    }
+    if args.quiet {
+        cmd.arg("--quiet");
+    }
+    cmd.arg("--");
+    cmd.args(plan_args(args));
+    let status = cmd.status().context("cannot start the Python batch runner")?;
+    Ok(match status.code() {
+        Some(c) => ExitCode::from(u8::try_from(c).unwrap_or(1)),
+        None => ExitCode::from(1),
+    })
+}
+
+/// The planning flags, as `batch --dry-run --json` takes them.
+fn plan_args(a: &BatchArgs) -> Vec<OsString> {
+    let mut v: Vec<OsString> = a.inputs.iter().map(|p| p.as_os_str().to_owned()).collect();
+    let mut flag = |k: &str, val: OsString| {
+        v.push(k.into());
+        v.push(val);
+    };
+    flag("--out", a.out.as_os_str().to_owned());
+    flag("--grammar", (&a.grammar).into());
+    flag("--method", method_name(a.method).into());
+    flag(
+        "--format",
+        match a.format {
+            FormatArg::Usda => "usda",
+            FormatArg::Usdc => "usdc",
+            FormatArg::Usdz => "usdz",
+        }
+        .into(),
+    );
+    for g in &a.include {
+        flag("--include", g.into());
+    }
+    for g in &a.exclude {
+        flag("--exclude", g.into());
+    }
+    flag("--max-size", (&a.max_size).into());
+    if let Some(r) = &a.report {
+        flag("--report", r.as_os_str().to_owned());
+    }
+    if let Some(i) = &a.items {
+        flag("--items", i.into());
+    }
+    v
+}
+
+pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
+    let job = ParseJob { grammar: grammar_source(&args.grammar), method: method(args.method), ..ParseJob::default() };
+    let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;
+    let summary = batch_worker::convert(&args.input, &args.output, &job, grammars, bridge)?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(ExitCode::SUCCESS)
+}
