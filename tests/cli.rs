@@ -455,3 +455,25 @@ fn train_then_parse_with_the_trained_grammar() {
     let grammar: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&g).unwrap()).unwrap();
     assert_eq!(h["grammar_id"], grammar["id"], "the hierarchy names the grammar it came from");
 }
+
+#[test]
+fn render_draws_a_parse_and_refuses_bad_input_with_exit_2() {
+    if !bridge_available() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let h = tmp.path().join("h.json");
+    assert_success(&run(&[&"parse", &tiny_bedroom(), &"--scene-type", &"bedroom", &"-o", &h]), "parse");
+    let png = tmp.path().join("tiny.png");
+    let o = run(&[&"render", &tiny_bedroom(), &h, &"-o", &png, &"--width", &"600"]);
+    assert_success(&o, "render");
+    assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n", "a PNG");
+    let missing = tmp.path().join("missing.json");
+    assert_bad_input(&run(&[&"render", &tiny_bedroom(), &missing, &"-o", &png]), "missing.json", "no such file", "missing");
+    let jpg = tmp.path().join("out.jpg");
+    assert_bad_input(&run(&[&"render", &tiny_bedroom(), &h, &"-o", &jpg]), "out.jpg", ".png", "extension");
+    let other = tmp.path().join("other.png");
+    let o = run(&[&"render", &two_boxes(), &h, &"-o", &other]);
+    assert_bad_input(&o, "h.json", "is not in the scene", "hierarchy of another scene");
+    assert_eq!(files_in(tmp.path()), ["h.json", "tiny.png"], "nothing else written");
+}

@@ -134,7 +134,7 @@ fn bad(e: BatchError) -> anyhow::Error {
 }
 
 pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<ExitCode> {
-    if !(args.timeout > 0.0) {
+    if !args.timeout.is_finite() || args.timeout <= 0.0 {
         return Err(BadInput("--timeout must be a positive number of seconds".into()).into());
     }
     let options = BatchOptions {

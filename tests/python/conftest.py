@@ -260,3 +260,7 @@ def showcase_hierarchy() -> dict:
         ],
     }
     return hierarchy_doc(root, "showcase")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: runs for minutes (the quick reproduction); deselect with -m 'not slow'")

@@ -1,5 +1,6 @@
 """Type stub of the compiled engine module (src/python.rs)."""
 
+from collections.abc import Sequence
 from os import PathLike
 
 import numpy as np
@@ -19,6 +20,7 @@ def parse(
     meters_per_unit: float = 1.0,
     up_axis: str = "Z",
     time_code: float | None = None,
+    areas: Sequence[float] | None = None,
 ) -> str:
     """Parse one scene; returns the hierarchy document (scenegrammar.hierarchy/1) as JSON."""
 

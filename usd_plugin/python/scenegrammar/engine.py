@@ -33,6 +33,8 @@ def parse_document(
         meters_per_unit=doc["source"]["meters_per_unit"],
         up_axis=doc["source"]["up_axis"],
         time_code=doc["source"].get("time_code"),
+        # The bridge's areas, as the command line reads them from the leaves file.
+        areas=[float(leaf["area_m2"]) for leaf in leaves] if all("area_m2" in leaf for leaf in leaves) else None,
     )
     return json.loads(text)
 

@@ -1,0 +1,168 @@
+//! Batch planning, job keys, resume and the report, without running a conversion.
+
+use std::path::{Path, PathBuf};
+
+use scenegrammar::batch::plan::{self, parse_items};
+use scenegrammar::batch::report::{latest_records, now_unix, ReportWriter, FORMAT};
+use scenegrammar::batch::{hash_file, Action, BatchOptions, FileRecord, OutputFormat, Status};
+use scenegrammar::job::{GrammarSource, Method};
+
+fn options(out: &Path) -> BatchOptions {
+    BatchOptions {
+        out_dir: out.to_path_buf(),
+        format: OutputFormat::Usda,
+        grammar: GrammarSource::SceneType("bedroom".into()),
+        method: Method::Hierarchical,
+        include: vec![],
+        exclude: vec![],
+        max_input_bytes: 1 << 20,
+        report: None,
+        items: None,
+    }
+}
+
+fn tree() -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::tempdir().unwrap();
+    let inp = d.path().join("in");
+    for f in ["a/x.usda", "a/y.usdc", "b/z.usd", "b/notes.txt", ".hidden/h.usda"] {
+        let p = inp.join(f);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(&p, format!("content of {f}")).unwrap();
+    }
+    (d, inp)
+}
+
+fn done_record(item: &scenegrammar::batch::Item, output_text: &str) -> FileRecord {
+    std::fs::create_dir_all(item.output.parent().unwrap()).unwrap();
+    std::fs::write(&item.output, output_text).unwrap();
+    let (sha, bytes) = hash_file(&item.output).unwrap();
+    FileRecord {
+        format: FORMAT.into(),
+        record: "file".into(),
+        key: item.key.clone(),
+        input: item.input.clone(),
+        output: item.output.clone(),
+        status: Status::Done,
+        scene_type: Some("bedroom".into()),
+        leaves: Some(3),
+        labels: Some(vec!["bed".into()]),
+        energy: Some(-1.0),
+        seconds: 0.1,
+        peak_memory_bytes: Some(1),
+        error: None,
+        output_bytes: Some(bytes),
+        output_sha256: Some(sha),
+        phases: None,
+        runner: "local".into(),
+        finished_unix: now_unix(),
+    }
+}
+
+#[test]
+fn folders_are_searched_recursively_and_outputs_mirror_relative_paths() {
+    let (d, inp) = tree();
+    let out = d.path().join("out");
+    let mut o = options(&out);
+    o.format = OutputFormat::Usdc;
+    let p = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    let rels: Vec<&str> = p.items.iter().map(|i| i.rel.as_str()).collect();
+    assert_eq!(rels, ["a/x.usda", "a/y.usdc", "b/z.usd"], "USD files only, sorted, hidden folders skipped");
+    assert_eq!(p.items[0].output, out.join("a/x.usdc"));
+    assert!(p.items.iter().all(|i| i.action == Action::Convert && i.key.len() == 32));
+}
+
+#[test]
+fn include_exclude_and_items_select_files() {
+    let (d, inp) = tree();
+    let mut o = options(&d.path().join("out"));
+    o.include = vec!["a/**".into()];
+    o.exclude = vec!["*.usdc".into()];
+    let p = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    assert_eq!(p.items.iter().map(|i| i.rel.as_str()).collect::<Vec<_>>(), ["a/x.usda"]);
+    let mut o = options(&d.path().join("out"));
+    o.items = Some(parse_items("2-3").unwrap());
+    let p = plan::plan(&[inp], &o).unwrap();
+    assert_eq!(p.items.iter().map(|i| i.index).collect::<Vec<_>>(), [2, 3]);
+    assert!(parse_items("0-2").is_err() && parse_items("3-1").is_err());
+}
+
+#[test]
+fn two_inputs_with_one_output_are_refused() {
+    let (d, inp) = tree();
+    let mut o = options(&d.path().join("out"));
+    o.format = OutputFormat::Usda;
+    std::fs::write(inp.join("a/x.usdc"), "another").unwrap();
+    let e = plan::plan(&[inp], &o).unwrap_err().to_string();
+    assert!(e.contains("x.usda") && e.contains("x.usdc") && e.contains("would both be converted"), "{e}");
+}
+
+#[test]
+fn a_text_manifest_lists_files_relative_to_itself() {
+    let (d, inp) = tree();
+    let m = inp.join("list.txt");
+    std::fs::write(&m, "# chunk\nb/z.usd\n\na/x.usda\n").unwrap();
+    let p = plan::plan(std::slice::from_ref(&m), &options(&d.path().join("out"))).unwrap();
+    assert_eq!(p.items.iter().map(|i| i.rel.as_str()).collect::<Vec<_>>(), ["b/z.usd", "a/x.usda"]);
+    std::fs::write(&m, "missing.usda\n").unwrap();
+    let e = plan::plan(&[m], &options(&d.path().join("out"))).unwrap_err().to_string();
+    assert!(e.contains("list.txt") && e.contains("line 1"), "{e}");
+}
+
+#[test]
+fn files_over_the_size_limit_are_rejected_unopened() {
+    let (d, inp) = tree();
+    let mut o = options(&d.path().join("out"));
+    o.max_input_bytes = 5;
+    let p = plan::plan(&[inp.join("a/x.usda")], &o).unwrap();
+    assert!(matches!(&p.items[0].action, Action::Reject(why) if why.contains("size limit")));
+}
+
+#[test]
+fn keys_change_with_the_input_bytes_and_the_options() {
+    let (d, inp) = tree();
+    let out = d.path().join("out");
+    let key = |o: &BatchOptions| plan::plan(&[inp.join("a/x.usda")], o).unwrap().items[0].key.clone();
+    let k0 = key(&options(&out));
+    assert_eq!(k0, key(&options(&out)), "stable");
+    let mut o = options(&out);
+    o.method = Method::ShapeOnly;
+    assert_ne!(k0, key(&o));
+    let mut o = options(&out);
+    o.grammar = GrammarSource::SceneType("library".into());
+    assert_ne!(k0, key(&o));
+    std::fs::write(inp.join("a/x.usda"), "changed").unwrap();
+    assert_ne!(k0, key(&options(&out)));
+}
+
+#[test]
+fn resume_skips_only_done_records_whose_output_is_intact() {
+    let (d, inp) = tree();
+    let out = d.path().join("out");
+    let o = options(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    let p = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    let mut w = ReportWriter::open(&o.report_path()).unwrap();
+    for it in &p.items {
+        w.append(&done_record(it, "labeled")).unwrap();
+    }
+    drop(w);
+    // A torn last line (kill -9 mid-write) is ignored, and the next writer ends it.
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(o.report_path())
+        .and_then(|mut f| std::io::Write::write_all(&mut f, b"{\"format\":"))
+        .unwrap();
+    let again = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    assert!(again.items.iter().all(|i| i.action == Action::Skip));
+    // A truncated output and a changed input are redone.
+    std::fs::write(&p.items[0].output, "label").unwrap();
+    std::fs::write(&p.items[1].input, "new bytes").unwrap();
+    let again = plan::plan(&[inp], &o).unwrap();
+    let actions: Vec<&Action> = again.items.iter().map(|i| &i.action).collect();
+    assert_eq!(actions, [&Action::Convert, &Action::Convert, &Action::Skip]);
+    let mut w = ReportWriter::open(&o.report_path()).unwrap();
+    w.append(&done_record(&again.items[0], "labeled")).unwrap();
+    let text = std::fs::read_to_string(o.report_path()).unwrap();
+    assert!(text.ends_with("}\n") && text.contains("{\"format\":\n"), "torn line terminated before the new record");
+    assert_eq!(latest_records(&[o.report_path()]).unwrap().len(), 3);
+}

@@ -1,0 +1,288 @@
+"""Batch conversion on Dask distributed: the same per-file job as `scenegrammar batch`,
+run as Dask tasks with the engine in-process (the pyo3 module), writing the same report.
+
+    python -m scenegrammar.batch --dask (ADDRESS | local) [--scenegrammar BIN]
+        [--jobs N] [--timeout SECS] [--quiet] [--] INPUTS... --out DIR [planning flags]
+
+The plan (files, mirrored outputs, job keys, what is already done) comes from the Rust
+binary (`scenegrammar batch --dry-run --json`), so there is one implementation of it;
+tasks receive file paths, never geometry, and write their outputs on shared storage
+(the bridge authors to a temporary file and renames). `scenegrammar batch --dask ...`
+runs this module. Exit status: 0 every file done, 1 some failed, 2 bad usage.
+See docs/batch.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+REPORT_FORMAT = "scenegrammar.batch-report/1"
+PLAN_FORMAT = "scenegrammar.batch-plan/1"
+
+
+# --- the task: runs on a Dask worker ------------------------------------------------------
+
+
+def _sha256(path: str | os.PathLike[str]) -> tuple[str, int]:
+    h = hashlib.sha256()
+    n = 0
+    with open(path, "rb") as f:
+        while block := f.read(1 << 16):
+            h.update(block)
+            n += len(block)
+    return h.hexdigest(), n
+
+
+def _labels_below_root(root: dict[str, Any]) -> list[str]:
+    out: set[str] = set()
+
+    def walk(n: dict[str, Any]) -> None:
+        for c in n.get("children") or ():
+            out.add(c["label"])
+            walk(c)
+
+    walk(root)
+    return sorted(out)
+
+
+def _remove_stale_temporaries(output: Path) -> None:
+    """The bridge's temporaries (`.<stem>.XXXXXXXX<ext>`) left by a killed worker; the same
+    rule as the local runner."""
+    prefix = f".{output.stem}."
+    if not output.parent.is_dir():
+        return
+    for p in output.parent.iterdir():
+        rest = p.name[len(prefix):] if p.name.startswith(prefix) else None
+        if rest is not None and len(rest) >= 8 and "." not in rest[:8]:
+            shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+
+
+def _record(item: dict[str, Any], status: str, seconds: float, **fields: Any) -> dict[str, Any]:
+    r: dict[str, Any] = {
+        "format": REPORT_FORMAT, "record": "file", "key": item["key"], "input": item["input"],
+        "output": item["output"], "status": status, "scene_type": None, "leaves": None, "labels": None,
+        "energy": None, "seconds": seconds, "peak_memory_bytes": None, "error": None, "output_bytes": None,
+        "output_sha256": None, "phases": None, "runner": "dask", "finished_unix": time.time(),
+    }
+    r.update(fields)
+    return r
+
+
+def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, timeout_secs: float) -> dict[str, Any]:
+    """Converts one planned file in this process; returns its report record. Never raises
+    for a bad file: the error is in the record."""
+    from .bridge import BridgeError, author_stage, export_stage
+    from .engine import parse_document
+
+    started = time.perf_counter()
+    inp, out = item["input"], Path(item["output"])
+    peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # noqa: E731  (KiB on Linux)
+
+    def failed(msg: str) -> dict[str, Any]:
+        out.unlink(missing_ok=True)  # a failed file has no output, as in the local runner
+        return _record(item, "failed", time.perf_counter() - started, error=msg, peak_memory_bytes=peak())
+
+    kind, value = grammar["kind"], grammar.get("value")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        _remove_stale_temporaries(out)
+        doc = export_stage(inp)
+        t1 = time.perf_counter()
+        h = parse_document(doc, grammar=value if kind == "file" else None,
+                           scene_type=value if kind == "scene_type" else None, method=method)
+        t2 = time.perf_counter()
+        author_stage(inp, h, out, leaves_doc=doc)
+        t3 = time.perf_counter()
+    except BridgeError as exc:
+        return failed(str(exc))
+    except (ValueError, RuntimeError) as exc:  # the engine's errors (src/python.rs)
+        return failed(f"{inp}: {exc}")
+    except Exception as exc:  # a bug: one line, the batch goes on
+        return failed(f"{inp}: internal error ({type(exc).__name__}): {' '.join(str(exc).split())}")
+    seconds = time.perf_counter() - started
+    if seconds > timeout_secs:
+        return failed(f"{inp}: took {seconds:.0f} s, over the per-file limit of {timeout_secs:.0f} s (--timeout)")
+    sha, size = _sha256(out)
+    return _record(
+        item, "done", seconds, scene_type=h["root"]["label"], leaves=h["stats"]["leaves"],
+        labels=_labels_below_root(h["root"]), energy=h["energy"]["total"], peak_memory_bytes=peak(),
+        output_bytes=size, output_sha256=sha,
+        phases={"export_secs": t1 - started, "engine_secs": t2 - t1, "author_secs": t3 - t2},
+    )
+
+
+# --- the client ---------------------------------------------------------------------------
+
+
+class Report:
+    """Appends records, one whole line each, synced (the resume logic trusts them)."""
+
+    def __init__(self, path: str | os.PathLike[str]):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        size = os.fstat(self.fd).st_size
+        if size:
+            with open(self.path, "rb") as f:
+                f.seek(size - 1)
+                if f.read(1) != b"\n":
+                    os.write(self.fd, b"\n")  # end a torn last line
+
+    def append(self, record: dict[str, Any]) -> None:
+        os.write(self.fd, (json.dumps(record) + "\n").encode())
+        os.fsync(self.fd)
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
+def _find_binary(explicit: str | None) -> str:
+    if explicit:
+        return explicit
+    if os.environ.get("SCENEGRAMMAR_BIN"):
+        return os.environ["SCENEGRAMMAR_BIN"]
+    checkout = Path(__file__).resolve().parents[3] / "target" / "release" / "scenegrammar"
+    if checkout.is_file():
+        return str(checkout)
+    found = shutil.which("scenegrammar")
+    if not found:
+        raise SystemExit("error: cannot find the scenegrammar binary: pass --scenegrammar or set $SCENEGRAMMAR_BIN")
+    return found
+
+
+def get_plan(binary: str, plan_args: list[str]) -> dict[str, Any]:
+    """The batch plan from the Rust binary; exits 2 with its message on bad usage."""
+    p = subprocess.run([binary, "batch", "--dry-run", "--json", *plan_args], capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.stderr.write(p.stderr)
+        raise SystemExit(p.returncode)
+    plan = json.loads(p.stdout)
+    if plan.get("format") != PLAN_FORMAT:
+        raise SystemExit(f"error: {binary}: plan format {plan.get('format')!r}, expected {PLAN_FORMAT!r}")
+    return plan
+
+
+class _Progress:
+    def __init__(self, total: int, skipped: int, quiet: bool):
+        self.total, self.skipped, self.done, self.failed = total, skipped, 0, 0
+        self.quiet, self.tty, self.started = quiet, sys.stderr.isatty(), time.perf_counter()
+
+    def file(self, r: dict[str, Any]) -> None:
+        if r["status"] == "done":
+            self.done += 1
+        else:
+            self.failed += 1
+        finished = self.done + self.failed + self.skipped
+        secs = time.perf_counter() - self.started
+        rate = (self.done + self.failed) / secs if secs > 0 else 0.0
+        eta = f"{(self.total - finished) / rate:.0f} s" if rate > 0 else "?"
+        if self.quiet:
+            return
+        if not self.tty:
+            what = f"done {r['output']} ({r['seconds']:.2f} s)" if r["status"] == "done" else f"FAILED {r['error']}"
+            print(f"[{finished}/{self.total}] {what}", file=sys.stderr)
+            return
+        if r["status"] != "done":
+            print(f"\r\x1b[2KFAILED {r['error']}", file=sys.stderr)
+        filled = finished * 30 // max(self.total, 1)
+        print(f"\r\x1b[2K[{'#' * filled}{'-' * (30 - filled)}] {finished}/{self.total} done {self.done} skipped "
+              f"{self.skipped} failed {self.failed}  {rate:.2f} files/s  ETA {eta}", end="", file=sys.stderr, flush=True)
+
+    def finish(self) -> None:
+        if self.tty and not self.quiet:
+            print(file=sys.stderr)
+
+
+def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_secs: float = 600.0,
+        quiet: bool = False) -> dict[str, Any]:
+    """Runs a plan's conversions on Dask (`dask` is a scheduler address or "local") and
+    appends their records and a summary to the plan's report; returns the summary."""
+    from distributed import Client, LocalCluster, as_completed
+
+    items = plan["items"]
+    todo = [i for i in items if i["action"] == "convert"]
+    skipped = sum(1 for i in items if i["action"] == "skip")
+    report = Report(plan["report"])
+    progress = _Progress(len(items), skipped, quiet)
+    started = time.perf_counter()
+    for it in items:
+        if it["action"] == "reject":
+            r = _record(it, "failed", 0.0, error=f"{it['input']}: {it['reason']}")
+            report.append(r)
+            progress.file(r)
+    cores = os.cpu_count() or 1
+    cluster = None
+    if dask == "local":
+        n = max(1, jobs or cores)
+        threads = max(1, cores // n)
+        # One thread per worker process; the engine's own threads sized so that
+        # workers × threads ≈ cores.
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               env={"RAYON_NUM_THREADS": str(threads)})
+        client = Client(cluster)
+    else:
+        client = Client(dask)
+    try:
+        workers = sum(client.nthreads().values())
+        futures = [client.submit(convert_task, it, plan["grammar"], plan["method"], timeout_secs,
+                                 key=f"scenegrammar-batch-{it['key']}", pure=False) for it in todo]
+        for fut in as_completed(futures):
+            try:
+                r = fut.result()
+            except Exception as exc:  # the worker died (memory, signal): the file fails alone
+                it = todo[futures.index(fut)]
+                r = _record(it, "failed", 0.0, error=f"{it['input']}: the Dask task failed: {exc}")
+            report.append(r)
+            progress.file(r)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    progress.finish()
+    seconds = time.perf_counter() - started
+    summary = {
+        "format": REPORT_FORMAT, "record": "summary", "total": len(items), "done": progress.done,
+        "skipped": skipped, "failed": progress.failed, "seconds": seconds,
+        "files_per_sec": progress.done / seconds if seconds > 0 else 0.0, "runner": "dask",
+        "workers": workers, "finished_unix": time.time(),
+    }
+    report.append(summary)
+    report.close()
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m scenegrammar.batch", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--dask", required=True, metavar="ADDRESS", help="scheduler address (tcp://host:8786) or 'local'")
+    p.add_argument("--scenegrammar", metavar="BIN", help="the scenegrammar binary that plans the batch")
+    p.add_argument("--jobs", type=int, default=None, help="with --dask local: worker processes (default: cores)")
+    p.add_argument("--timeout", type=float, default=600.0, help="per-file limit in seconds")
+    p.add_argument("--quiet", action="store_true")
+    args, plan_args = p.parse_known_args(argv)
+    plan_args = [a for a in plan_args if a != "--"]
+    if not plan_args:
+        p.error("no inputs: pass INPUTS... --out DIR as to `scenegrammar batch`")
+    plan = get_plan(_find_binary(args.scenegrammar), plan_args)
+    n = len(plan["items"])
+    if not args.quiet:
+        todo = sum(1 for i in plan["items"] if i["action"] == "convert")
+        print(f"batch (dask {args.dask}): {n} files ({todo} to convert) → {plan['out_dir']}", file=sys.stderr)
+    s = run(plan, dask=args.dask, jobs=args.jobs, timeout_secs=args.timeout, quiet=args.quiet)
+    print(f"batch: {s['done']} done, {s['skipped']} skipped, {s['failed']} failed of {s['total']} in "
+          f"{s['seconds']:.1f} s ({s['files_per_sec']:.2f} files/s); report {plan['report']}", file=sys.stderr)
+    return 1 if s["failed"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
