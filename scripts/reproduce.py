@@ -636,9 +636,7 @@ def write_doc(ctx: Ctx, sections: list[Section], goals_table: str, misses: list[
         f"Mode: {mode}; seed {ctx.seed}; {platform.machine()}, {os.cpu_count()} cores; "
         f"the `eval` runs took {sum(r['secs'] for r in ctx.runs) / 60:.1f} min of wall-clock time when they were made "
         f"({sum(1 for r in ctx.runs if r['cached'])} of {len(ctx.runs)} reused from the cache this time); this page "
-        f"was assembled in {total_secs / 60:.1f} min."
-        + ("" if ctx.quick else " The first full run (nothing cached) took 17.3 min on the 2-core machine while other "
-           "builds shared it."),
+        f"was assembled in {total_secs / 60:.1f} min.",
         "",
         "## Goals",
         "",
