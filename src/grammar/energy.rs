@@ -77,7 +77,7 @@ impl Grammar {
             None => crate::descriptor::LAYOUT_DIMS as f64 * self.options.spatial_density_floor.ln(),
             Some(m) => {
                 let d = layout_descriptor(x, y);
-                self.spatial[m].kdes.iter().zip(d).map(|(k, v)| k.log_density(v)).sum()
+                self.spatial[m].kdes().iter().zip(d).map(|(k, v)| k.log_density(v)).sum()
             }
         }
     }

@@ -2,6 +2,7 @@
 //! indexed for the parser's inner loops.
 
 use std::collections::HashMap;
+use std::sync::OnceLock;
 
 use crate::density::{DiagGaussian, Kde1d};
 use crate::descriptor::LAYOUT_DIMS;
@@ -74,8 +75,12 @@ pub struct SpatialModel {
     pub exemplars: Vec<[f64; LAYOUT_DIMS]>,
     /// Kernel bandwidths of each exemplar, per dimension (Sec. 4.2).
     pub bandwidths: Vec<[f64; LAYOUT_DIMS]>,
-    /// The per-dimension KDEs, tabulated.
-    pub kdes: Vec<Kde1d>,
+    /// Per-dimension density floor.
+    floor: f64,
+    /// The per-dimension KDEs, tabulated on first use: a parse needs only the label
+    /// triples its candidates reach, and tabulating all of them would dominate the run
+    /// time of small scenes.
+    kdes: OnceLock<Vec<Kde1d>>,
 }
 
 impl SpatialModel {
@@ -89,14 +94,20 @@ impl SpatialModel {
         bandwidths: Vec<[f64; LAYOUT_DIMS]>,
         floor: f64,
     ) -> Self {
-        let kdes = (0..LAYOUT_DIMS)
-            .map(|d| {
-                let c: Vec<f64> = exemplars.iter().map(|e| e[d]).collect();
-                let h: Vec<f64> = bandwidths.iter().map(|b| b[d]).collect();
-                Kde1d::tabulate(&c, &h, floor)
-            })
-            .collect();
-        SpatialModel { parent, x, y, exemplars, bandwidths, kdes }
+        SpatialModel { parent, x, y, exemplars, bandwidths, floor, kdes: OnceLock::new() }
+    }
+
+    /// The per-dimension KDEs (tabulated now if this is the first call).
+    pub fn kdes(&self) -> &[Kde1d] {
+        self.kdes.get_or_init(|| {
+            (0..LAYOUT_DIMS)
+                .map(|d| {
+                    let c: Vec<f64> = self.exemplars.iter().map(|e| e[d]).collect();
+                    let h: Vec<f64> = self.bandwidths.iter().map(|b| b[d]).collect();
+                    Kde1d::tabulate(&c, &h, self.floor)
+                })
+                .collect()
+        })
     }
 }
 
