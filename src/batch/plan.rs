@@ -303,9 +303,11 @@ fn walk(dir: &Path, out_abs: &Path, files: &mut Vec<PathBuf>) -> Result<(), Batc
     Ok(())
 }
 
-/// A manifest: a dataset manifest (`{"scenes": [{"path": ...}]}`, paths relative to it)
-/// or a text file with one path per line (`#` comments, blank lines ignored).
-fn from_manifest(manifest: &Path, found: &mut Vec<(PathBuf, String)>) -> Result<(), BatchError> {
+/// The entries of a manifest: a dataset manifest (`{"scenes": [{"path": ...}]}`, paths
+/// relative to it) or a text file with one path per line (`#` comments, blank lines
+/// ignored). Each entry: the resolved input, the entry as written, and where it stands
+/// (`scenes[3].path`, `line 4`) for messages. Every input must be an existing file.
+pub fn manifest_entries(manifest: &Path) -> Result<Vec<(PathBuf, String, String)>, BatchError> {
     let text = std::fs::read_to_string(manifest).map_err(|e| BatchError::io(manifest, e))?;
     let bad = |why: String| BatchError::Manifest { path: manifest.to_path_buf(), why };
     let dir = manifest.parent().unwrap_or(Path::new("."));
@@ -330,20 +332,31 @@ fn from_manifest(manifest: &Path, found: &mut Vec<(PathBuf, String)>) -> Result<
             .filter(|(l, _)| !l.is_empty() && !l.starts_with('#'))
             .collect()
     };
+    entries
+        .into_iter()
+        .map(|(entry, at)| {
+            let p = Path::new(&entry);
+            let input = if p.is_absolute() { p.to_path_buf() } else { dir.join(p) };
+            if !input.is_file() {
+                return Err(bad(format!("at {at}: {} is not a file", input.display())));
+            }
+            Ok((input, entry, at))
+        })
+        .collect()
+}
+
+/// A manifest's inputs, each with its output path relative to the output folder.
+fn from_manifest(manifest: &Path, found: &mut Vec<(PathBuf, String)>) -> Result<(), BatchError> {
     let mut seen = HashMap::new();
-    for (entry, at) in entries {
+    for (input, entry, at) in manifest_entries(manifest)? {
         let p = Path::new(&entry);
-        let input = if p.is_absolute() { p.to_path_buf() } else { dir.join(p) };
-        if !input.is_file() {
-            return Err(bad(format!("at {at}: {} is not a file", input.display())));
-        }
         let plain = p.is_relative() && p.components().all(|c| matches!(c, Component::Normal(_)));
         let rel = if plain {
             entry.replace('\\', "/")
         } else {
             p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
         };
-        if seen.insert(input.clone(), at.clone()).is_none() {
+        if seen.insert(input.clone(), at).is_none() {
             found.push((input, rel));
         }
     }

@@ -46,26 +46,10 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
     Ok(())
 }
 
-/// The annotated scenes a dataset manifest lists (`scenes[].path`, relative to it).
+/// The scenes a manifest lists (a dataset manifest, or one path per line).
 fn from_manifest(manifest: &Path) -> Result<Vec<PathBuf>> {
-    let text = std::fs::read_to_string(manifest).with_context(|| format!("{}: cannot read", manifest.display()))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| BadInput(format!("{}: not valid JSON: {e}", manifest.display())))?;
-    let scenes = value
-        .get("scenes")
-        .and_then(|s| s.as_array())
-        .ok_or_else(|| BadInput(format!("{}: at scenes: missing list of scenes", manifest.display())))?;
-    let dir = manifest.parent().unwrap_or(Path::new("."));
-    scenes
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            s.get("path")
-                .and_then(|p| p.as_str())
-                .map(|p| dir.join(p))
-                .ok_or_else(|| BadInput(format!("{}: at scenes[{i}].path: missing", manifest.display())).into())
-        })
-        .collect()
+    let entries = scenegrammar::batch::plan::manifest_entries(manifest).map_err(|e| BadInput(e.to_string()))?;
+    Ok(entries.into_iter().map(|(input, _, _)| input).collect())
 }
 
 /// Reads scenes: leaves files directly, USD stages through one bridge export.
