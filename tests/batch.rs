@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use scenegrammar::batch::plan::{self, parse_items};
-use scenegrammar::batch::report::{latest_records, now_unix, ReportWriter, FORMAT};
+use scenegrammar::batch::report::{latest_records, ReportWriter};
 use scenegrammar::batch::{hash_file, Action, BatchOptions, FileRecord, OutputFormat, Status};
 use scenegrammar::job::{GrammarSource, Method};
 
@@ -37,24 +37,13 @@ fn done_record(item: &scenegrammar::batch::Item, output_text: &str) -> FileRecor
     std::fs::write(&item.output, output_text).unwrap();
     let (sha, bytes) = hash_file(&item.output).unwrap();
     FileRecord {
-        format: FORMAT.into(),
-        record: "file".into(),
-        key: item.key.clone(),
-        input: item.input.clone(),
-        output: item.output.clone(),
-        status: Status::Done,
         scene_type: Some("bedroom".into()),
         leaves: Some(3),
         labels: Some(vec!["bed".into()]),
         energy: Some(-1.0),
-        seconds: 0.1,
-        peak_memory_bytes: Some(1),
-        error: None,
         output_bytes: Some(bytes),
         output_sha256: Some(sha),
-        phases: None,
-        runner: "local".into(),
-        finished_unix: now_unix(),
+        ..FileRecord::local(item, Status::Done, 0.1, Some(1))
     }
 }
 

@@ -78,6 +78,32 @@ pub struct FileRecord {
     pub finished_unix: f64,
 }
 
+impl FileRecord {
+    /// A record of an attempt at `item` by the local runner, with every outcome field empty.
+    pub fn local(item: &super::plan::Item, status: Status, seconds: f64, peak_memory_bytes: Option<u64>) -> FileRecord {
+        FileRecord {
+            format: FORMAT.into(),
+            record: "file".into(),
+            key: item.key.clone(),
+            input: item.input.clone(),
+            output: item.output.clone(),
+            status,
+            scene_type: None,
+            leaves: None,
+            labels: None,
+            energy: None,
+            seconds,
+            peak_memory_bytes,
+            error: None,
+            output_bytes: None,
+            output_sha256: None,
+            phases: None,
+            runner: "local".into(),
+            finished_unix: now_unix(),
+        }
+    }
+}
+
 /// The end of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SummaryRecord {

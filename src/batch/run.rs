@@ -133,26 +133,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
 }
 
 fn failed_record(item: &Item, error: String, seconds: f64, peak: Option<u64>) -> FileRecord {
-    FileRecord {
-        format: FORMAT.into(),
-        record: "file".into(),
-        key: item.key.clone(),
-        input: item.input.clone(),
-        output: item.output.clone(),
-        status: Status::Failed,
-        scene_type: None,
-        leaves: None,
-        labels: None,
-        energy: None,
-        seconds,
-        peak_memory_bytes: peak,
-        error: Some(error),
-        output_bytes: None,
-        output_sha256: None,
-        phases: None,
-        runner: "local".into(),
-        finished_unix: now_unix(),
-    }
+    FileRecord { error: Some(error), ..FileRecord::local(item, Status::Failed, seconds, peak) }
 }
 
 /// Author's temporary files (`.<stem>.XXXXXXXX<ext>`, or a folder for usdz) left by a
@@ -261,24 +242,14 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         Err(e) => return fail(format!("{}: the output cannot be read back: {e}", item.output.display()), peak),
     };
     FileRecord {
-        format: FORMAT.into(),
-        record: "file".into(),
-        key: item.key.clone(),
-        input: item.input.clone(),
-        output: item.output.clone(),
-        status: Status::Done,
         scene_type: Some(summary.scene_type),
         leaves: Some(summary.leaves),
         labels: Some(summary.labels),
         energy: Some(summary.energy),
-        seconds,
-        peak_memory_bytes: peak,
-        error: None,
         output_bytes: Some(bytes),
         output_sha256: Some(sha),
         phases: Some(summary.phases),
-        runner: "local".into(),
-        finished_unix: now_unix(),
+        ..FileRecord::local(item, Status::Done, seconds, peak)
     }
 }
 
