@@ -41,6 +41,15 @@ pub fn map_labels(tree: &Node, map: &BTreeMap<String, String>) -> Node {
     }
 }
 
+/// Precision, recall and F1 from a correct amount out of what was predicted and what is
+/// true (0 where undefined).
+fn prf(correct: f64, predicted: f64, truth: f64) -> (f64, f64, f64) {
+    let p = if predicted > 0.0 { correct / predicted } else { 0.0 };
+    let r = if truth > 0.0 { correct / truth } else { 0.0 };
+    let f = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
+    (p, r, f)
+}
+
 /// Surface areas behind one label's precision and recall.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct AreaCounts {
@@ -61,10 +70,7 @@ impl AreaCounts {
 
     /// Precision, recall and F1 (0 where undefined).
     pub fn prf(&self) -> (f64, f64, f64) {
-        let p = if self.predicted > 0.0 { self.correct / self.predicted } else { 0.0 };
-        let r = if self.truth > 0.0 { self.correct / self.truth } else { 0.0 };
-        let f = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
-        (p, r, f)
+        prf(self.correct, self.predicted, self.truth)
     }
 }
 
@@ -86,12 +92,9 @@ impl InstanceCounts {
         self.matched += o.matched;
     }
 
-    /// Precision, recall and F1.
+    /// Precision, recall and F1 (0 where undefined).
     pub fn prf(&self) -> (f64, f64, f64) {
-        let p = if self.predicted > 0 { self.matched as f64 / self.predicted as f64 } else { 0.0 };
-        let r = if self.truth > 0 { self.matched as f64 / self.truth as f64 } else { 0.0 };
-        let f = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
-        (p, r, f)
+        prf(self.matched as f64, self.predicted as f64, self.truth as f64)
     }
 }
 

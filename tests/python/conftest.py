@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +21,22 @@ import scenegrammar.bridge  # noqa: E402,F401
 from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
 FIXTURES = REPO / "tests" / "fixtures" / "usd"
+
+
+ENGINE = REPO / "target" / "release" / "scenegrammar"
+#: For test modules that run the built engine: skip them, saying why, when it is missing.
+needs_engine = pytest.mark.skipif(
+    not ENGINE.is_file(), reason=f"{ENGINE.relative_to(REPO)} is missing: run `cargo build --release` first"
+)
+
+
+def sg(*args, check: bool = True) -> subprocess.CompletedProcess:
+    """Runs the engine with this interpreter as its usd-core bridge."""
+    env = dict(os.environ, SCENEGRAMMAR_PYTHON=sys.executable)
+    p = subprocess.run([str(ENGINE), *map(str, args)], capture_output=True, text=True, env=env)
+    if check:
+        assert p.returncode == 0, f"scenegrammar {' '.join(map(str, args))}: exit {p.returncode}\n{p.stderr}"
+    return p
 
 
 def new_stage(path: Path, *, up: str = "Z", mpu: float = 1.0, root: str = "World") -> Usd.Stage:

@@ -19,26 +19,14 @@ from pathlib import Path
 
 import jsonschema
 import pytest
-from conftest import REPO
+from conftest import REPO, needs_engine, sg
 from pxr import Usd, UsdGeom, UsdSemantics
 
 from scenegrammar.bridge import export_stage
 
-BIN = REPO / "target" / "release" / "scenegrammar"
 SCHEMAS = REPO / "schemas"
 
-pytestmark = pytest.mark.skipif(
-    not BIN.is_file(), reason=f"{BIN.relative_to(REPO)} is missing: run `cargo build --release` first"
-)
-
-
-def sg(*args, check: bool = True) -> subprocess.CompletedProcess:
-    """Runs the engine with this interpreter as its usd-core bridge."""
-    env = dict(os.environ, SCENEGRAMMAR_PYTHON=sys.executable)
-    p = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True, env=env)
-    if check:
-        assert p.returncode == 0, f"scenegrammar {' '.join(map(str, args))}: exit {p.returncode}\n{p.stderr}"
-    return p
+pytestmark = needs_engine
 
 
 def scenegen(*args) -> None:

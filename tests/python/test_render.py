@@ -11,25 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PY_SRC, REPO
+from conftest import PY_SRC, REPO, needs_engine, sg
 from PIL import Image
 
 from scenegrammar import render
 
-BIN = REPO / "target" / "release" / "scenegrammar"
 SCENES = REPO / "tests" / "fixtures" / "scenes"
 
-pytestmark = pytest.mark.skipif(
-    not BIN.is_file(), reason=f"{BIN.relative_to(REPO)} is missing: run `cargo build --release` first"
-)
-
-
-def sg(*args, check: bool = True) -> subprocess.CompletedProcess:
-    env = dict(os.environ, SCENEGRAMMAR_PYTHON=sys.executable)
-    p = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True, env=env)
-    if check:
-        assert p.returncode == 0, f"scenegrammar {' '.join(map(str, args))}: exit {p.returncode}\n{p.stderr}"
-    return p
+pytestmark = needs_engine
 
 
 def module(*args) -> subprocess.CompletedProcess:
