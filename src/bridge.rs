@@ -34,6 +34,29 @@ pub fn is_usd(path: &Path) -> bool {
     )
 }
 
+/// The files one stage depends on, as the bridge lists them (`deps`, `export`).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct Dependencies {
+    /// The stage as it was given.
+    pub stage: PathBuf,
+    /// Absolute paths: the stage's root layer first, then every layer it reaches.
+    pub depends_on: Vec<PathBuf>,
+}
+
+/// One exported stage.
+#[derive(Debug, Clone)]
+pub struct Exported {
+    /// Its leaves file.
+    pub leaves: PathBuf,
+    /// The files its stage depends on.
+    pub depends_on: Vec<PathBuf>,
+}
+
+/// The bridge's JSON lines of dependencies, in stage order; other lines are ignored.
+fn parse_dependencies(stdout: &str) -> Vec<Dependencies> {
+    stdout.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
+}
+
 /// A located bridge: the interpreter, plus the package path when running from a checkout.
 #[derive(Debug, Clone)]
 pub struct Bridge {
@@ -75,42 +98,58 @@ impl Bridge {
         self.module_command(module)
     }
 
-    fn run(&self, args: &[&std::ffi::OsStr]) -> Result<String, BridgeError> {
+    fn run(&self, args: &[std::ffi::OsString]) -> Result<String, BridgeError> {
         self.run_module("scenegrammar.bridge", args)
     }
 
-    fn run_module(&self, module: &str, args: &[&std::ffi::OsStr]) -> Result<String, BridgeError> {
+    fn run_module(&self, module: &str, args: &[std::ffi::OsString]) -> Result<String, BridgeError> {
         let output = self
             .module_command(module)
             .args(args)
             .output()
             .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
-        let stderr = String::from_utf8_lossy(&output.stderr).trim().to_owned();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        // Warnings reach the user on success and on failure alike, once each.
+        for w in stderr.lines().filter(|l| l.starts_with("warning: ")) {
+            eprintln!("{w}");
+        }
+        let errors: Vec<&str> = stderr.lines().filter_map(|l| l.strip_prefix("error: ")).collect();
+        let other: String = stderr.lines().filter(|l| !l.starts_with("warning: ")).collect::<Vec<_>>().join("\n");
         match output.status.code() {
             Some(0) => Ok(String::from_utf8_lossy(&output.stdout).into_owned()),
-            Some(2) => Err(BridgeError::BadInput(stderr.trim_start_matches("error: ").to_owned())),
-            _ if stderr.contains("No module named") => Err(BridgeError::Unavailable {
+            Some(2) if !errors.is_empty() => Err(BridgeError::BadInput(errors.join("; "))),
+            Some(2) => Err(BridgeError::BadInput(other.trim().to_owned())),
+            _ if other.contains("No module named") => Err(BridgeError::Unavailable {
                 python: self.python.display().to_string(),
-                why: stderr.lines().last().unwrap_or_default().to_owned(),
+                why: other.lines().last().unwrap_or_default().to_owned(),
             }),
-            _ => Err(BridgeError::Failed(stderr)),
+            _ => Err(BridgeError::Failed(other.trim().to_owned())),
         }
     }
 
-    /// Exports stages to leaves files in `out_dir` (`<stem>.leaves.json` each), in one
-    /// interpreter start.
-    pub fn export(&self, stages: &[PathBuf], out_dir: &Path, purposes: Option<&str>) -> Result<Vec<PathBuf>, BridgeError> {
-        let mut args: Vec<&std::ffi::OsStr> = vec!["export".as_ref()];
-        args.extend(stages.iter().map(|s| s.as_os_str()));
-        args.extend(["--out-dir".as_ref(), out_dir.as_os_str()]);
-        if let Some(p) = purposes {
-            args.push("--purpose".as_ref());
-            args.push(p.as_ref());
+    /// The files each stage depends on (its layers, through sublayers, references and
+    /// payloads), in one interpreter start, for [`crate::guard`].
+    pub fn dependencies(&self, stages: &[PathBuf]) -> Result<Vec<Dependencies>, BridgeError> {
+        if stages.is_empty() {
+            return Ok(Vec::new());
         }
-        self.run(&args)?;
+        Ok(parse_dependencies(&self.run(&command_line("deps", &[], stages))?))
+    }
+
+    /// Exports stages to leaves files in `out_dir` (`<stem>.leaves.json` each), in one
+    /// interpreter start; each with the files its stage depends on.
+    pub fn export(&self, stages: &[PathBuf], out_dir: &Path, purposes: Option<&str>) -> Result<Vec<Exported>, BridgeError> {
+        let mut opts = vec![("--out-dir", out_dir.as_os_str())];
+        if let Some(p) = purposes {
+            opts.push(("--purpose", p.as_ref()));
+        }
+        let deps = parse_dependencies(&self.run(&command_line("export", &opts, stages))?);
         Ok(stages
             .iter()
-            .map(|s| out_dir.join(format!("{}.leaves.json", s.file_stem().unwrap_or_default().to_string_lossy())))
+            .map(|s| Exported {
+                leaves: out_dir.join(format!("{}.leaves.json", s.file_stem().unwrap_or_default().to_string_lossy())),
+                depends_on: deps.iter().find(|d| &d.stage == s).map(|d| d.depends_on.clone()).unwrap_or_default(),
+            })
             .collect())
     }
 
@@ -118,35 +157,48 @@ impl Bridge {
     /// file or stage the hierarchy was parsed from.
     pub fn render(&self, scene: &Path, hierarchy: &Path, out: &Path, width: u32, no_truth: bool) -> Result<(), BridgeError> {
         let width = width.to_string();
-        let mut args: Vec<&std::ffi::OsStr> =
-            vec![scene.as_os_str(), hierarchy.as_os_str(), "-o".as_ref(), out.as_os_str(), "--width".as_ref(), width.as_ref()];
+        let mut opts = vec![("--output", out.as_os_str()), ("--width", width.as_ref())];
         if no_truth {
-            args.push("--no-truth".as_ref());
+            opts.push(("--no-truth", "".as_ref()));
         }
-        self.run_module("scenegrammar.render", &args)?;
+        self.run_module("scenegrammar.render", &command_line("", &opts, &[scene, hierarchy]))?;
         Ok(())
     }
 
     /// Authors a new labeled stage from `stage` and a hierarchy file.
     pub fn author(&self, stage: &Path, hierarchy: &Path, out: &Path) -> Result<(), BridgeError> {
-        self.run(&["author".as_ref(), stage.as_os_str(), hierarchy.as_os_str(), "-o".as_ref(), out.as_os_str()])?;
+        self.run(&command_line("author", &[("--output", out.as_os_str())], &[stage, hierarchy]))?;
         Ok(())
     }
 
     /// Authors as [`Bridge::author`] does, at the time code recorded in the leaves file the
     /// hierarchy was parsed from (as the in-process `engine.parse_stage` does).
     pub fn author_with_leaves(&self, stage: &Path, hierarchy: &Path, leaves: &Path, out: &Path) -> Result<(), BridgeError> {
-        self.run(&[
-            "author".as_ref(),
-            stage.as_os_str(),
-            hierarchy.as_os_str(),
-            "--leaves".as_ref(),
-            leaves.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ])?;
+        let opts = [("--leaves", leaves.as_os_str()), ("--output", out.as_os_str())];
+        self.run(&command_line("author", &opts, &[stage, hierarchy]))?;
         Ok(())
     }
+}
+
+/// A bridge command line that no file name can turn into an option: options as
+/// `--flag=value` (a flag alone where the value is empty), then `--`, then the paths, so a
+/// file called `-o.usda` stays a file.
+fn command_line<P: AsRef<Path>>(subcommand: &str, opts: &[(&str, &std::ffi::OsStr)], paths: &[P]) -> Vec<std::ffi::OsString> {
+    let mut args: Vec<std::ffi::OsString> = Vec::new();
+    if !subcommand.is_empty() {
+        args.push(subcommand.into());
+    }
+    for (flag, value) in opts {
+        let mut a = std::ffi::OsString::from(flag);
+        if !value.is_empty() {
+            a.push("=");
+            a.push(value);
+        }
+        args.push(a);
+    }
+    args.push("--".into());
+    args.extend(paths.iter().map(|p| p.as_ref().as_os_str().to_owned()));
+    args
 }
 
 /// The checkout this binary was built from (`target/<profile>/scenegrammar` two levels

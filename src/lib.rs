@@ -17,9 +17,11 @@ pub mod descriptor;
 pub mod eval;
 pub mod experiment;
 pub mod grammar;
+pub mod guard;
 pub mod interchange;
 pub mod job;
 pub mod mesh;
+pub mod message;
 pub mod parse;
 #[cfg(feature = "python")]
 mod python;

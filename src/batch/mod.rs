@@ -40,6 +40,9 @@ pub enum BatchError {
         /// The shared output.
         output: std::path::PathBuf,
     },
+    /// An output would replace an input or a file an input depends on.
+    #[error(transparent)]
+    Guard(#[from] crate::guard::GuardError),
     /// A flag value is unusable.
     #[error("{0}")]
     Options(String),

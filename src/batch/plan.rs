@@ -11,6 +11,7 @@ use sha2::Digest;
 use super::report::{self, FileRecord, Status};
 use super::{glob, hash_file, hex, BatchError};
 use crate::bridge::is_usd;
+use crate::guard::Protected;
 use crate::job::{self, GrammarSource, Method};
 
 /// The `format` of the plan document (`--dry-run --json`).
@@ -100,6 +101,10 @@ pub struct Item {
     /// Job key: hash of the input bytes, input and output paths, options, grammar id and
     /// tool version. Empty for a rejected file.
     pub key: String,
+    /// The output exists and is the one an earlier run of this batch wrote (its report
+    /// records that file's hash): a failed conversion removes it, as nothing else is
+    /// ever removed.
+    pub stale_output: bool,
     /// What to do.
     #[serde(flatten)]
     pub action: Action,
@@ -138,6 +143,16 @@ impl Plan {
         })
     }
 
+    /// Refuses the plan (before any work) when an output would replace a protected file:
+    /// any input of the batch, or, once the caller has added them, the files the inputs
+    /// depend on.
+    pub fn check_outputs(&self, protected: &Protected) -> Result<(), BatchError> {
+        for it in &self.items {
+            protected.check(&it.output)?;
+        }
+        Ok(())
+    }
+
     /// Number of files per action: (convert, skip, reject).
     pub fn counts(&self) -> (usize, usize, usize) {
         let n = |f: fn(&Action) -> bool| self.items.iter().filter(|i| f(&i.action)).count();
@@ -158,6 +173,7 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
         (options.include.is_empty() || options.include.iter().any(|p| glob::matches(p, rel)))
             && !options.exclude.iter().any(|p| glob::matches(p, rel))
     });
+    let inputs_found: Vec<PathBuf> = found.iter().map(|(p, _)| p.clone()).collect();
     let mut outputs: BTreeMap<PathBuf, PathBuf> = BTreeMap::new();
     let mut items = Vec::new();
     for (i, (input, rel)) in found.into_iter().enumerate() {
@@ -165,14 +181,31 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
         if let Some(first) = outputs.insert(output.clone(), input.clone()) {
             return Err(BatchError::OutputClash { first, second: input, output });
         }
-        items.push(Item { index: i + 1, input, rel, output, input_bytes: 0, key: String::new(), action: Action::Convert });
+        items.push(Item {
+            index: i + 1,
+            input,
+            rel,
+            output,
+            input_bytes: 0,
+            key: String::new(),
+            stale_output: false,
+            action: Action::Convert,
+        });
     }
     if let Some(ranges) = &options.items {
         items.retain(|it| ranges.iter().any(|&(a, b)| (a..=b).contains(&it.index)));
     }
+    let mut plan = Plan { items, grammar_id, options: options.clone() };
+    plan.check_outputs(&Protected::inputs(&inputs_found))?;
     let done = report::latest_records(&report_files(options))?;
-    for it in &mut items {
-        let meta = std::fs::metadata(&it.input).map_err(|e| BatchError::io(&it.input, e))?;
+    for it in &mut plan.items {
+        let meta = match std::fs::metadata(&it.input) {
+            Ok(m) => m,
+            Err(e) => {
+                it.action = Action::Reject(unreadable(&it.input, &e));
+                continue;
+            }
+        };
         it.input_bytes = meta.len();
         if it.input_bytes > options.max_input_bytes {
             it.action = Action::Reject(format!(
@@ -181,13 +214,22 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
             ));
             continue;
         }
-        let (input_sha, _) = hash_file(&it.input).map_err(|e| BatchError::io(&it.input, e))?;
-        it.key = job_key(&input_sha, &it.input, &it.output, options, &grammar_id);
-        if is_done(done.get(&absolute(&it.output)), &it.key) {
+        let input_sha = match hash_file(&it.input) {
+            Ok((sha, _)) => sha,
+            Err(e) => {
+                it.action = Action::Reject(unreadable(&it.input, &e));
+                continue;
+            }
+        };
+        it.key = job_key(&input_sha, &it.input, &it.output, options, &plan.grammar_id);
+        let record = done.get(&absolute(&it.output));
+        it.stale_output = written_by_batch(record);
+        // Done: the latest record is `done` with this key and its output is intact.
+        if it.stale_output && record.is_some_and(|r| r.key == it.key) {
             it.action = Action::Skip;
         }
     }
-    Ok(Plan { items, grammar_id, options: options.clone() })
+    Ok(plan)
 }
 
 /// The job key. The input and output paths are in it because an authored stage refers to
@@ -204,18 +246,23 @@ pub fn job_key(input_sha256: &str, input: &Path, output: &Path, options: &BatchO
     hex(&sha2::Sha256::digest(text.as_bytes()))[..32].to_owned()
 }
 
-/// A file counts as done only if its latest record is `done` with this key and the output
-/// is there with the recorded size and hash.
-fn is_done(record: Option<&FileRecord>, key: &str) -> bool {
+/// Why an input cannot be read, in words (a dangling link says so).
+fn unreadable(input: &Path, e: &std::io::Error) -> String {
+    let dangling = std::fs::symlink_metadata(input).is_ok_and(|m| m.file_type().is_symlink());
+    match e.kind() {
+        std::io::ErrorKind::NotFound if dangling => "a symbolic link to a file that does not exist".into(),
+        std::io::ErrorKind::PermissionDenied => "permission denied: cannot read the input".into(),
+        _ => format!("cannot read the input: {e}"),
+    }
+}
+
+/// Whether the file at a record's output is the one that record's run wrote.
+fn written_by_batch(record: Option<&FileRecord>) -> bool {
     let Some(r) = record else { return false };
-    if r.status != Status::Done || r.key != key {
-        return false;
-    }
     let (Some(bytes), Some(sha)) = (r.output_bytes, r.output_sha256.as_deref()) else { return false };
-    match std::fs::metadata(&r.output) {
-        Ok(m) if m.len() == bytes => hash_file(&r.output).is_ok_and(|(h, _)| h == sha),
-        _ => false,
-    }
+    r.status == Status::Done
+        && std::fs::symlink_metadata(&r.output).is_ok_and(|m| m.is_file() && m.len() == bytes)
+        && hash_file(&r.output).is_ok_and(|(h, _)| h == sha)
 }
 
 /// Every report of this output folder, and the chosen one.
@@ -286,7 +333,23 @@ fn discover(input: &Path, out_abs: &Path, found: &mut Vec<(PathBuf, String)>) ->
     }
 }
 
+/// USD files below `dir`, hidden entries and the output folder skipped. Symbolic links are
+/// followed, each real folder visited once (a link back up the tree is no loop), and a
+/// dangling link to a USD name is kept, so that it fails alone with its reason.
 fn walk(dir: &Path, out_abs: &Path, files: &mut Vec<PathBuf>) -> Result<(), BatchError> {
+    let mut visited = std::collections::HashSet::new();
+    walk_from(dir, out_abs, files, &mut visited)
+}
+
+fn walk_from(
+    dir: &Path,
+    out_abs: &Path,
+    files: &mut Vec<PathBuf>,
+    visited: &mut std::collections::HashSet<PathBuf>,
+) -> Result<(), BatchError> {
+    if !visited.insert(std::fs::canonicalize(dir).unwrap_or_else(|_| absolute(dir))) {
+        return Ok(());
+    }
     let rd = std::fs::read_dir(dir).map_err(|e| BatchError::io(dir, e))?;
     for entry in rd {
         let path = entry.map_err(|e| BatchError::io(dir, e))?.path();
@@ -295,7 +358,7 @@ fn walk(dir: &Path, out_abs: &Path, files: &mut Vec<PathBuf>) -> Result<(), Batc
             continue;
         }
         if path.is_dir() {
-            walk(&path, out_abs, files)?;
+            walk_from(&path, out_abs, files, visited)?;
         } else if is_usd(&path) {
             files.push(path);
         }

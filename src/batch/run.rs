@@ -47,7 +47,7 @@ pub struct WorkerCommand {
     pub exe: PathBuf,
     /// Arguments before the subcommand (global flags such as `--python`).
     pub global_args: Vec<OsString>,
-    /// Arguments after `batch-worker INPUT OUTPUT` (grammar and method flags).
+    /// Arguments of `batch-worker` before `-- INPUT OUTPUT` (grammar and method flags).
     pub job_args: Vec<OsString>,
 }
 
@@ -133,6 +133,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
 }
 
 fn failed_record(item: &Item, error: String, seconds: f64, peak: Option<u64>) -> FileRecord {
+    let error = crate::message::one_line(&error);
     FileRecord { error: Some(error), ..FileRecord::local(item, Status::Failed, seconds, peak) }
 }
 
@@ -157,8 +158,11 @@ fn remove_stale_temporaries(output: &Path) {
 fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
     let started = Instant::now();
     let fail = |msg: String, peak| {
-        // A failed file has no output: a stale one from an earlier run would not match.
-        let _ = std::fs::remove_file(&item.output);
+        // A failed file has no output: a stale one from an earlier run of this batch would
+        // not match. Only that one is removed: never a file this batch did not write.
+        if item.stale_output {
+            let _ = std::fs::remove_file(&item.output);
+        }
         failed_record(item, msg, started.elapsed().as_secs_f64(), peak)
     };
     if let Some(dir) = item.output.parent() {
@@ -172,9 +176,10 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         .arg("--threads")
         .arg(opts.threads_per_job.to_string())
         .arg("batch-worker")
+        .args(&opts.worker.job_args)
+        .arg("--") // a file named -x.usda stays a file
         .arg(&item.input)
         .arg(&item.output)
-        .args(&opts.worker.job_args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

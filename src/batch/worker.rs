@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::report::PhaseSecs;
 use crate::bridge::{Bridge, BridgeError};
 use crate::grammar::Grammar;
+use crate::guard::{GuardError, Protected};
 use crate::interchange::hierarchy::{self, HNode, HierarchyFile};
 use crate::interchange::{leaves, InterchangeError};
 use crate::job::{self, JobError, ParseJob};
@@ -46,6 +47,9 @@ pub enum WorkerError {
         /// The engine's error.
         source: JobError,
     },
+    /// The output would replace the input or a file it depends on.
+    #[error(transparent)]
+    Guard(#[from] GuardError),
     /// A temporary folder could not be made.
     #[error("cannot create a temporary folder: {0}")]
     Temp(std::io::Error),
@@ -72,9 +76,16 @@ pub fn convert(
     grammars: Vec<Grammar>,
     bridge: &Bridge,
 ) -> Result<WorkerSummary, WorkerError> {
+    let mut protected = Protected::inputs([input]);
+    protected.check(output)?;
     let tmp = tempfile::tempdir().map_err(WorkerError::Temp)?;
     let t0 = Instant::now();
-    let leaves_file = bridge.export(&[input.to_path_buf()], tmp.path(), None)?.remove(0);
+    let exported = bridge.export(&[input.to_path_buf()], tmp.path(), None)?.remove(0);
+    for dep in &exported.depends_on {
+        protected.add_dependency(dep, input);
+    }
+    protected.check(output)?;
+    let leaves_file = exported.leaves;
     let mut scene = leaves::read(&leaves_file)?;
     if scene.source.path.is_none() {
         scene.source.path = Some(input.display().to_string());

@@ -13,6 +13,7 @@ use scenegrammar::batch::plan::{self, parse_items};
 use scenegrammar::batch::run::{self, Progress, RunOptions, WorkerCommand};
 use scenegrammar::batch::{worker as batch_worker, Action, BatchError, BatchOptions, OutputFormat};
 use scenegrammar::bridge::Bridge;
+use scenegrammar::guard::Protected;
 use scenegrammar::job::{self, GrammarSource, ParseJob};
 
 use super::args::Method as MethodArg;
@@ -159,6 +160,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         return dask(&args, address, bridge);
     }
     let plan = plan::plan(&args.inputs, &options).map_err(bad)?;
+    protect_dependencies(&plan, bridge)?;
     let (convert, skip, reject) = plan.counts();
     if args.dry_run {
         if args.json {
@@ -171,7 +173,10 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
                     Action::Reject(why) => println!("fail    {}: {why}", it.input.display()),
                 }
             }
-            println!("{} files: {convert} to convert, {skip} already done, {reject} over a limit", plan.items.len());
+            println!(
+                "{} files: {convert} to convert, {skip} already done, {reject} refused (over a limit or unreadable)",
+                plan.items.len()
+            );
         }
         return Ok(ExitCode::SUCCESS);
     }
@@ -200,7 +205,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
     };
     if !args.quiet {
         eprintln!(
-            "batch: {} files ({convert} to convert, {skip} already done, {reject} over a limit), {} workers × {} threads → {}",
+            "batch: {} files ({convert} to convert, {skip} already done, {reject} refused (over a limit or unreadable)), {} workers × {} threads → {}",
             plan.items.len(),
             opts.jobs.min(convert.max(1)),
             opts.threads_per_job,
@@ -219,6 +224,21 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         options.report_path().display()
     );
     Ok(if summary.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// Refuses the batch, before any work, if an output would replace a file that one of its
+/// inputs depends on (a layer it references, say); the plan has already refused outputs
+/// that are inputs. One bridge start lists the dependencies of every input.
+fn protect_dependencies(plan: &plan::Plan, bridge: &Bridge) -> Result<()> {
+    let inputs: Vec<PathBuf> =
+        plan.items.iter().filter(|i| !matches!(i.action, Action::Reject(_))).map(|i| i.input.clone()).collect();
+    let mut protected = Protected::inputs(&inputs);
+    for d in bridge.dependencies(&inputs)? {
+        for file in &d.depends_on {
+            protected.add_dependency(file, &d.stage);
+        }
+    }
+    plan.check_outputs(&protected).map_err(bad)
 }
 
 /// Hands the batch to the Python runner (`python -m scenegrammar.batch`), which takes its

@@ -11,6 +11,7 @@ use scenegrammar::bridge::{is_usd, Bridge};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
 use scenegrammar::experiment::{self, Experiment, Protocol};
 use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
+use scenegrammar::guard::Protected;
 use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::parse::{self, CandidateOptions, DpOptions};
@@ -20,7 +21,7 @@ use super::args::{
     BenchArgs, Cli, Command, EvalArgs, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, ProtocolArg, RenderArgs,
     Term, TrainArgs,
 };
-use super::inputs::{expand, load_scenes};
+use super::inputs::{check_outputs, expand, load_scenes};
 use super::BadInput;
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
@@ -43,15 +44,15 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn load_one(input: &Path, bridge: &Bridge) -> Result<Scene> {
+fn load_one(input: &Path, bridge: &Bridge, outputs: &[&Path]) -> Result<Scene> {
     if !input.exists() {
         return Err(BadInput(format!("{}: no such file", input.display())).into());
     }
-    Ok(load_scenes(&[input.to_path_buf()], bridge)?.remove(0))
+    Ok(load_scenes(&[input.to_path_buf()], bridge, outputs)?.remove(0))
 }
 
 fn describe(input: &Path, json: bool, bridge: &Bridge) -> Result<ExitCode> {
-    let scene = load_one(input, bridge)?;
+    let scene = load_one(input, bridge, &[])?;
     let samples = sample_scene(&scene, 0);
     let descriptors: Vec<[f64; 21]> = (0..scene.leaves.len()).map(|i| shape_descriptor(&samples, &[i])).collect();
     if json {
@@ -100,7 +101,7 @@ fn learn_options(a: &LearningArgs) -> LearnOptions {
 fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     let started = Instant::now();
     let files = expand(&args.inputs)?;
-    let mut scenes = load_scenes(&files, bridge)?;
+    let mut scenes = load_scenes(&files, bridge, &[&args.output])?;
     // Named by file here: the engine only knows scene ids, which repeat across datasets.
     let unannotated: Vec<String> =
         files.iter().zip(&scenes).filter(|(_, s)| s.truth.is_none()).map(|(f, _)| f.display().to_string()).collect();
@@ -140,12 +141,12 @@ fn energy(grammar_path: &Path, inputs: &[std::path::PathBuf], json: bool, bridge
     let g = file::load(grammar_path)?;
     let (scene, tree) = match inputs {
         [scene] => {
-            let s = load_one(scene, bridge)?;
+            let s = load_one(scene, bridge, &[])?;
             let truth = s.truth.clone().ok_or_else(|| BadInput(format!("{}: has no annotated hierarchy", scene.display())))?;
             (s, truth)
         }
         [scene, h] => {
-            let s = load_one(scene, bridge)?;
+            let s = load_one(scene, bridge, &[])?;
             let file = hierarchy::read(h)?;
             let wire: leaves::NodeWire = serde_json::from_value(strip_extras(serde_json::to_value(&file.root)?))?;
             let tree = leaves::tree_from_wire(h, &wire, "root", &leaves::id_index(&s), s.leaves.len())?;
@@ -237,7 +238,19 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     let started = Instant::now();
-    let scene = load_one(&args.input, bridge)?;
+    let scene = load_one(&args.input, bridge, &[&args.output])?;
+    // A USD output is authored over the stage the scene came from: never over that stage.
+    let stage = if out_is_usd && is_usd(&args.input) {
+        Some(args.input.clone())
+    } else if out_is_usd {
+        let source = scene.source.path.clone().map(std::path::PathBuf::from);
+        let source =
+            source.ok_or_else(|| BadInput(format!("{}: records no source stage to author from", args.input.display())))?;
+        check_outputs(&Protected::inputs([&source]), &[&args.output])?;
+        Some(source)
+    } else {
+        None
+    };
     let read_secs = started.elapsed().as_secs_f64();
     let parse_start = Instant::now();
     let (g, p) = job::run_with(&job, grammars, &scene).map_err(bad_choice)?;
@@ -245,23 +258,14 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     let timing =
         args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
     let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), timing);
-    if out_is_json {
-        hierarchy::write(&args.output, &h)?;
-    } else {
-        let stage = if is_usd(&args.input) {
-            args.input.clone()
-        } else {
-            scene
-                .source
-                .path
-                .clone()
-                .map(Into::into)
-                .ok_or_else(|| BadInput(format!("{}: records no source stage to author from", args.input.display())))?
-        };
-        let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
-        let hfile = tmp.path().join("hierarchy.json");
-        hierarchy::write(&hfile, &h)?;
-        bridge.author(&stage, &hfile, &args.output)?;
+    match stage {
+        None => hierarchy::write(&args.output, &h)?,
+        Some(stage) => {
+            let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
+            let hfile = tmp.path().join("hierarchy.json");
+            hierarchy::write(&hfile, &h)?;
+            bridge.author(&stage, &hfile, &args.output)?;
+        }
     }
     eprintln!(
         "parsed {} as {} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
@@ -288,7 +292,7 @@ pub(super) fn method(m: MethodArg) -> Method {
 
 fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     let files = expand(&args.inputs)?;
-    let scenes = load_scenes(&files, bridge)?;
+    let scenes = load_scenes(&files, bridge, &[])?;
     if let Some(s) = scenes.iter().find(|s| s.truth.is_none()) {
         return Err(BadInput(format!("scene {:?} has no annotated hierarchy to score against", s.id)).into());
     }
@@ -319,7 +323,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             }
         },
     };
-    let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge)? };
+    let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge, &[])? };
     let started = Instant::now();
     let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress = |done: usize, total: usize| {
@@ -388,6 +392,7 @@ fn render(args: RenderArgs, bridge: &Bridge) -> Result<ExitCode> {
     if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
         return Err(BadInput(format!("{}: output must be a .png file", args.output.display())).into());
     }
+    check_outputs(&Protected::inputs([&args.scene, &args.hierarchy]), &[&args.output])?;
     bridge.render(&args.scene, &args.hierarchy, &args.output, args.width, args.no_truth)?;
     eprintln!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
     Ok(ExitCode::SUCCESS)
@@ -416,7 +421,7 @@ fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
             );
             continue;
         }
-        let mut rooms = load_scenes(&expand(std::slice::from_ref(dir))?, bridge)?;
+        let mut rooms = load_scenes(&expand(std::slice::from_ref(dir))?, bridge, &[])?;
         rooms.truncate(if args.quick { 10 } else { 77 });
         let mut out = String::new();
         bench::parse_times(name, &rooms, sizes, &mut out)?;

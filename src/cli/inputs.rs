@@ -4,10 +4,19 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use scenegrammar::bridge::{is_usd, Bridge};
+use scenegrammar::guard::Protected;
 use scenegrammar::interchange::leaves;
 use scenegrammar::scene::Scene;
 
 use super::BadInput;
+
+/// Refuses the first output that would replace a protected file (exit 2).
+pub fn check_outputs(protected: &Protected, outputs: &[&Path]) -> Result<()> {
+    for o in outputs {
+        protected.check(o).map_err(|e| BadInput(e.to_string()))?;
+    }
+    Ok(())
+}
 
 /// Expands folders and manifests into the files they name, in a stable order.
 pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
@@ -52,15 +61,26 @@ fn from_manifest(manifest: &Path) -> Result<Vec<PathBuf>> {
     Ok(entries.into_iter().map(|(input, _, _)| input).collect())
 }
 
-/// Reads scenes: leaves files directly, USD stages through one bridge export.
-pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge) -> Result<Vec<Scene>> {
+/// Reads scenes: leaves files directly, USD stages through one bridge export. Before
+/// anything is written, `outputs` are checked against every input and every file a USD
+/// input depends on ([`guard`]): a command never writes over what it reads.
+pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge, outputs: &[&Path]) -> Result<Vec<Scene>> {
+    let mut protected = Protected::inputs(paths);
+    check_outputs(&protected, outputs)?;
     let stages: Vec<PathBuf> = paths.iter().filter(|p| is_usd(p)).cloned().collect();
     let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
-    let mut exported = if stages.is_empty() { Vec::new() } else { bridge.export(&stages, tmp.path(), None)? }.into_iter();
+    let exported = if stages.is_empty() { Vec::new() } else { bridge.export(&stages, tmp.path(), None)? };
+    for (stage, e) in stages.iter().zip(&exported) {
+        for dep in &e.depends_on {
+            protected.add_dependency(dep, stage);
+        }
+    }
+    check_outputs(&protected, outputs)?;
+    let mut exported = exported.into_iter();
     paths
         .iter()
         .map(|p| {
-            let file = if is_usd(p) { exported.next().expect("one leaves file per stage") } else { p.clone() };
+            let file = if is_usd(p) { exported.next().expect("one leaves file per stage").leaves } else { p.clone() };
             let mut scene = leaves::read(&file)?;
             if is_usd(p) && scene.source.path.is_none() {
                 scene.source.path = Some(p.display().to_string());

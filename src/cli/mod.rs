@@ -25,7 +25,7 @@ pub fn main() -> ExitCode {
     match commands::run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", scenegrammar::message::one_line(&format!("{e:#}")));
             if is_bad_input(&e) {
                 ExitCode::from(2)
             } else {

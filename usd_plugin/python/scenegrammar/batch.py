@@ -67,6 +67,15 @@ def _remove_stale_temporaries(output: Path) -> None:
             shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
 
 
+def _one_line(text: str, max_chars: int = 500) -> str:
+    """One line, at most `max_chars` characters: the rule of the Rust runner's reports
+    (src/message.rs), so a huge usd-core error cannot fill the disk through the report."""
+    joined = " ".join(text.split())
+    if len(joined) <= max_chars or os.environ.get("SCENEGRAMMAR_DEBUG", "0") not in ("", "0"):
+        return joined
+    return f"{joined[:max_chars]}… ({len(joined) - max_chars} more characters; SCENEGRAMMAR_DEBUG=1 shows them)"
+
+
 def _record(item: dict[str, Any], status: str, seconds: float, **fields: Any) -> dict[str, Any]:
     r: dict[str, Any] = {
         "format": REPORT_FORMAT, "record": "file", "key": item["key"], "input": item["input"],
@@ -89,8 +98,11 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
     peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # noqa: E731  (KiB on Linux)
 
     def failed(msg: str) -> dict[str, Any]:
-        out.unlink(missing_ok=True)  # a failed file has no output, as in the local runner
-        return _record(item, "failed", time.perf_counter() - started, error=msg, peak_memory_bytes=peak())
+        # A failed file has no output, as in the local runner; only an output this batch
+        # wrote earlier is removed, never another file.
+        if item.get("stale_output"):
+            out.unlink(missing_ok=True)
+        return _record(item, "failed", time.perf_counter() - started, error=_one_line(msg), peak_memory_bytes=peak())
 
     kind, value = grammar["kind"], grammar.get("value")
     try:

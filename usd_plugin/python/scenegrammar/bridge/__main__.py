@@ -4,7 +4,12 @@
         [--time T] [--purpose default,render] [--scene-id ID] [--lenient]
     python -m scenegrammar.bridge author STAGE HIERARCHY.json -o OUT.(usda|usdc|usdz)
         [--leaves LEAVES.json] [--time T]
+    python -m scenegrammar.bridge deps STAGE [STAGE ...]
     python -m scenegrammar.bridge check
+
+`export` and `deps` print, one JSON line per stage on stdout, the files the stage depends
+on (`{"stage": ..., "depends_on": [...]}`), so the engine can refuse an output that would
+replace one of them.
 
 Exit status: 0 success, 2 bad input (one `error: <file>: <problem>` line per bad file
 on stderr), 1 anything unexpected.
@@ -46,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--leaves", default=None, metavar="LEAVES.json", help="the leaves file the hierarchy was parsed from (its time code is used)")
     a.add_argument("--time", type=float, default=None, metavar="T")
     a.add_argument("--purpose", default="default,render", metavar="LIST")
+    d = sub.add_parser("deps", help="list the files each stage depends on, as JSON lines")
+    d.add_argument("stages", nargs="+", metavar="STAGE")
     sub.add_parser("check", help="print the usd-core and bridge versions as JSON")
     return p
 
@@ -82,6 +89,7 @@ def _export(args: argparse.Namespace) -> int:
     status = 0
     for stage, out in zip(stages, outs):
         try:
+            _print_deps(stage)
             export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose),
                            scene_id=args.scene_id, lenient=args.lenient)
         except BridgeError as exc:
@@ -91,6 +99,22 @@ def _export(args: argparse.Namespace) -> int:
             _internal(stage, exc)
             status = 1
     return status
+
+
+def _print_deps(stage: str) -> None:
+    from .deps import dependencies
+
+    print(json.dumps({"stage": stage, "depends_on": dependencies(stage)}), flush=True)
+
+
+def _deps(args: argparse.Namespace) -> int:
+    for stage in args.stages:
+        try:
+            _print_deps(stage)
+        except Exception as exc:
+            _internal(stage, exc)
+            return 1
+    return 0
 
 
 def _author(args: argparse.Namespace) -> int:
@@ -139,6 +163,8 @@ def main(argv: list[str] | None = None) -> int:
         return _export(args)
     if args.command == "author":
         return _author(args)
+    if args.command == "deps":
+        return _deps(args)
     return _check()
 
 

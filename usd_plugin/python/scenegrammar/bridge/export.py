@@ -54,6 +54,8 @@ def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
         raise BridgeError(path, "no such file")
     if p.is_dir():
         raise BridgeError(path, "is a directory, not a USD file")
+    if not os.access(p, os.R_OK):
+        raise BridgeError(path, "permission denied: cannot read the file")
     if not p.suffix or not Sdf.FileFormat.FindByExtension(p.suffix.lstrip(".")):
         raise BridgeError(path, f"not a USD file (usd-core has no file format for '{p.suffix or p.name}')")
     try:

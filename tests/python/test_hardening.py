@@ -1,0 +1,181 @@
+"""Regression tests of the hardening issue's defects, through the real CLI and the real
+usd-core bridge. The data-loss tests hash every file of their folder before and after:
+no command writes over, or removes, a file it did not create.
+
+1. `batch DIR --out DIR` deleted its inputs (the failure path removed "the stale output",
+   which was the input); a referenced layer in the output folder went the same way.
+2. `parse l.json -o l.json` and `train l.json -o l.json` overwrote a leaves-file input.
+7. A dangling `.usda` link stopped the whole batch; a folder loop converted a file 41 times.
+11. One usd-core error line of 456,729 characters went whole to stderr and the report.
+12. A file name starting with `-` reached the bridge as an option.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import PY_SRC, REPO
+
+BIN = REPO / "target" / "release" / "scenegrammar"
+EXAMPLE = REPO / "examples" / "raw_bedroom.usda"
+ANNOTATED = REPO / "examples" / "raw_bedroom_annotated.usda"
+
+pytestmark = pytest.mark.skipif(
+    not BIN.is_file(), reason=f"{BIN.relative_to(REPO)} is missing: run `cargo build --release` first"
+)
+
+
+def run(*args, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, SCENEGRAMMAR_PYTHON=sys.executable,
+               PYTHONPATH=os.pathsep.join([str(PY_SRC), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True, env=env, cwd=cwd)
+
+
+def hashes(d: Path) -> dict[str, str]:
+    return {str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(d.rglob("*")) if p.is_file() and not p.is_symlink()}
+
+
+def refused(p: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert p.returncode == 2, f"exit {p.returncode}\n{p.stderr}"
+    lines = [line for line in p.stderr.splitlines() if line.startswith("error: ")]
+    assert len(lines) == 1, p.stderr
+    for f in ("refusing to write the output over", *fragments):
+        assert f in lines[0], lines[0]
+
+
+def export_leaves(stage: Path, out: Path) -> None:
+    subprocess.run([sys.executable, "-m", "scenegrammar.bridge", "export", str(stage), "-o", str(out)],
+                   check=True, capture_output=True, env=dict(os.environ, PYTHONPATH=str(PY_SRC)))
+
+
+@pytest.mark.parametrize("fmt", ["usda", "usdc"])
+def test_batch_into_its_own_input_folder_is_refused_and_deletes_nothing(tmp_path, fmt):
+    from pxr import Sdf
+
+    Sdf.Layer.FindOrOpen(str(EXAMPLE)).Export(str(tmp_path / f"room.{fmt}"))
+    before = hashes(tmp_path)
+    for dry in ([], ["--dry-run"]):
+        p = run("batch", ".", "--out", ".", "--format", fmt, *dry, cwd=tmp_path)
+        refused(p, "the input")
+        assert hashes(tmp_path) == before
+    assert not list(tmp_path.glob("batch-report*")), "refused before writing a report"
+
+
+def test_batch_never_overwrites_a_layer_its_input_references(tmp_path):
+    (tmp_path / "in").mkdir()
+    (tmp_path / "out").mkdir()
+    shutil.copy(EXAMPLE, tmp_path / "out" / "geom.usda")
+    (tmp_path / "in" / "geom.usda").write_text(
+        '#usda 1.0\n(\n    defaultPrim = "room"\n    metersPerUnit = 1\n    upAxis = "Z"\n)\n'
+        'def Xform "room" (\n    references = @../out/geom.usda@\n)\n{\n}\n')
+    before = hashes(tmp_path)
+    p = run("batch", "in", "--out", "out", cwd=tmp_path)
+    refused(p, "which in/geom.usda depends on")
+    assert hashes(tmp_path) == before
+
+
+def test_a_failing_file_leaves_an_output_it_did_not_write(tmp_path):
+    (tmp_path / "in").mkdir()
+    (tmp_path / "out").mkdir()
+    (tmp_path / "in" / "room.usda").write_text("this is not USD\n")
+    (tmp_path / "out" / "room.usda").write_text("the user's own file\n")
+    before = hashes(tmp_path)
+    p = run("batch", "in", "--out", "out", "--quiet", cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    after = hashes(tmp_path)
+    assert after["out/room.usda"] == before["out/room.usda"], "a failure removed a file the batch did not write"
+    assert after["in/room.usda"] == before["in/room.usda"]
+
+
+def test_a_failing_file_removes_the_output_an_earlier_run_wrote(tmp_path):
+    (tmp_path / "in").mkdir()
+    shutil.copy(EXAMPLE, tmp_path / "in" / "room.usda")
+    assert run("batch", "in", "--out", "out", "--quiet", cwd=tmp_path).returncode == 0
+    assert (tmp_path / "out" / "room.usda").is_file()
+    (tmp_path / "in" / "room.usda").write_text("broken since\n")
+    p = run("batch", "in", "--out", "out", "--quiet", cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    assert not (tmp_path / "out" / "room.usda").exists(), "the stale output of this batch stays removed"
+
+
+@pytest.mark.parametrize("command", ["parse", "train"])
+def test_a_leaves_file_input_is_never_its_own_output(tmp_path, command):
+    leaves = tmp_path / "scene.leaves.json"
+    export_leaves(ANNOTATED if command == "train" else EXAMPLE, leaves)
+    before = hashes(tmp_path)
+    refused(run(command, leaves.name, "-o", leaves.name, cwd=tmp_path), "the input scene.leaves.json")
+    os.symlink(leaves.name, tmp_path / "alias.json")
+    refused(run(command, leaves.name, "-o", "alias.json", cwd=tmp_path), "symbolic link")
+    assert hashes(tmp_path) == before
+
+
+def test_parse_refuses_to_author_over_the_stage_a_leaves_file_came_from(tmp_path):
+    shutil.copy(EXAMPLE, tmp_path / "room.usda")
+    export_leaves(tmp_path / "room.usda", tmp_path / "room.leaves.json")
+    before = hashes(tmp_path)
+    refused(run("parse", "room.leaves.json", "-o", "room.usda", cwd=tmp_path), "room.usda")
+    refused(run("parse", "room.usda", "-o", "ROOM.usda", cwd=tmp_path), "differ only in case")
+    assert hashes(tmp_path) == before
+
+
+def test_render_refuses_to_write_over_its_inputs(tmp_path):
+    shutil.copy(EXAMPLE, tmp_path / "room.usda")
+    assert run("parse", "room.usda", "-o", "h.json", cwd=tmp_path).returncode == 0
+    before = hashes(tmp_path)
+    os.symlink("h.json", tmp_path / "h.png")
+    refused(run("render", "room.usda", "h.json", "-o", "h.png", cwd=tmp_path), "symbolic link")
+    assert hashes(tmp_path) == before
+
+
+def test_a_file_named_like_an_option_stays_a_file(tmp_path):
+    shutil.copy(EXAMPLE, tmp_path / "-o.usda")
+    p = run("parse", "--output=-labeled.usda", "--", "-o.usda", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "-labeled.usda").is_file()
+    p = run("batch", "--out=-out", "--quiet", "--", "-o.usda", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "-out" / "-o.usda").is_file()
+
+
+def test_dangling_links_fail_alone_and_folder_loops_are_walked_once(tmp_path):
+    (tmp_path / "in" / "sub").mkdir(parents=True)
+    shutil.copy(EXAMPLE, tmp_path / "in" / "sub" / "room.usda")
+    os.symlink("../nowhere.usda", tmp_path / "in" / "dangling.usda")
+    os.symlink("..", tmp_path / "in" / "sub" / "loop")
+    p = run("batch", "in", "--out", "out", "--dry-run", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.count("convert ") == 1, p.stdout
+    assert "in/dangling.usda: a symbolic link to a file that does not exist" in p.stdout
+    p = run("batch", "in", "--out", "out", cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    failed = [line for line in p.stderr.splitlines() if "FAILED" in line]
+    assert len(failed) == 1 and failed[0].count("dangling.usda") == 1, p.stderr
+    assert (tmp_path / "out" / "sub" / "room.usda").is_file()
+
+
+def test_a_huge_error_is_one_bounded_line_in_stderr_and_in_the_report(tmp_path):
+    from pxr import Sdf
+
+    # A stage whose one mesh has a 100,000-character name in an error message.
+    name = "m" * 100_000
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    layer.ImportFromString(f'#usda 1.0\ndef Mesh "{name}" {{\n    point3f[] points = [(0, 0, 0), (1, nan, 0), (0, 1, 0)]\n'
+                           '    int[] faceVertexCounts = [3]\n    int[] faceVertexIndices = [0, 1, 2]\n}\n')
+    layer.Export(str(tmp_path / "huge.usda"))
+    p = run("parse", "huge.usda", "-o", "h.json", cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    errors = [line for line in p.stderr.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1 and len(errors[0]) < 700, [len(e) for e in errors]
+    assert "SCENEGRAMMAR_DEBUG=1 shows them" in errors[0]
+    (tmp_path / "in").mkdir()
+    shutil.move(tmp_path / "huge.usda", tmp_path / "in" / "huge.usda")
+    assert run("batch", "in", "--out", "out", "--quiet", cwd=tmp_path).returncode == 1
+    report = (tmp_path / "out" / "batch-report.jsonl").read_text()
+    assert len(report) < 3000, len(report)
