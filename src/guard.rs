@@ -4,7 +4,7 @@
 //! of them: the same path, the same file through a symlink or a hard link, or a name that
 //! differs only in case (one file on a case-insensitive file system).
 
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 /// An output that would destroy an input.
 #[derive(Debug, thiserror::Error)]
@@ -75,9 +75,9 @@ impl Protected {
         let resolved = resolve(output);
         let folded = resolved.to_string_lossy().to_lowercase();
         let out_inode = inode(output);
-        let plain = crate::batch::plan::absolute(output);
+        let plain = absolute(output);
         for e in &self.entries {
-            let how = if plain == crate::batch::plan::absolute(&e.path) {
+            let how = if plain == absolute(&e.path) {
                 Some("")
             } else if resolved == e.resolved {
                 Some(" (the same file through a symbolic link)")
@@ -96,10 +96,31 @@ impl Protected {
     }
 }
 
+/// `p` made absolute against the working folder, `.` and `..` removed lexically.
+pub fn absolute(p: &Path) -> PathBuf {
+    let joined = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
+    };
+    // Lexical clean-up only: the output may not exist yet, so no canonicalize.
+    let mut out = PathBuf::new();
+    for c in joined.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 /// The path with every symlink resolved: the file itself when it exists, else its folder
 /// (the nearest existing ancestor) resolved and the rest appended.
 fn resolve(path: &Path) -> PathBuf {
-    let abs = crate::batch::plan::absolute(path);
+    let abs = absolute(path);
     if let Ok(p) = std::fs::canonicalize(&abs) {
         return p;
     }

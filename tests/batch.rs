@@ -86,6 +86,34 @@ fn two_inputs_with_one_output_are_refused() {
 }
 
 #[test]
+fn an_output_folder_that_is_the_input_folder_is_refused_before_any_work() {
+    // Regression: `batch DIR --out DIR` removed its inputs on the failure path.
+    let (_d, inp) = tree();
+    let e = plan::plan(std::slice::from_ref(&inp), &options(&inp)).unwrap_err().to_string();
+    assert!(e.contains("refusing to write the output over the input") && e.contains("x.usda"), "{e}");
+}
+
+#[test]
+fn only_an_output_this_batch_wrote_is_stale() {
+    let (d, inp) = tree();
+    let out = d.path().join("out");
+    let o = options(&out);
+    let p = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    let record = done_record(&p.items[0], "written by the batch");
+    let mut report = ReportWriter::open(&o.report_path()).unwrap();
+    report.append(&record).unwrap();
+    std::fs::create_dir_all(p.items[2].output.parent().unwrap()).unwrap();
+    std::fs::write(&p.items[2].output, "the user's own file").unwrap();
+    drop(report);
+    let p = plan::plan(&[inp], &o).unwrap();
+    assert!(p.items[0].stale_output, "recorded by this batch with this hash");
+    assert!(!p.items[2].stale_output, "never recorded: not ours to remove");
+    std::fs::write(&p.items[0].output, "changed by hand since").unwrap();
+    let p = plan::plan(&[d.path().join("in")], &o).unwrap();
+    assert!(!p.items[0].stale_output, "a different file now: not ours to remove");
+}
+
+#[test]
 fn a_text_manifest_lists_files_relative_to_itself() {
     let (d, inp) = tree();
     let m = inp.join("list.txt");

@@ -11,7 +11,7 @@ use sha2::Digest;
 use super::report::{self, FileRecord, Status};
 use super::{glob, hash_file, hex, BatchError};
 use crate::bridge::is_usd;
-use crate::guard::Protected;
+use crate::guard::{absolute, Protected};
 use crate::job::{self, GrammarSource, Method};
 
 /// The `format` of the plan document (`--dry-run --json`).
@@ -282,27 +282,6 @@ pub fn report_files(options: &BatchOptions) -> Vec<PathBuf> {
     }
     files.sort();
     files
-}
-
-/// `p` made absolute against the working folder, `.` and `..` removed lexically.
-pub fn absolute(p: &Path) -> PathBuf {
-    let joined = if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
-    };
-    // Lexical clean-up only: the output may not exist yet, so no canonicalize.
-    let mut out = PathBuf::new();
-    for c in joined.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir => {
-                out.pop();
-            }
-            c => out.push(c),
-        }
-    }
-    out
 }
 
 fn discover(input: &Path, out_abs: &Path, found: &mut Vec<(PathBuf, String)>) -> Result<(), BatchError> {

@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::plan::absolute;
 use super::BatchError;
+use crate::guard::absolute;
 
 /// The `format` of every record.
 pub const FORMAT: &str = "scenegrammar.batch-report/1";
