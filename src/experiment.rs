@@ -16,7 +16,7 @@ use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
 use crate::parse::exact::exact_parse;
-use crate::parse::{parse_scene, DpOptions};
+use crate::parse::{parse_with_structure, DpOptions};
 use crate::scene::Scene;
 
 /// How scenes are split into training and test sets.
@@ -188,7 +188,7 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
             let parse = match m {
                 Method::ShapeOnly => baseline::shape_only(g, test),
                 Method::Exact => exact_parse(g, test).map_err(|err| err.to_string())?,
-                _ => parse_scene(g, test, &e.dp).map_err(|err| err.to_string())?,
+                _ => parse_with_structure(g, test, &e.dp).map_err(|err| err.to_string())?,
             };
             let secs = started.elapsed().as_secs_f64();
             let predicted = g.to_scene_node(&parse.tree);

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use crate::grammar::{file, Grammar, GrammarError, TermMask};
 use crate::parse::exact::exact_parse;
-use crate::parse::{parse_scene, DpOptions, Parse, ParseError};
+use crate::parse::{parse_with_structure, DpOptions, Parse, ParseError};
 use crate::scene::Scene;
 use crate::{baseline, defaults};
 
@@ -118,7 +118,7 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
         let p = match job.method {
             Method::ShapeOnly => baseline::shape_only(&g, scene),
             Method::Exact => exact_parse(&g, scene)?,
-            Method::Hierarchical | Method::Flat => parse_scene(&g, scene, &job.dp)?,
+            Method::Hierarchical | Method::Flat => parse_with_structure(&g, scene, &job.dp)?,
         };
         if best.as_ref().is_none_or(|(_, b)| p.energy.total() < b.energy.total()) {
             best = Some((g, p));

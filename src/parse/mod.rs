@@ -5,12 +5,14 @@
 pub mod candidates;
 pub mod dp;
 pub mod exact;
+pub mod structure;
 
 use crate::grammar::{Grammar, ParseNode, Terms};
 use crate::scene::{Node, Scene};
 
 pub use candidates::{CandidateOptions, Candidates};
 pub use dp::{parse_scene, DpOptions};
+pub use structure::parse_with_structure;
 
 /// Why a scene could not be parsed.
 #[derive(Debug, thiserror::Error)]
