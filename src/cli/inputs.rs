@@ -63,7 +63,7 @@ fn from_manifest(manifest: &Path) -> Result<Vec<PathBuf>> {
 
 /// Reads scenes: leaves files directly, USD stages through one bridge export. Before
 /// anything is written, `outputs` are checked against every input and every file a USD
-/// input depends on ([`guard`]): a command never writes over what it reads.
+/// input depends on (`scenegrammar::guard`): a command never writes over what it reads.
 pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge, outputs: &[&Path]) -> Result<Vec<Scene>> {
     let mut protected = Protected::inputs(paths);
     check_outputs(&protected, outputs)?;
