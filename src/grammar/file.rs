@@ -190,6 +190,10 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
     let bad = |problem: String| GrammarError::Integrity { file: file.to_owned(), problem };
     let mut ids: HashMap<&str, LabelId> = HashMap::new();
     for (i, l) in w.labels.iter().enumerate() {
+        // An empty label names no prim and no class: the USD output could not be authored.
+        if l.name.trim().is_empty() {
+            return Err(bad(format!("labels[{i}]: empty label")));
+        }
         if ids.insert(l.name.as_str(), i).is_some() {
             return Err(bad(format!("labels[{i}]: duplicate label {:?}", l.name)));
         }
@@ -335,6 +339,7 @@ mod tests {
             (Box::new(|w| w.rules[0].cardinality[0][2] = 0.0), "out of range"),
             (Box::new(|w| w.geometry[0].std[3] = 0.0), "deviations positive"),
             (Box::new(|w| w.labels[1].name = "room".into()), "duplicate label"),
+            (Box::new(|w| w.labels[1].name = String::new()), "labels[1]: empty label"),
             (
                 Box::new(|w| {
                     // bedside → room makes the rules recursive
