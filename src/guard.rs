@@ -4,6 +4,7 @@
 //! of them: the same path, the same file through a symlink or a hard link, or a name that
 //! differs only in case (one file on a case-insensitive file system).
 
+use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
 
 /// An output that would destroy an input.
@@ -21,20 +22,17 @@ pub enum GuardError {
     },
 }
 
-/// One protected file, resolved once.
-#[derive(Debug, Clone)]
-struct Entry {
-    path: PathBuf,
-    what: String,
-    resolved: PathBuf,
-    folded: String,
-    inode: Option<(u64, u64)>,
-}
-
-/// The files a command reads, which its outputs must not replace.
+/// The files a command reads, which its outputs must not replace: each resolved once and
+/// indexed by every way two paths can name one file, so checking an output costs four
+/// look-ups however many inputs a batch has.
 #[derive(Debug, Clone, Default)]
 pub struct Protected {
-    entries: Vec<Entry>,
+    /// Why each file is protected, in the order added (the first reason wins).
+    what: Vec<String>,
+    plain: HashMap<PathBuf, usize>,
+    resolved: HashMap<PathBuf, usize>,
+    inode: HashMap<(u64, u64), usize>,
+    folded: HashMap<String, usize>,
 }
 
 impl Protected {
@@ -59,40 +57,34 @@ impl Protected {
     }
 
     fn push(&mut self, path: &Path, what: String) {
+        let i = self.what.len();
+        self.what.push(what);
         let resolved = resolve(path);
-        let folded = resolved.to_string_lossy().to_lowercase();
-        let inode = inode(path);
-        self.entries.push(Entry { path: path.to_path_buf(), what, resolved, folded, inode });
-    }
-
-    /// Whether anything is protected.
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
+        self.folded.entry(resolved.to_string_lossy().to_lowercase()).or_insert(i);
+        self.resolved.entry(resolved).or_insert(i);
+        self.plain.entry(absolute(path)).or_insert(i);
+        if let Some(id) = inode(path) {
+            self.inode.entry(id).or_insert(i);
+        }
     }
 
     /// Refuses `output` if writing it would replace a protected file.
     pub fn check(&self, output: &Path) -> Result<(), GuardError> {
         let resolved = resolve(output);
-        let folded = resolved.to_string_lossy().to_lowercase();
-        let out_inode = inode(output);
-        let plain = absolute(output);
-        for e in &self.entries {
-            let how = if plain == absolute(&e.path) {
-                Some("")
-            } else if resolved == e.resolved {
-                Some(" (the same file through a symbolic link)")
-            } else if out_inode.is_some() && out_inode == e.inode {
-                Some(" (the same file through a hard link)")
-            } else if folded == e.folded {
-                Some(" (the names differ only in case: one file on a case-insensitive file system)")
-            } else {
-                None
-            };
-            if let Some(how) = how {
-                return Err(GuardError::OutputIsInput { output: output.to_path_buf(), what: e.what.clone(), how });
-            }
+        let found = self
+            .plain
+            .get(&absolute(output))
+            .map(|&i| (i, ""))
+            .or_else(|| self.resolved.get(&resolved).map(|&i| (i, " (the same file through a symbolic link)")))
+            .or_else(|| inode(output).and_then(|id| self.inode.get(&id)).map(|&i| (i, " (the same file through a hard link)")))
+            .or_else(|| {
+                let why = " (the names differ only in case: one file on a case-insensitive file system)";
+                self.folded.get(&resolved.to_string_lossy().to_lowercase()).map(|&i| (i, why))
+            });
+        match found {
+            Some((i, how)) => Err(GuardError::OutputIsInput { output: output.to_path_buf(), what: self.what[i].clone(), how }),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
