@@ -1,8 +1,11 @@
 //! Running the usd-core bridge (`usd_plugin/`, Python) as a subprocess, so that USD paths
 //! work wherever a leaves or hierarchy file does.
 
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use crate::limits::Limits;
 
 /// Environment variable naming the Python interpreter that has usd-core.
 pub const PYTHON_ENV: &str = "SCENEGRAMMAR_PYTHON";
@@ -62,6 +65,7 @@ fn parse_dependencies(stdout: &str) -> Vec<Dependencies> {
 pub struct Bridge {
     python: PathBuf,
     package_dir: Option<PathBuf>,
+    strict: bool,
 }
 
 impl Bridge {
@@ -75,7 +79,23 @@ impl Bridge {
             .or_else(|| checkout.as_ref().map(|r| r.join(".venv/bin/python")).filter(|p| p.exists()))
             .unwrap_or_else(|| PathBuf::from("python3"));
         let package_dir = checkout.map(|r| r.join("usd_plugin/python")).filter(|p| p.is_dir());
-        Bridge { python, package_dir }
+        Bridge { python, package_dir, strict: false }
+    }
+
+    /// With `strict`, a warning about an input is an error: the bridge stops at it, exit
+    /// 2, before writing anything (`--strict`).
+    pub fn strict(self, strict: bool) -> Bridge {
+        Bridge { strict, ..self }
+    }
+
+    /// Whether warnings are errors.
+    pub fn is_strict(&self) -> bool {
+        self.strict
+    }
+
+    /// `--strict` for the subcommands that read an input, when on.
+    fn strictness(&self) -> Option<(&'static str, &'static std::ffi::OsStr)> {
+        self.strict.then_some(("--strict", "".as_ref()))
     }
 
     fn module_command(&self, module: &str) -> Command {
@@ -137,12 +157,23 @@ impl Bridge {
     }
 
     /// Exports stages to leaves files in `out_dir` (`<stem>.leaves.json` each), in one
-    /// interpreter start; each with the files its stage depends on.
-    pub fn export(&self, stages: &[PathBuf], out_dir: &Path, purposes: Option<&str>) -> Result<Vec<Exported>, BridgeError> {
+    /// interpreter start; each with the files its stage depends on. With `limits`, the
+    /// bridge stops at the first mesh, triangle, instance or prim level past a cap.
+    pub fn export(&self, stages: &[PathBuf], out_dir: &Path, limits: Option<&Limits>) -> Result<Vec<Exported>, BridgeError> {
+        let caps: Vec<(&str, OsString)> = limits.map_or_else(Vec::new, |l| {
+            [
+                ("--max-meshes", l.max_meshes),
+                ("--max-triangles", l.max_triangles),
+                ("--max-instances", l.max_instances),
+                ("--max-depth", l.max_depth),
+            ]
+            .into_iter()
+            .map(|(flag, n)| (flag, OsString::from(n.to_string())))
+            .collect()
+        });
         let mut opts = vec![("--out-dir", out_dir.as_os_str())];
-        if let Some(p) = purposes {
-            opts.push(("--purpose", p.as_ref()));
-        }
+        opts.extend(caps.iter().map(|(flag, n)| (*flag, n.as_os_str())));
+        opts.extend(self.strictness());
         let deps = parse_dependencies(&self.run(&command_line("export", &opts, stages))?);
         Ok(stages
             .iter()
@@ -167,14 +198,17 @@ impl Bridge {
 
     /// Authors a new labeled stage from `stage` and a hierarchy file.
     pub fn author(&self, stage: &Path, hierarchy: &Path, out: &Path) -> Result<(), BridgeError> {
-        self.run(&command_line("author", &[("--output", out.as_os_str())], &[stage, hierarchy]))?;
+        let mut opts = vec![("--output", out.as_os_str())];
+        opts.extend(self.strictness());
+        self.run(&command_line("author", &opts, &[stage, hierarchy]))?;
         Ok(())
     }
 
     /// Authors as [`Bridge::author`] does, at the time code recorded in the leaves file the
     /// hierarchy was parsed from (as the in-process `engine.parse_stage` does).
     pub fn author_with_leaves(&self, stage: &Path, hierarchy: &Path, leaves: &Path, out: &Path) -> Result<(), BridgeError> {
-        let opts = [("--leaves", leaves.as_os_str()), ("--output", out.as_os_str())];
+        let mut opts = vec![("--leaves", leaves.as_os_str()), ("--output", out.as_os_str())];
+        opts.extend(self.strictness());
         self.run(&command_line("author", &opts, &[stage, hierarchy]))?;
         Ok(())
     }

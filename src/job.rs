@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::grammar::{file, Grammar, GrammarError, TermMask};
+use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
 use crate::parse::{parse_with_structure, DpOptions, Parse, ParseError};
 use crate::scene::Scene;
@@ -77,6 +78,8 @@ pub struct ParseJob {
     pub dp: DpOptions,
     /// Energy terms in use.
     pub terms: TermMask,
+    /// Per-file limits; the parse holds at most `limits.max_memory`.
+    pub limits: Limits,
 }
 
 impl Default for ParseJob {
@@ -86,6 +89,7 @@ impl Default for ParseJob {
             method: Method::Hierarchical,
             dp: DpOptions::default(),
             terms: TermMask::default(),
+            limits: Limits::default(),
         }
     }
 }
@@ -112,13 +116,14 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
     if job.method == Method::Flat && !matches!(job.grammar, GrammarSource::File(_)) {
         return Err(JobError::BadGrammarChoice("the flat method needs a flat grammar file (scenegrammar train --flat)".into()));
     }
+    let dp = DpOptions { max_memory: Some(job.limits.max_memory), ..job.dp };
     let mut best: Option<(Grammar, Parse)> = None;
     for mut g in grammars {
         g.terms = job.terms;
         let p = match job.method {
             Method::ShapeOnly => baseline::shape_only(&g, scene),
             Method::Exact => exact_parse(&g, scene)?,
-            Method::Hierarchical | Method::Flat => parse_with_structure(&g, scene, &job.dp)?,
+            Method::Hierarchical | Method::Flat => parse_with_structure(&g, scene, &dp)?,
         };
         if best.as_ref().is_none_or(|(_, b)| p.energy.total() < b.energy.total()) {
             best = Some((g, p));

@@ -20,6 +20,7 @@ pub mod grammar;
 pub mod guard;
 pub mod interchange;
 pub mod job;
+pub mod limits;
 pub mod mesh;
 pub mod message;
 pub mod parse;

@@ -66,6 +66,10 @@ pub struct FileRecord {
     pub peak_memory_bytes: Option<u64>,
     /// Why it failed.
     pub error: Option<String>,
+    /// The bridge's warnings about the input (missing layers, skipped meshes, the time
+    /// code read), each `warning: <file>: …`.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Size of the output in bytes.
     pub output_bytes: Option<u64>,
     /// SHA-256 of the output.
@@ -95,6 +99,7 @@ impl FileRecord {
             seconds,
             peak_memory_bytes,
             error: None,
+            warnings: Vec::new(),
             output_bytes: None,
             output_sha256: None,
             phases: None,

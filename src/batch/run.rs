@@ -47,8 +47,11 @@ pub struct WorkerCommand {
     pub exe: PathBuf,
     /// Arguments before the subcommand (global flags such as `--python`).
     pub global_args: Vec<OsString>,
-    /// Arguments of `batch-worker` before `-- INPUT OUTPUT` (grammar and method flags).
+    /// Arguments of `batch-worker` before `-- INPUT OUTPUT` (grammar, method and limits).
     pub job_args: Vec<OsString>,
+    /// `RLIMIT_DATA` of each worker and of the bridge processes it starts, in bytes: the
+    /// backstop behind the engine's own accounting of `--max-memory`.
+    pub memory_ceiling: Option<u64>,
 }
 
 /// Local runner settings.
@@ -132,6 +135,17 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
     Ok(summary)
 }
 
+/// The worker's `warning:` lines, each once, in order, each at most one bounded line.
+fn warnings(stderr: &str) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    stderr
+        .lines()
+        .filter(|l| l.starts_with("warning: "))
+        .map(crate::message::one_line)
+        .filter(|w| seen.insert(w.clone()))
+        .collect()
+}
+
 fn failed_record(item: &Item, error: String, seconds: f64, peak: Option<u64>) -> FileRecord {
     let error = crate::message::one_line(&error);
     FileRecord { error: Some(error), ..FileRecord::local(item, Status::Failed, seconds, peak) }
@@ -184,11 +198,17 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .process_group(0);
-    // SAFETY: prctl is async-signal-safe; it only asks the kernel to kill the worker when
-    // this process dies (a killed batch leaves no workers behind).
+    let ceiling = opts.worker.memory_ceiling;
+    // SAFETY: prctl and setrlimit are async-signal-safe. The first asks the kernel to kill
+    // the worker when this process dies (a killed batch leaves no workers behind), the
+    // second caps the worker's heap.
     unsafe {
-        cmd.pre_exec(|| {
+        cmd.pre_exec(move || {
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            if let Some(bytes) = ceiling {
+                let limit = libc::rlimit { rlim_cur: bytes as libc::rlim_t, rlim_max: bytes as libc::rlim_t };
+                libc::setrlimit(libc::RLIMIT_DATA, &limit);
+            }
             Ok(())
         });
     }
@@ -230,13 +250,19 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
     }
     let status = std::process::ExitStatus::from_raw(status);
     if !status.success() {
+        let out_of_memory = stderr.contains("memory allocation of") || stderr.contains("MemoryError");
         let msg = match status.signal() {
+            Some(_) if out_of_memory => format!(
+                "{}: the worker ran out of its memory ceiling ({}, from --max-memory); raise --max-memory",
+                item.input.display(),
+                crate::limits::format_bytes(ceiling.unwrap_or(0) as usize)
+            ),
             Some(sig) => format!("{}: the worker was killed by signal {sig}", item.input.display()),
             None => error_message(&stderr).unwrap_or_else(|| {
                 format!("{}: the worker failed with exit code {}", item.input.display(), status.code().unwrap_or(-1))
             }),
         };
-        return fail(msg, peak);
+        return FileRecord { warnings: warnings(&stderr), ..fail(msg, peak) };
     }
     let summary: WorkerSummary = match stdout.lines().rev().find_map(|l| serde_json::from_str(l).ok()) {
         Some(s) => s,
@@ -254,6 +280,7 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         output_bytes: Some(bytes),
         output_sha256: Some(sha),
         phases: Some(summary.phases),
+        warnings: warnings(&stderr),
         ..FileRecord::local(item, Status::Done, seconds, peak)
     }
 }

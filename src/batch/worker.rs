@@ -40,16 +40,24 @@ pub enum WorkerError {
     #[error(transparent)]
     Interchange(#[from] InterchangeError),
     /// The engine failed on this scene.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Engine {
         /// The input.
         path: String,
-        /// The engine's error.
-        source: JobError,
+        /// The engine's error (not a `source`: the message already holds it once).
+        error: JobError,
     },
     /// The output would replace the input or a file it depends on.
     #[error(transparent)]
     Guard(#[from] GuardError),
+    /// The scene is over a per-file limit.
+    #[error("{path}: {error}")]
+    OverLimit {
+        /// The input.
+        path: String,
+        /// The limit.
+        error: crate::limits::OverLimit,
+    },
     /// A temporary folder could not be made.
     #[error("cannot create a temporary folder: {0}")]
     Temp(std::io::Error),
@@ -80,7 +88,7 @@ pub fn convert(
     protected.check(output)?;
     let tmp = tempfile::tempdir().map_err(WorkerError::Temp)?;
     let t0 = Instant::now();
-    let exported = bridge.export(&[input.to_path_buf()], tmp.path(), None)?.remove(0);
+    let exported = bridge.export(&[input.to_path_buf()], tmp.path(), Some(&job.limits))?.remove(0);
     for dep in &exported.depends_on {
         protected.add_dependency(dep, input);
     }
@@ -90,9 +98,10 @@ pub fn convert(
     if scene.source.path.is_none() {
         scene.source.path = Some(input.display().to_string());
     }
+    job.limits.check_scene(&scene).map_err(|error| WorkerError::OverLimit { path: input.display().to_string(), error })?;
     let t1 = Instant::now();
-    let (g, p) = job::run_with(job, grammars, &scene)
-        .map_err(|source| WorkerError::Engine { path: input.display().to_string(), source })?;
+    let (g, p) =
+        job::run_with(job, grammars, &scene).map_err(|error| WorkerError::Engine { path: input.display().to_string(), error })?;
     // No timing in the file: outputs must be byte-identical run to run.
     let h: HierarchyFile = hierarchy::to_wire(&g, &scene, &p, job.method.name(), None);
     let hfile = tmp.path().join("hierarchy.json");

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use scenegrammar::limits::{parse_bytes, Limits};
 
 /// Consistent, labeled scene hierarchies from raw 3D scenes, with a learned probabilistic
 /// grammar (Liu et al. 2014).
@@ -19,6 +20,10 @@ pub struct Cli {
     /// $SCENEGRAMMAR_PYTHON, then the checkout's .venv, then python3).
     #[arg(long, global = true)]
     pub python: Option<PathBuf>,
+    /// Treat the bridge's warnings about an input (a missing layer, a skipped mesh, an
+    /// unauthored metersPerUnit) as errors: exit 2, nothing written.
+    #[arg(long, global = true)]
+    pub strict: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -177,6 +182,41 @@ pub struct ParseArgs {
     /// Record wall-clock timing in the hierarchy file (makes outputs differ run to run).
     #[arg(long)]
     pub timing: bool,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// Per-file limits: a file over one stops early with exit 2, naming the limit.
+#[derive(Debug, Clone, Args)]
+pub struct LimitArgs {
+    /// Most meshes in one file (each point instance counts as a mesh).
+    #[arg(long, default_value_t = Limits::default().max_meshes)]
+    pub max_meshes: usize,
+    /// Most triangles in one file.
+    #[arg(long, default_value_t = Limits::default().max_triangles)]
+    pub max_triangles: usize,
+    /// Most point instances in one file.
+    #[arg(long, default_value_t = Limits::default().max_instances)]
+    pub max_instances: usize,
+    /// Deepest prim hierarchy.
+    #[arg(long, default_value_t = Limits::default().max_depth)]
+    pub max_depth: usize,
+    /// Most memory one parse may hold (bytes, or with a K, M or G suffix).
+    #[arg(long, default_value = "4G", value_parser = parse_bytes)]
+    pub max_memory: usize,
+}
+
+impl LimitArgs {
+    /// The engine's limits.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_meshes: self.max_meshes,
+            max_triangles: self.max_triangles,
+            max_instances: self.max_instances,
+            max_depth: self.max_depth,
+            max_memory: self.max_memory,
+        }
+    }
 }
 
 #[derive(Debug, Args)]

@@ -16,7 +16,9 @@ use scenegrammar::bridge::Bridge;
 use scenegrammar::guard::Protected;
 use scenegrammar::job::{self, GrammarSource, ParseJob};
 
-use super::args::Method as MethodArg;
+use scenegrammar::limits::parse_bytes;
+
+use super::args::{LimitArgs, Method as MethodArg};
 use super::commands::method;
 use super::BadInput;
 
@@ -84,6 +86,8 @@ pub struct BatchArgs {
     /// No progress, only the summary.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }
 
 #[derive(Debug, Args)]
@@ -98,6 +102,8 @@ pub struct WorkerArgs {
     /// Parsing method.
     #[arg(long, value_enum, default_value_t = MethodArg::Hierarchical)]
     pub method: MethodArg,
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }
 
 fn grammar_source(g: &str) -> GrammarSource {
@@ -108,18 +114,6 @@ fn grammar_source(g: &str) -> GrammarSource {
     } else {
         GrammarSource::SceneType(g.into())
     }
-}
-
-fn parse_size(text: &str) -> Result<u64> {
-    let t = text.trim();
-    let (num, mult) = match t.chars().last().map(|c| c.to_ascii_uppercase()) {
-        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
-        Some('M') => (&t[..t.len() - 1], 1 << 20),
-        Some('G') => (&t[..t.len() - 1], 1 << 30),
-        _ => (t, 1),
-    };
-    let n: f64 = num.parse().map_err(|_| BadInput(format!("--max-size {text:?}: expected bytes, or a number with K, M or G")))?;
-    Ok((n * mult as f64) as u64)
 }
 
 fn method_name(m: MethodArg) -> &'static str {
@@ -149,7 +143,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         method: method(args.method),
         include: args.include.clone(),
         exclude: args.exclude.clone(),
-        max_input_bytes: parse_size(&args.max_size)?,
+        max_input_bytes: parse_bytes(&args.max_size).map_err(|e| BadInput(format!("--max-size: {e}")))? as u64,
         report: args.report.clone(),
         items: args.items.as_deref().map(parse_items).transpose().map_err(bad)?,
     };
@@ -188,6 +182,9 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
     if let Some(p) = python {
         global_args.extend(["--python".into(), p.as_os_str().to_owned()]);
     }
+    if bridge.is_strict() {
+        global_args.push("--strict".into());
+    }
     let grammar_arg = match &options.grammar {
         GrammarSource::File(p) => std::path::absolute(p).unwrap_or_else(|_| p.clone()).into_os_string(),
         _ => OsString::from(&args.grammar),
@@ -199,7 +196,12 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         worker: WorkerCommand {
             exe: std::env::current_exe().context("cannot find this executable to start workers")?,
             global_args,
-            job_args: vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
+            job_args: [
+                vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
+                limit_flags(&args.limits),
+            ]
+            .concat(),
+            memory_ceiling: Some(worker_memory_ceiling(args.limits.max_memory)),
         },
         progress: if args.quiet { Progress::Quiet } else { Progress::auto() },
     };
@@ -224,6 +226,27 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         options.report_path().display()
     );
     Ok(if summary.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// The limit flags as `batch-worker` takes them.
+fn limit_flags(l: &LimitArgs) -> Vec<OsString> {
+    [
+        ("--max-meshes", l.max_meshes),
+        ("--max-triangles", l.max_triangles),
+        ("--max-instances", l.max_instances),
+        ("--max-depth", l.max_depth),
+        ("--max-memory", l.max_memory),
+    ]
+    .into_iter()
+    .map(|(flag, value)| format!("{flag}={value}").into())
+    .collect()
+}
+
+/// The address-space-independent memory ceiling a worker process gets (`RLIMIT_DATA`):
+/// the engine's own budget, plus room for the scene's meshes, the bridge's interpreter
+/// and usd-core, which the engine does not account for.
+fn worker_memory_ceiling(max_memory: usize) -> u64 {
+    (max_memory as u64).saturating_mul(3) / 2 + (2u64 << 30)
 }
 
 /// Refuses the batch, before any work, if an output would replace a file that one of its
@@ -299,7 +322,12 @@ fn plan_args(a: &BatchArgs) -> Vec<OsString> {
 }
 
 pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
-    let job = ParseJob { grammar: grammar_source(&args.grammar), method: method(args.method), ..ParseJob::default() };
+    let job = ParseJob {
+        grammar: grammar_source(&args.grammar),
+        method: method(args.method),
+        limits: args.limits.limits(),
+        ..ParseJob::default()
+    };
     let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;
     let summary = batch_worker::convert(&args.input, &args.output, &job, grammars, bridge)?;
     println!("{}", serde_json::to_string(&summary)?);

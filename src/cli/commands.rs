@@ -14,6 +14,7 @@ use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
 use scenegrammar::guard::Protected;
 use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
+use scenegrammar::limits::Limits;
 use scenegrammar::parse::{self, CandidateOptions, DpOptions};
 use scenegrammar::scene::Scene;
 
@@ -25,7 +26,7 @@ use super::inputs::{check_outputs, expand, load_scenes};
 use super::BadInput;
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
-    let bridge = Bridge::locate(cli.python.as_deref());
+    let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict);
     match cli.command {
         Command::Describe { input, json } => describe(&input, json, &bridge),
         Command::Train(args) => train(args, &bridge),
@@ -44,15 +45,19 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn load_one(input: &Path, bridge: &Bridge, outputs: &[&Path]) -> Result<Scene> {
+fn load_one(input: &Path, bridge: &Bridge, outputs: &[&Path], limits: Option<&Limits>) -> Result<Scene> {
     if !input.exists() {
         return Err(BadInput(format!("{}: no such file", input.display())).into());
     }
-    Ok(load_scenes(&[input.to_path_buf()], bridge, outputs)?.remove(0))
+    let scene = load_scenes(&[input.to_path_buf()], bridge, outputs, limits)?.remove(0);
+    if let Some(l) = limits {
+        l.check_scene(&scene).map_err(|e| BadInput(format!("{}: {e}", input.display())))?;
+    }
+    Ok(scene)
 }
 
 fn describe(input: &Path, json: bool, bridge: &Bridge) -> Result<ExitCode> {
-    let scene = load_one(input, bridge, &[])?;
+    let scene = load_one(input, bridge, &[], None)?;
     let samples = sample_scene(&scene, 0);
     let descriptors: Vec<[f64; 21]> = (0..scene.leaves.len()).map(|i| shape_descriptor(&samples, &[i])).collect();
     if json {
@@ -101,7 +106,7 @@ fn learn_options(a: &LearningArgs) -> LearnOptions {
 fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     let started = Instant::now();
     let files = expand(&args.inputs)?;
-    let mut scenes = load_scenes(&files, bridge, &[&args.output])?;
+    let mut scenes = load_scenes(&files, bridge, &[&args.output], None)?;
     // Named by file here: the engine only knows scene ids, which repeat across datasets.
     let unannotated: Vec<String> =
         files.iter().zip(&scenes).filter(|(_, s)| s.truth.is_none()).map(|(f, _)| f.display().to_string()).collect();
@@ -141,12 +146,12 @@ fn energy(grammar_path: &Path, inputs: &[std::path::PathBuf], json: bool, bridge
     let g = file::load(grammar_path)?;
     let (scene, tree) = match inputs {
         [scene] => {
-            let s = load_one(scene, bridge, &[])?;
+            let s = load_one(scene, bridge, &[], None)?;
             let truth = s.truth.clone().ok_or_else(|| BadInput(format!("{}: has no annotated hierarchy", scene.display())))?;
             (s, truth)
         }
         [scene, h] => {
-            let s = load_one(scene, bridge, &[])?;
+            let s = load_one(scene, bridge, &[], None)?;
             let file = hierarchy::read(h)?;
             let wire: leaves::NodeWire = serde_json::from_value(strip_extras(serde_json::to_value(&file.root)?))?;
             let tree = leaves::tree_from_wire(h, &wire, "root", &leaves::id_index(&s), s.leaves.len())?;
@@ -233,12 +238,14 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
+            ..DpOptions::default()
         },
         terms: term_mask(&args.disable_term),
+        limits: args.limits.limits(),
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     let started = Instant::now();
-    let scene = load_one(&args.input, bridge, &[&args.output])?;
+    let scene = load_one(&args.input, bridge, &[&args.output], Some(&job.limits))?;
     // A USD output is authored over the stage the scene came from: never over that stage.
     let stage = if out_is_usd && is_usd(&args.input) {
         Some(args.input.clone())
@@ -292,7 +299,7 @@ pub(super) fn method(m: MethodArg) -> Method {
 
 fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     let files = expand(&args.inputs)?;
-    let scenes = load_scenes(&files, bridge, &[])?;
+    let scenes = load_scenes(&files, bridge, &[], None)?;
     if let Some(s) = scenes.iter().find(|s| s.truth.is_none()) {
         return Err(BadInput(format!("scene {:?} has no annotated hierarchy to score against", s.id)).into());
     }
@@ -312,6 +319,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
+            ..DpOptions::default()
         },
         seed: args.seed,
         label_map: match &args.map {
@@ -323,7 +331,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             }
         },
     };
-    let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge, &[])? };
+    let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge, &[], None)? };
     let started = Instant::now();
     let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress = |done: usize, total: usize| {
@@ -421,7 +429,7 @@ fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
             );
             continue;
         }
-        let mut rooms = load_scenes(&expand(std::slice::from_ref(dir))?, bridge, &[])?;
+        let mut rooms = load_scenes(&expand(std::slice::from_ref(dir))?, bridge, &[], None)?;
         rooms.truncate(if args.quick { 10 } else { 77 });
         let mut out = String::new();
         bench::parse_times(name, &rooms, sizes, &mut out)?;

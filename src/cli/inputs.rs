@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use scenegrammar::bridge::{is_usd, Bridge};
 use scenegrammar::guard::Protected;
 use scenegrammar::interchange::leaves;
+use scenegrammar::limits::Limits;
 use scenegrammar::scene::Scene;
 
 use super::BadInput;
@@ -64,12 +65,12 @@ fn from_manifest(manifest: &Path) -> Result<Vec<PathBuf>> {
 /// Reads scenes: leaves files directly, USD stages through one bridge export. Before
 /// anything is written, `outputs` are checked against every input and every file a USD
 /// input depends on (`scenegrammar::guard`): a command never writes over what it reads.
-pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge, outputs: &[&Path]) -> Result<Vec<Scene>> {
+pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge, outputs: &[&Path], limits: Option<&Limits>) -> Result<Vec<Scene>> {
     let mut protected = Protected::inputs(paths);
     check_outputs(&protected, outputs)?;
     let stages: Vec<PathBuf> = paths.iter().filter(|p| is_usd(p)).cloned().collect();
     let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
-    let exported = if stages.is_empty() { Vec::new() } else { bridge.export(&stages, tmp.path(), None)? };
+    let exported = if stages.is_empty() { Vec::new() } else { bridge.export(&stages, tmp.path(), limits)? };
     for (stage, e) in stages.iter().zip(&exported) {
         for dep in &e.depends_on {
             protected.add_dependency(dep, stage);

@@ -55,7 +55,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
             )
             || matches!(
                 c.downcast_ref::<scenegrammar::parse::ParseError>(),
-                Some(scenegrammar::parse::ParseError::TooLarge { .. })
+                Some(scenegrammar::parse::ParseError::TooLarge { .. } | scenegrammar::parse::ParseError::OverMemory { .. })
             )
     })
 }

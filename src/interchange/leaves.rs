@@ -86,6 +86,11 @@ pub fn read(file: &Path) -> Result<Scene, InterchangeError> {
     from_wire(file, wire)
 }
 
+/// The largest coordinate, in metres, of a leaves file (10,000 km). Past it, areas and
+/// descriptors overflow to infinity and energies to NaN; no scene is that large, so such
+/// a file is a unit error (a metersPerUnit of 1e100) or hostile. The bridge checks the same.
+pub const MAX_COORDINATE_M: f64 = 1e7;
+
 /// Checks a parsed leaves file and turns it into a [`Scene`].
 pub fn from_wire(file: &Path, wire: LeavesFile) -> Result<Scene, InterchangeError> {
     let bad = |path: String, problem: String| InterchangeError::invalid(file, path, problem);
@@ -117,6 +122,15 @@ pub fn from_wire(file: &Path, wire: LeavesFile) -> Result<Scene, InterchangeErro
         }
         if let Some(j) = l.points.iter().position(|v| !v.is_finite()) {
             return Err(bad(format!("leaves[{i}].points[{j}]"), "coordinate is not finite".into()));
+        }
+        if let Some(j) = l.points.iter().position(|v| v.abs() > MAX_COORDINATE_M) {
+            return Err(bad(
+                format!("leaves[{i}].points[{j}]"),
+                format!(
+                    "coordinate {:e} m is beyond ±{MAX_COORDINATE_M:e} m: no scene is that large (check metersPerUnit)",
+                    l.points[j]
+                ),
+            ));
         }
         if l.triangles.len() % 3 != 0 {
             return Err(bad(at("triangles"), format!("length {} is not a multiple of 3", l.triangles.len())));

@@ -39,6 +39,8 @@ pub struct CandidateOptions {
     pub small_set_size: usize,
     /// How much wider the beam is for small sets.
     pub small_set_widening: usize,
+    /// Stop when the candidates would hold more than this many bytes.
+    pub max_bytes: Option<usize>,
 }
 
 impl CandidateOptions {
@@ -63,6 +65,7 @@ impl Default for CandidateOptions {
             box_growth_weight: 0.0,
             small_set_size: 12,
             small_set_widening: 4,
+            max_bytes: None,
         }
     }
 }
@@ -82,6 +85,16 @@ pub struct Candidates {
     /// Candidate ids of each size: `by_size[k]` holds the candidates of k leaves.
     pub by_size: Vec<Vec<CandId>>,
     index: HashMap<Vec<u64>, CandId>,
+    bytes: usize,
+}
+
+/// The candidate generator stopped at its memory ceiling.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OverBudget {
+    /// Bytes held when it stopped.
+    pub bytes: usize,
+    /// Size of the sets being grown then.
+    pub size: usize,
 }
 
 impl Candidates {
@@ -123,6 +136,7 @@ impl Candidates {
         self.leaves.push(leaves);
         self.partitions.push(Vec::new());
         self.index.insert(set, id);
+        self.bytes += CANDIDATE_OVERHEAD + self.words * 16 + size * 12;
         (id, true)
     }
 
@@ -131,6 +145,7 @@ impl Candidates {
         let list = &mut self.partitions[x as usize];
         if list.len() < cap && !list.contains(&p) {
             list.push(p);
+            self.bytes += std::mem::size_of::<(CandId, CandId)>();
         }
     }
 
@@ -138,7 +153,17 @@ impl Candidates {
     pub fn partition_count(&self) -> usize {
         self.partitions.iter().map(Vec::len).sum()
     }
+
+    /// Bytes held: the sets (bit set, index key, leaf list) and partitions, and what the
+    /// DP keeps per candidate beside them (its leaf list, box and shape descriptor).
+    pub fn bytes(&self) -> usize {
+        self.bytes
+    }
 }
+
+/// Fixed bytes per candidate: vector headers, the index entry, the box and shape
+/// descriptor the DP computes for it.
+const CANDIDATE_OVERHEAD: usize = 4 * 24 + 16 + 48 + crate::descriptor::SHAPE_DIMS * 8;
 
 fn bits_to_leaves(set: &[u64]) -> Vec<u32> {
     let mut out = Vec::new();
@@ -180,10 +205,17 @@ struct BeamEntry {
     dist_to: Vec<f32>,
 }
 
-/// Proposes the candidate groups of a scene from its leaves' boxes.
-pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
+/// Proposes the candidate groups of a scene from its leaves' boxes, or stops as soon as
+/// they would hold more than `options.max_bytes`.
+pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Result<Candidates, OverBudget> {
     let n = boxes.len();
     let words = n.div_ceil(64).max(1);
+    // The distance matrix and the beams' distance rows come first: check them before
+    // allocating.
+    let fixed = n * n * 4 + n * options.beam_at(1) * n * 4;
+    if options.max_bytes.is_some_and(|max| fixed > max) {
+        return Err(OverBudget { bytes: fixed, size: 1 });
+    }
     let distance: Vec<f32> = (0..n * n)
         .into_par_iter()
         .map(|ij| {
@@ -200,6 +232,7 @@ pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
         partitions: Vec::new(),
         by_size: vec![Vec::new()],
         index: HashMap::new(),
+        bytes: fixed,
     };
     let mut beams: Vec<Vec<BeamEntry>> = (0..n)
         .map(|s| {
@@ -261,8 +294,11 @@ pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Candidates {
             next.push(beam);
         }
         beams = next;
+        if options.max_bytes.is_some_and(|max| c.bytes > max) {
+            return Err(OverBudget { bytes: c.bytes, size });
+        }
     }
-    c
+    Ok(c)
 }
 
 /// Partitions of `x = parent ∪ {v}`: (parent, {v}), and the parent's partitions with `v`
@@ -300,7 +336,7 @@ mod tests {
     fn two_clusters_are_both_proposed_with_the_partition_between_them() {
         // leaves 0,1,2 touch each other; 3,4 touch each other, 10 m away
         let boxes = [unit_at(0.0), unit_at(1.0), unit_at(2.0), unit_at(13.0), unit_at(14.0)];
-        let c = propose(&boxes, &CandidateOptions::default());
+        let c = propose(&boxes, &CandidateOptions::default()).unwrap();
         let left = c.find(&[0, 1, 2]).expect("left cluster");
         let right = c.find(&[3, 4]).expect("right cluster");
         let all = c.find(&[0, 1, 2, 3, 4]).expect("the whole scene");
@@ -320,7 +356,7 @@ mod tests {
     fn size_is_bounded_by_c_n_squared() {
         let boxes: Vec<Aabb> = (0..30).map(|i| unit_at((i * 2) as f64 + (i % 3) as f64 * 0.3)).collect();
         let o = CandidateOptions::default();
-        let c = propose(&boxes, &o);
+        let c = propose(&boxes, &o).unwrap();
         assert!(c.len() <= o.beam * 30 * 30 + 30);
         assert!(c.find(&(0..30).collect::<Vec<_>>()).is_some());
     }

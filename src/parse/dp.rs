@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use crate::descriptor::{sample_scene, shape_descriptor, SHAPE_DIMS};
 use crate::grammar::energy::union_box;
 use crate::grammar::{Grammar, LabelId, LabelKind, ParseNode};
+use crate::limits::format_bytes;
 use crate::mesh::Aabb;
 use crate::scene::Scene;
 
@@ -31,6 +32,9 @@ pub struct DpOptions {
     /// Keep only this many full and this many partial states per candidate (lowest
     /// energy first); `None` keeps all. The axiom's state is never pruned.
     pub label_beam: Option<usize>,
+    /// Stop with [`ParseError::OverMemory`] when candidates and states would hold more
+    /// than this many bytes.
+    pub max_memory: Option<usize>,
 }
 
 /// States kept per candidate by default: on over-segmented bedrooms 12 finds the same
@@ -39,7 +43,7 @@ pub const DEFAULT_LABEL_BEAM: usize = 12;
 
 impl Default for DpOptions {
     fn default() -> Self {
-        DpOptions { candidates: CandidateOptions::default(), label_beam: Some(DEFAULT_LABEL_BEAM) }
+        DpOptions { candidates: CandidateOptions::default(), label_beam: Some(DEFAULT_LABEL_BEAM), max_memory: None }
     }
 }
 
@@ -281,7 +285,15 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
 pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
     let samples = sample_scene(scene, g.options.sample_seed);
     let leaf_boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
-    let cands = propose(&leaf_boxes, &options.candidates);
+    let over = |held: usize, size: usize| ParseError::OverMemory {
+        scene: scene.id.clone(),
+        leaves: scene.leaves.len(),
+        limit: format_bytes(options.max_memory.unwrap_or(usize::MAX)),
+        held: format_bytes(held),
+        size,
+    };
+    let candidate_options = CandidateOptions { max_bytes: options.max_memory, ..options.candidates };
+    let cands = propose(&leaf_boxes, &candidate_options).map_err(|e| over(e.bytes, e.size))?;
     let leaves_usize: Vec<Vec<usize>> = cands.leaves.iter().map(|l| l.iter().map(|&i| i as usize).collect()).collect();
     let descriptors: Vec<[f64; SHAPE_DIMS]> = leaves_usize.par_iter().map(|l| shape_descriptor(&samples, l)).collect();
     let boxes: Vec<Aabb> = leaves_usize.iter().map(|l| union_box(&samples, l)).collect();
@@ -296,11 +308,16 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
     }
     let ctx = Context { g, pos, parents, order: g.children_first_order(), boxes, descriptors };
     let mut states: Vec<States> = vec![States::default(); cands.len()];
+    let mut held = cands.bytes() + cands.len() * std::mem::size_of::<States>();
     for size in 1..cands.by_size.len() {
         let computed: Vec<(CandId, States)> =
             cands.by_size[size].par_iter().map(|&x| (x, compute_states(&ctx, &cands, &states, x, options.label_beam))).collect();
         for (x, s) in computed {
+            held += s.bytes();
             states[x as usize] = s;
+        }
+        if options.max_memory.is_some_and(|max| held > max) {
+            return Err(over(held, size));
         }
     }
     let all: Vec<usize> = (0..scene.leaves.len()).collect();

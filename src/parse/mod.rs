@@ -27,6 +27,23 @@ pub enum ParseError {
         /// What was missing.
         why: String,
     },
+    /// The parse would hold more memory than allowed.
+    #[error(
+        "scene {scene:?} ({leaves} leaves): the parse needs more than the memory limit of {limit} \
+         (it held {held} while grouping sets of {size} leaves); raise it with --max-memory, or split the scene"
+    )]
+    OverMemory {
+        /// Scene id.
+        scene: String,
+        /// Its leaves.
+        leaves: usize,
+        /// The limit, for people.
+        limit: String,
+        /// What the parse held when it stopped, for people.
+        held: String,
+        /// The candidate size being worked on.
+        size: usize,
+    },
     /// The scene is too large for the chosen method.
     #[error("scene {scene:?} has {leaves} leaves; {method} is limited to {limit}")]
     TooLarge {

@@ -8,15 +8,23 @@ no command writes over, or removes, a file it did not create.
 7. A dangling `.usda` link stopped the whole batch; a folder loop converted a file 41 times.
 11. One usd-core error line of 456,729 characters went whole to stderr and the report.
 12. A file name starting with `-` reached the bridge as an option.
+
+And of the bridge's own defects, each named by its test: a usdz output packed any file
+an asset path named (`@/etc/passwd@`); a reference cycle lost a mesh from the labeled
+output; `render` printed tracebacks for a bad width, a read-only folder and NaN in a
+hierarchy; a USD syntax error did not say on which line.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
+import json
 import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -31,15 +39,39 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-def run(*args, cwd: Path) -> subprocess.CompletedProcess:
+def run(*args, cwd: Path, module: str | None = None,
+        read_only_for_root: bool = False) -> subprocess.CompletedProcess:
+    """The CLI (or, with `module`, `python -m module`, which the CLI runs) in `cwd`.
+    `read_only_for_root`: drop CAP_DAC_OVERRIDE, so that root, too, meets a folder's
+    permissions."""
     env = dict(os.environ, SCENEGRAMMAR_PYTHON=sys.executable,
                PYTHONPATH=os.pathsep.join([str(PY_SRC), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True, env=env, cwd=cwd)
+    command = [sys.executable, "-m", module] if module else [str(BIN)]
+    preexec = _drop_dac_override if read_only_for_root and os.geteuid() == 0 else None
+    return subprocess.run([*command, *map(str, args)], capture_output=True, text=True, env=env, cwd=cwd,
+                          preexec_fn=preexec)
+
+
+def _drop_dac_override() -> None:
+    pr_capbset_drop, cap_dac_override = 24, 1  # linux/prctl.h, linux/capability.h
+    if ctypes.CDLL(None, use_errno=True).prctl(pr_capbset_drop, cap_dac_override, 0, 0, 0) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP, CAP_DAC_OVERRIDE)")
 
 
 def hashes(d: Path) -> dict[str, str]:
     return {str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(d.rglob("*")) if p.is_file() and not p.is_symlink()}
+
+
+def one_error(p: subprocess.CompletedProcess, *fragments: str) -> str:
+    """Exit 2, one `error:` line holding every fragment, no traceback; returns the line."""
+    assert p.returncode == 2, f"exit {p.returncode}\n{p.stderr}"
+    assert "Traceback" not in p.stderr, p.stderr
+    lines = [line for line in p.stderr.splitlines() if line.startswith("error: ")]
+    assert len(lines) == 1, p.stderr
+    for f in fragments:
+        assert f in lines[0], lines[0]
+    return lines[0]
 
 
 def refused(p: subprocess.CompletedProcess, *fragments: str) -> None:
@@ -179,3 +211,96 @@ def test_a_huge_error_is_one_bounded_line_in_stderr_and_in_the_report(tmp_path):
     assert run("batch", "in", "--out", "out", "--quiet", cwd=tmp_path).returncode == 1
     report = (tmp_path / "out" / "batch-report.jsonl").read_text()
     assert len(report) < 3000, len(report)
+
+
+def test_a_usdz_packs_only_files_under_the_input_folder(tmp_path):
+    from pxr import Usd
+
+    (tmp_path / "secret.txt").write_text("not for the package\n")
+    (tmp_path / "scene").mkdir()
+    (tmp_path / "scene" / "wood.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    outside = [str(tmp_path / "secret.txt"), "../secret.txt"]
+    (tmp_path / "scene" / "room.usda").write_text(
+        EXAMPLE.read_text() + 'def Shader "textures"\n{\n'
+        f'    asset inputs:absolute = @{outside[0]}@\n    asset inputs:relative = @{outside[1]}@\n'
+        '    asset inputs:inside = @./wood.png@\n}\n')
+    before = hashes(tmp_path)
+    p = run("parse", "scene/room.usda", "-o", "room.usdz", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    names = zipfile.ZipFile(tmp_path / "room.usdz").namelist()
+    assert [n for n in names if "secret" in n] == [] and any(n.endswith("wood.png") for n in names), names
+    package = Usd.Stage.Open(str(tmp_path / "room.usdz"))
+    shader = package.GetPrimAtPath("/textures")
+    assert shader.GetAttribute("inputs:inside").Get().resolvedPath.endswith("room.usdz[wood.png]")
+    assert [shader.GetAttribute(f"inputs:{a}").Get() for a in ("absolute", "relative")] == [None, None]
+    folder = os.path.realpath(tmp_path / "scene")
+    warned = sorted(line for line in p.stderr.splitlines() if "not packaged" in line)
+    assert warned == sorted(f"warning: scene/room.usda: asset {a} is outside {folder}, not packaged" for a in outside)
+    after = hashes(tmp_path)
+    assert after.pop("room.usdz") and after == before
+
+
+def test_a_reference_cycle_keeps_every_mesh_and_says_so(tmp_path):
+    from conftest import add_box, new_stage
+    from pxr import Usd, UsdGeom
+
+    # a.usda's /A/b references b.usda, whose /B/a references a.usda: /A/b/a/b is the cycle.
+    for name, other, x in (("a", "b", 0.0), ("b", "a", 2.0)):
+        stage = new_stage(tmp_path / f"{name}.usda", root=name.upper())
+        add_box(stage, f"/{name.upper()}/box_{name}", offset=(x, 0.0, 0.0))
+        stage.DefinePrim(f"/{name.upper()}/{other}").GetReferences().AddReference(f"./{other}.usda")
+        stage.Save()
+    meshes_in = {"/A/box_a", "/A/b/box_b", "/A/b/a/box_a"}
+    before = hashes(tmp_path)
+    p = run("parse", "a.usda", "-o", "out.usda", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    out = Usd.Stage.Open(str(tmp_path / "out.usda"))
+    kept = {prim.GetAttribute("semantic:sourcePath").Get() for prim in out.Traverse()
+            if prim.HasAttribute("semantic:sourcePath") and prim.IsA(UsdGeom.Mesh)
+            and UsdGeom.Mesh(prim).GetPointsAttr().Get()}
+    assert kept == meshes_in
+    cycle = [line for line in p.stderr.splitlines() if line.startswith("warning: a.usda: composition: Cycle detected:")]
+    assert cycle and "CANNOT reference" in cycle[0], p.stderr
+    after = hashes(tmp_path)
+    assert after.pop("out.usda") and after == before
+
+
+@pytest.mark.parametrize("case", ["width_0", "width_negative", "width_absurd", "read_only_folder", "nan_in_hierarchy"])
+def test_render_refuses_in_one_line_naming_the_file_and_writes_nothing(tmp_path, case):
+    shutil.copy(EXAMPLE, tmp_path / "room.usda")
+    assert run("parse", "room.usda", "-o", "h.json", cwd=tmp_path).returncode == 0
+    (tmp_path / "pics").mkdir()
+    hierarchy, width, named, module = "h.json", "1600", "pics/p.png", None
+    if case == "width_0":
+        width = "0"
+    elif case == "width_negative":  # the CLI's own flag parser refuses it; the module it runs did not
+        width, module = "-5", "scenegrammar.render"
+    elif case == "width_absurd":
+        width = "1000000000"
+    elif case == "read_only_folder":
+        (tmp_path / "pics").chmod(0o555)
+    else:
+        h = json.loads((tmp_path / "h.json").read_text())
+        h["energy"] = float("nan")
+        (tmp_path / "nan.json").write_text(json.dumps(h))
+        hierarchy = named = "nan.json"
+    before = hashes(tmp_path)
+    try:
+        p = run(*([] if module else ["render"]), "room.usda", hierarchy, "-o", "pics/p.png", f"--width={width}",
+                cwd=tmp_path, module=module, read_only_for_root=True)
+    finally:
+        (tmp_path / "pics").chmod(0o755)
+    one_error(p, f"error: {named}: ")
+    assert hashes(tmp_path) == before
+    assert list((tmp_path / "pics").iterdir()) == [], "no picture, whole or partial"
+
+
+def test_a_usd_syntax_error_names_its_line(tmp_path):
+    (tmp_path / "room.usda").write_text(
+        '#usda 1.0\n(\n    metersPerUnit = 1\n)\ndef Mesh "box"\n{\n'
+        '    int[] faceVertexCounts = [3, 3}\n}\n')  # line 7: the list is closed by '}'
+    before = hashes(tmp_path)
+    line = one_error(run("parse", "room.usda", "-o", "h.json", cwd=tmp_path),
+                     "error: room.usda: not a valid USD file: line 7, column ")
+    assert len(line) <= 500, len(line)
+    assert hashes(tmp_path) == before

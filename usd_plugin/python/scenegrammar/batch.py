@@ -67,20 +67,11 @@ def _remove_stale_temporaries(output: Path) -> None:
             shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
 
 
-def _one_line(text: str, max_chars: int = 500) -> str:
-    """One line, at most `max_chars` characters: the rule of the Rust runner's reports
-    (src/message.rs), so a huge usd-core error cannot fill the disk through the report."""
-    joined = " ".join(text.split())
-    if len(joined) <= max_chars or os.environ.get("SCENEGRAMMAR_DEBUG", "0") not in ("", "0"):
-        return joined
-    return f"{joined[:max_chars]}… ({len(joined) - max_chars} more characters; SCENEGRAMMAR_DEBUG=1 shows them)"
-
-
 def _record(item: dict[str, Any], status: str, seconds: float, **fields: Any) -> dict[str, Any]:
     r: dict[str, Any] = {
         "format": REPORT_FORMAT, "record": "file", "key": item["key"], "input": item["input"],
         "output": item["output"], "status": status, "scene_type": None, "leaves": None, "labels": None,
-        "energy": None, "seconds": seconds, "peak_memory_bytes": None, "error": None, "output_bytes": None,
+        "energy": None, "seconds": seconds, "peak_memory_bytes": None, "error": None, "warnings": [], "output_bytes": None,
         "output_sha256": None, "phases": None, "runner": "dask", "finished_unix": time.time(),
     }
     r.update(fields)
@@ -91,6 +82,7 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
     """Converts one planned file in this process; returns its report record. Never raises
     for a bad file: the error is in the record."""
     from .bridge import BridgeError, author_stage, export_stage
+    from .bridge.errors import collecting_warnings, one_line
     from .engine import parse_document
 
     started = time.perf_counter()
@@ -102,25 +94,27 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
         # wrote earlier is removed, never another file.
         if item.get("stale_output"):
             out.unlink(missing_ok=True)
-        return _record(item, "failed", time.perf_counter() - started, error=_one_line(msg), peak_memory_bytes=peak())
+        return _record(item, "failed", time.perf_counter() - started, error=one_line(msg), warnings=warnings,
+                       peak_memory_bytes=peak())
 
     kind, value = grammar["kind"], grammar.get("value")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        _remove_stale_temporaries(out)
-        doc = export_stage(inp)
-        t1 = time.perf_counter()
-        h = parse_document(doc, grammar=value if kind == "file" else None,
-                           scene_type=value if kind == "scene_type" else None, method=method)
-        t2 = time.perf_counter()
-        author_stage(inp, h, out, leaves_doc=doc)
-        t3 = time.perf_counter()
-    except BridgeError as exc:
-        return failed(str(exc))
-    except (ValueError, RuntimeError) as exc:  # the engine's errors (src/python.rs)
-        return failed(f"{inp}: {exc}")
-    except Exception as exc:  # a bug: one line, the batch goes on
-        return failed(f"{inp}: internal error ({type(exc).__name__}): {' '.join(str(exc).split())}")
+    with collecting_warnings() as warnings:
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            _remove_stale_temporaries(out)
+            doc = export_stage(inp)
+            t1 = time.perf_counter()
+            h = parse_document(doc, grammar=value if kind == "file" else None,
+                               scene_type=value if kind == "scene_type" else None, method=method)
+            t2 = time.perf_counter()
+            author_stage(inp, h, out, leaves_doc=doc)
+            t3 = time.perf_counter()
+        except BridgeError as exc:
+            return failed(str(exc))
+        except (ValueError, RuntimeError) as exc:  # the engine's errors (src/python.rs)
+            return failed(f"{inp}: {exc}")
+        except Exception as exc:  # a bug: one line, the batch goes on
+            return failed(f"{inp}: internal error ({type(exc).__name__}): {' '.join(str(exc).split())}")
     seconds = time.perf_counter() - started
     if seconds > timeout_secs:
         return failed(f"{inp}: took {seconds:.0f} s, over the per-file limit of {timeout_secs:.0f} s (--timeout)")
@@ -128,7 +122,7 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
     return _record(
         item, "done", seconds, scene_type=h["root"]["label"], leaves=h["stats"]["leaves"],
         labels=_labels_below_root(h["root"]), energy=h["energy"]["total"], peak_memory_bytes=peak(),
-        output_bytes=size, output_sha256=sha,
+        output_bytes=size, output_sha256=sha, warnings=warnings,
         phases={"export_secs": t1 - started, "engine_secs": t2 - t1, "author_secs": t3 - t2},
     )
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import colorsys
 import hashlib
-import json
 import os
 import sys
 import tempfile
@@ -33,8 +32,13 @@ from typing import Any
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-HIERARCHY_FORMAT = "scenegrammar.hierarchy/1"
+from .bridge.errors import BridgeError, report_internal
+from .bridge.hierarchy import read_json, validate_hierarchy
+
 LEAVES_FORMAT = "scenegrammar.leaves/1"
+WIDTH_RANGE_PX = (200, 10_000)
+"""Widths drawn: below 200 the plan has no room inside its margins; at 100,000 the
+picture is 2 gigapixels, minutes of work and a file no viewer opens."""
 
 BG = (250, 250, 247)
 INK = (25, 25, 25)
@@ -42,11 +46,9 @@ WRONG = (205, 20, 20)
 FLOOR = (236, 232, 222)
 
 
-class RenderError(Exception):
-    """Bad input: names the file and the problem."""
-
-    def __init__(self, path: str | os.PathLike[str], problem: str) -> None:
-        super().__init__(f"{os.fspath(path)}: {problem}")
+class RenderError(BridgeError):
+    """Bad input: names the file and the problem. A BridgeError, so that `main` reports
+    the bridge's own refusals (of a stage, of a JSON file) the same way."""
 
 
 def label_color(label: str) -> tuple[float, float, float]:
@@ -90,30 +92,17 @@ class Scene:
     truth: dict[str, Any] | None
 
 
-def _read_json(path: Path) -> Any:
-    if not path.exists():
-        raise RenderError(path, "no such file")
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise RenderError(path, f"not a readable JSON file: {e}") from None
-
-
 def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Leaves and truth from a leaves file or, through the bridge's export, a USD stage."""
     p = Path(path)
     if p.suffix.lower() == ".json":
-        doc = _read_json(p)
+        doc = read_json(p)
         if not isinstance(doc, dict) or doc.get("format") != LEAVES_FORMAT:
             raise RenderError(p, f"not a leaves file (format is not {LEAVES_FORMAT!r})")
     else:
-        from .bridge.errors import BridgeError
         from .bridge.export import export_stage
 
-        try:
-            doc = export_stage(p)
-        except BridgeError as e:
-            raise RenderError(p, str(e).split(": ", 1)[-1]) from None
+        doc = export_stage(p)
     leaves = []
     try:
         for leaf in doc["leaves"]:
@@ -130,12 +119,8 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
 
 
 def load_hierarchy(path: str | os.PathLike[str]) -> dict[str, Any]:
-    p = Path(path)
-    doc = _read_json(p)
-    if not isinstance(doc, dict) or doc.get("format") != HIERARCHY_FORMAT:
-        raise RenderError(p, f"not a hierarchy file (format is not {HIERARCHY_FORMAT!r})")
-    if not isinstance(doc.get("root"), dict):
-        raise RenderError(p, "has no root node")
+    doc = read_json(path)
+    validate_hierarchy(doc, path)
     return doc
 
 
@@ -406,6 +391,8 @@ def render(scene_path: str | os.PathLike[str], hierarchy_path: str | os.PathLike
     out_path = Path(out)
     if out_path.suffix.lower() != ".png":
         raise RenderError(out, "output must be a .png file")
+    if not WIDTH_RANGE_PX[0] <= width <= WIDTH_RANGE_PX[1]:
+        raise RenderError(out, f"width must be {WIDTH_RANGE_PX[0]} to {WIDTH_RANGE_PX[1]} pixels, found {width}")
     directory = out_path.parent if str(out_path.parent) else Path(".")
     if not directory.is_dir():
         raise RenderError(out, "output directory does not exist")
@@ -430,21 +417,25 @@ def render(scene_path: str | os.PathLike[str], hierarchy_path: str | os.PathLike
     dr = ImageDraw.Draw(img)
     if title is None:
         e = doc.get("energy", {}).get("total")
-        bits = [scene.id, doc.get("method", ""), f"{len(scene.leaves)} leaves"]
+        bits = [scene.id, str(doc.get("method", "")), f"{len(scene.leaves)} leaves"]
         if e is not None:
             bits.append(f"energy {e:.1f}")
         if f1 is not None:
             bits.append(f"leaf area labeled right {100 * f1:.1f}% (red: wrong)")
         title = "   ".join(b for b in bits if b)
     dr.text((12, head / 2), title, font=_font(16), fill=INK, anchor="lm")
-    fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp", dir=directory)
-    os.close(fd)
+    tmp: str | None = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp", dir=directory)
+        os.close(fd)
         img.save(tmp, format="PNG", optimize=True)
         os.replace(tmp, out_path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        tmp = None
+    except OSError as e:  # a read-only or full folder: the user's to fix, so bad input
+        raise RenderError(out, f"cannot write the picture: {e.strerror or e}") from None
+    finally:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
     return img.size
 
 
@@ -453,7 +444,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scene", metavar="SCENE", help="leaves file or USD stage the hierarchy was parsed from")
     p.add_argument("hierarchy", metavar="HIERARCHY.json")
     p.add_argument("-o", "--output", required=True, metavar="OUT.png")
-    p.add_argument("--width", type=int, default=1600, help="approximate picture width in pixels")
+    p.add_argument("--width", type=int, default=1600,
+                   help=f"approximate picture width in pixels, {WIDTH_RANGE_PX[0]} to {WIDTH_RANGE_PX[1]}")
     p.add_argument("--title", default=None)
     p.add_argument("--no-truth", action="store_true", help="do not mark wrong labels even if the scene is annotated")
     try:
@@ -463,9 +455,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         size = render(args.scene, args.hierarchy, args.output, width=args.width, title=args.title,
                       use_truth=not args.no_truth)
-    except RenderError as e:
+    except BridgeError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except Exception as e:
+        report_internal(args.scene, e)
+        return 1
     print(f"{args.output}: {size[0]}x{size[1]}")
     return 0
 

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import traceback
 from pathlib import Path
+
+from .errors import report_internal, set_strict
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,6 +44,8 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--purpose", default="default,render", metavar="LIST", help="purposes kept, comma separated (default: default,render)")
     e.add_argument("--scene-id", default=None, metavar="ID", help="scene id (default: the file stem; one stage only)")
     e.add_argument("--lenient", action="store_true", help="skip unlabeled meshes outside objects of an annotated stage, with a warning")
+    for name, what in (("meshes", "meshes"), ("triangles", "triangles"), ("instances", "point instances"), ("depth", "prim levels")):
+        e.add_argument(f"--max-{name}", type=int, default=None, metavar="N", help=f"stop with exit 2 past N {what} (default: no cap)")
     a = sub.add_parser("author", help="a stage and a hierarchy to a new labeled stage")
     a.add_argument("stage", metavar="STAGE")
     a.add_argument("hierarchy", metavar="HIERARCHY.json")
@@ -51,6 +53,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--leaves", default=None, metavar="LEAVES.json", help="the leaves file the hierarchy was parsed from (its time code is used)")
     a.add_argument("--time", type=float, default=None, metavar="T")
     a.add_argument("--purpose", default="default,render", metavar="LIST")
+    for cmd in (e, a):
+        cmd.add_argument("--strict", action="store_true", help="a warning about the input is an error (exit 2)")
     d = sub.add_parser("deps", help="list the files each stage depends on, as JSON lines")
     d.add_argument("stages", nargs="+", metavar="STAGE")
     sub.add_parser("check", help="print the usd-core and bridge versions as JSON")
@@ -63,7 +67,7 @@ def _purposes(text: str) -> tuple[str, ...]:
 
 def _export(args: argparse.Namespace) -> int:
     from .errors import BridgeError
-    from .export import export_to_file
+    from .export import Limits, export_to_file
 
     stages = args.stages
     if args.output and len(stages) != 1:
@@ -86,17 +90,18 @@ def _export(args: argparse.Namespace) -> int:
             seen[o] = s
     else:
         outs = [Path(args.output)]
+    limits = Limits(meshes=args.max_meshes, triangles=args.max_triangles, instances=args.max_instances, depth=args.max_depth)
     status = 0
     for stage, out in zip(stages, outs):
         try:
             _print_deps(stage)
             export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose),
-                           scene_id=args.scene_id, lenient=args.lenient)
+                           scene_id=args.scene_id, lenient=args.lenient, limits=limits)
         except BridgeError as exc:
             print(f"error: {exc}", file=sys.stderr)
             status = status or 2
         except Exception as exc:  # a bug: say so in one line, carry on with the batch
-            _internal(stage, exc)
+            report_internal(stage, exc)
             status = 1
     return status
 
@@ -112,17 +117,18 @@ def _deps(args: argparse.Namespace) -> int:
         try:
             _print_deps(stage)
         except Exception as exc:
-            _internal(stage, exc)
+            report_internal(stage, exc)
             return 1
     return 0
 
 
 def _author(args: argparse.Namespace) -> int:
-    from .author import author_stage, load_hierarchy, load_leaves_source
+    from .author import author_stage, load_leaves_source
     from .errors import BridgeError
+    from .hierarchy import read_json
 
     try:
-        hierarchy = load_hierarchy(args.hierarchy)
+        hierarchy = read_json(args.hierarchy)
         leaves = load_leaves_source(args.leaves) if args.leaves else None
         author_stage(args.stage, hierarchy, args.output, leaves_doc=leaves, time_code=args.time,
                      purposes=_purposes(args.purpose), hierarchy_path=args.hierarchy)
@@ -130,7 +136,7 @@ def _author(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:
-        _internal(args.stage, exc)
+        report_internal(args.stage, exc)
         return 1
     return 0
 
@@ -147,18 +153,12 @@ def _check() -> int:
     return 0
 
 
-def _internal(path: str, exc: BaseException) -> None:
-    if os.environ.get("SCENEGRAMMAR_DEBUG"):
-        traceback.print_exc()
-    msg = " ".join(str(exc).split()) or type(exc).__name__
-    print(f"error: {path}: internal error ({type(exc).__name__}): {msg}", file=sys.stderr)
-
-
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from . import schema  # registers the USD schema before any stage is opened
 
     schema.register()
+    set_strict(getattr(args, "strict", False))
     if args.command == "export":
         return _export(args)
     if args.command == "author":

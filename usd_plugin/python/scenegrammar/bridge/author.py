@@ -28,27 +28,15 @@ from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdUtils
 
 from . import naming
 from .errors import BridgeError
-from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, open_stage, stage_frame, warn
-from .hierarchy import leaf_ids, validate_node
+from .errors import warn
+from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, composition_text, open_stage, stage_frame
+from .hierarchy import leaf_ids, read_json, validate_hierarchy
 from .schema import API_NAME, AREA_SHARE_ATTR, ENERGY_ATTR, LABEL_ATTR, SOURCE_PATH_ATTR
 
-HIERARCHY_FORMAT = "scenegrammar.hierarchy/1"
 OBJECT_TAXONOMY = "class"
 GROUP_TAXONOMY = "scenegrammar_group"
 OUTPUT_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
 _XFORM_SUFFIX = "scenegrammarWorld"
-
-
-def load_hierarchy(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a hierarchy JSON file. Raises BridgeError for a missing or malformed file."""
-    p = Path(path)
-    if not p.is_file():
-        raise BridgeError(path, "no such file")
-    try:
-        with p.open(encoding="utf-8") as f:
-            return json.load(f)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BridgeError(path, f"not valid JSON: {exc}") from None
 
 
 def load_leaves_source(path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -67,21 +55,10 @@ def load_leaves_source(path: str | os.PathLike[str]) -> dict[str, Any]:
                 return {"format": doc.get("format"), "source": doc["source"]}
         except json.JSONDecodeError:
             pass
-    doc = load_hierarchy(path)
+    doc = read_json(path)
     if not isinstance(doc, dict) or not isinstance(doc.get("source"), dict):
         raise BridgeError(path, "not a leaves file (no source record)")
     return {"format": doc.get("format"), "source": doc["source"]}
-
-
-def _check_hierarchy(doc: Any, where: str) -> dict[str, Any]:
-    if not isinstance(doc, dict):
-        raise BridgeError(where, "a hierarchy document must be a JSON object")
-    if doc.get("format") != HIERARCHY_FORMAT:
-        raise BridgeError(where, f"format must be {HIERARCHY_FORMAT!r}, found {doc.get('format')!r}")
-    if "root" not in doc:
-        raise BridgeError(where, "missing root")
-    validate_node(doc["root"], "root", where)
-    return doc["root"]
 
 
 def _asset_path(target: Path, anchor_dir: Path) -> str:
@@ -129,6 +106,7 @@ class _Author:
         self.time = time
         self.parent_world_inv = np.linalg.inv(parent_world)
         self.parent_path: Sdf.Path | None = None
+        self.flattened: dict[tuple[Sdf.Path, ...], Sdf.Layer] = {}
         self.authored_leaves = 0
         self.authored_nodes = 0
 
@@ -165,6 +143,9 @@ class _Author:
         src_root = src.prim.GetPath()
         prim = self.new.DefinePrim(path)
         prim.GetReferences().AddReference(self.src_asset, src_root)
+        errors = prim.GetPrimIndex().localErrors
+        if errors:
+            self._copy_composed(src, prim, errors[0])
         _clear_source_labels(prim)
         prim.AddAppliedSchema(API_NAME)
         prim.CreateAttribute(SOURCE_PATH_ATTR, Sdf.ValueTypeNames.String).Set(src.id)
@@ -179,6 +160,26 @@ class _Author:
         self._retarget_relationships(src, prim)
         self._keep_materials(src, prim)
         return prim
+
+    def _copy_composed(self, src: LeafSource, prim: Usd.Prim, error: object) -> None:
+        """Replace the reference by a copy of the leaf as the input composes it. A leaf
+        can be in the stage and yet not be referenceable: in a reference cycle (a.usda's
+        /A/b references b.usda, whose /B/a references a.usda) the input shows
+        /A/b/a/mesh, but a reference to that site re-enters a.usda above it and Pcp
+        refuses the arc, so the leaf would vanish from the output. The copy comes from
+        the input flattened (native instances above the leaf made editable first)."""
+        warn(self.src_path, f"{src.id}: a reference to it does not compose ({composition_text(error)}); "
+             "its composed prim is copied instead")
+        instances = tuple(_instance_ancestors(src.prim))
+        flat = self.flattened.get(instances)
+        if flat is None:
+            session = Sdf.Layer.CreateAnonymous(".usda")
+            for path in instances:
+                Sdf.CreatePrimInLayer(session, path).instanceable = False
+            flat = Usd.Stage.Open(self.stage.GetRootLayer(), session, Usd.Stage.LoadAll).Flatten()
+            self.flattened[instances] = flat
+        if not Sdf.CopySpec(flat, src.prim.GetPath(), self.new.GetRootLayer(), prim.GetPath()):
+            raise RuntimeError(f"usd-core could not copy {src.prim.GetPath()} from the flattened input")
 
     def _sample_transform(self, src: LeafSource, op: UsdGeom.XformOp) -> None:
         """Bake one matrix per time sample of the leaf's transform stack."""
@@ -295,7 +296,7 @@ def author_stage(
     summary. The input is never modified; the output appears complete or not at all."""
     src_path = os.fspath(stage_path)
     hwhere = os.fspath(hierarchy_path) if hierarchy_path is not None else "hierarchy"
-    root = _check_hierarchy(hierarchy_doc, hwhere)
+    root = validate_hierarchy(hierarchy_doc, hwhere)
 
     out = Path(out_path)
     ext = out.suffix.lower()
@@ -342,17 +343,20 @@ def author_stage(
         taken = [p.GetName() for p in stage.GetPseudoRoot().GetAllChildren()]
     root_name = naming.unique_name(root["label"], taken)
 
-    if ext == ".usdz":
-        work = Path(tempfile.mkdtemp(prefix=f".{out.stem}.", dir=out_dir))
-        layer_file = work / f"{out.stem}.usdc"
-        anchor = work
-    else:
-        work = None
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=ext, dir=out_dir)
-        os.close(fd)
-        os.unlink(tmp)
-        layer_file = Path(tmp)
-        anchor = out_dir.resolve()
+    try:
+        if ext == ".usdz":
+            work = Path(tempfile.mkdtemp(prefix=f".{out.stem}.", dir=out_dir))
+            layer_file = work / f"{out.stem}.usdc"
+            anchor = work
+        else:
+            work = None
+            fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=ext, dir=out_dir)
+            os.close(fd)
+            os.unlink(tmp)
+            layer_file = Path(tmp)
+            anchor = out_dir.resolve()
+    except OSError as exc:
+        raise BridgeError(out, f"cannot write the output: {exc.strerror or exc}") from None
     try:
         new = Usd.Stage.CreateNew(str(layer_file), load=Usd.Stage.LoadAll)
         layer = new.GetRootLayer()
@@ -382,19 +386,54 @@ def author_stage(
             new.SetDefaultPrim(new.GetPrimAtPath(root_path))
         layer.Save()
         del a
-        if ext == ".usdz":
-            packed = work / f"{out.stem}.usdz"
-            if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(layer_file)), str(packed)):
-                raise RuntimeError("usd-core could not write the usdz package")
-            os.replace(packed, out)
-        else:
-            os.replace(layer_file, out)
+        try:
+            if ext == ".usdz":
+                packed = work / f"{out.stem}.usdz"
+                _package_usdz(layer_file, packed, src_path, work)
+                os.replace(packed, out)
+            else:
+                os.replace(layer_file, out)
+        except OSError as exc:
+            raise BridgeError(out, f"cannot write the output: {exc.strerror or exc}") from None
         return {"out": os.fspath(out), "root": str(root_path), "nodes": a_nodes(root), "leaves": len(wanted)}
     finally:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)
         elif layer_file.exists():
             layer_file.unlink()
+
+
+def _package_usdz(layer_file: Path, packed: Path, src_path: str, work: Path) -> None:
+    """Package `layer_file` and what it depends on into `packed`, taking only files under
+    the input's folder: usd-core would copy in any file an asset path names
+    (`@/etc/passwd@`, `@../../.ssh/id_rsa@`), and a package is made to be sent
+    elsewhere. Other asset paths are dropped, one warning each, while usd-core localizes
+    the dependencies into `work` (copies: the input's layers are not edited). Its
+    localized folder is laid out as the package (paths inside are package-relative), so
+    it is zipped as it is, root layer first, which is what CreateNewUsdzPackage does."""
+    folder = Path(os.path.realpath(Path(src_path).absolute().parent))
+    left_out: set[str] = set()
+
+    def inside_only(layer: Sdf.Layer, dep: UsdUtils.DependencyInfo) -> UsdUtils.DependencyInfo:
+        authored = dep.assetPath
+        # Package-relative paths (a.usdz[b.png]) live inside the package file.
+        target = layer.ComputeAbsolutePath(authored).split("[", 1)[0] if authored else ""
+        if not authored or Path(os.path.realpath(target)).is_relative_to(folder):
+            return dep
+        if authored not in left_out:
+            left_out.add(authored)
+            warn(src_path, f"asset {authored} is outside {folder}, not packaged")
+        return UsdUtils.DependencyInfo()
+
+    local = work / "localized"
+    if not UsdUtils.LocalizeAsset(Sdf.AssetPath(str(layer_file)), str(local), False, inside_only):
+        raise RuntimeError("usd-core could not gather the files of the usdz package")
+    root = local / layer_file.name
+    zf = Sdf.ZipFileWriter.CreateNew(str(packed))
+    for f in [root, *sorted(p for p in local.rglob("*") if p.is_file() and p != root)]:
+        zf.AddFile(str(f), f.relative_to(local).as_posix())
+    if not zf.Save():
+        raise RuntimeError("usd-core could not write the usdz package")
 
 
 def a_nodes(node: dict[str, Any]) -> int:

@@ -1,8 +1,20 @@
-"""The one exception type of the bridge: bad input, named by file and problem."""
+"""The one exception type of the bridge (bad input, named by file and problem), and how
+the bridge's command lines print what went wrong: one bounded line each."""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
+import sys
+import traceback
+from collections.abc import Iterator
+
+MAX_CHARS = 500
+"""The longest message printed, as the engine's `message::MAX_CHARS`. The engine reads
+the bridge's stderr line by line and passes on only lines that start with `warning: ` or
+`error: `, so a message must be one line; one usd-core diagnostic can span many lines
+and hundreds of kilobytes."""
 
 
 class BridgeError(Exception):
@@ -15,3 +27,61 @@ class BridgeError(Exception):
         self.path = None if path is None else os.fspath(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}" if self.path else problem)
+
+
+_strict = False
+_collected: contextvars.ContextVar[list[str] | None] = contextvars.ContextVar("warnings", default=None)
+
+
+def set_strict(on: bool) -> None:
+    """With `--strict`, every warning about the input is an error: `warn` raises, before
+    any output is written (outputs are renamed into place only at the end)."""
+    global _strict
+    _strict = on
+
+
+def warn(path: str | os.PathLike[str], message: str) -> None:
+    """One `warning:` line; usd-core diagnostics in `message` span lines (a cycle's arcs),
+    and the engine passes on only the first line of each."""
+    if _strict:
+        raise BridgeError(path, f"{message} (a warning; --strict makes it an error)")
+    line = one_line(f"warning: {os.fspath(path)}: {message}")
+    collected = _collected.get()
+    if collected is None:
+        print(line, file=sys.stderr)
+    elif line not in collected:
+        collected.append(line)
+
+
+@contextlib.contextmanager
+def collecting_warnings() -> Iterator[list[str]]:
+    """Warnings inside the block go to the yielded list (each once) instead of stderr:
+    for a batch task's report record. Per thread and task, as Dask runs several."""
+    collected: list[str] = []
+    token = _collected.set(collected)
+    try:
+        yield collected
+    finally:
+        _collected.reset(token)
+
+
+def one_line(text: str, max_chars: int = MAX_CHARS) -> str:
+    """`text` with every run of white space (newlines included) made one space, cut to
+    `max_chars` with a note of how much was cut, unless SCENEGRAMMAR_DEBUG is set."""
+    joined = " ".join(text.split())
+    if len(joined) <= max_chars or debug():
+        return joined
+    return f"{joined[:max_chars]}… ({len(joined) - max_chars} more characters; SCENEGRAMMAR_DEBUG=1 shows them)"
+
+
+def debug() -> bool:
+    """SCENEGRAMMAR_DEBUG set to anything but empty or 0, as the engine reads it."""
+    return os.environ.get("SCENEGRAMMAR_DEBUG", "0") not in ("", "0")
+
+
+def report_internal(path: str | os.PathLike[str], exc: BaseException) -> None:
+    """Print a bug as one `error:` line (the traceback only with SCENEGRAMMAR_DEBUG)."""
+    if debug():
+        traceback.print_exc()
+    msg = one_line(str(exc)) or type(exc).__name__
+    print(f"error: {os.fspath(path)}: internal error ({type(exc).__name__}): {msg}", file=sys.stderr)

@@ -12,7 +12,6 @@ import json
 import math
 import os
 import re
-import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -23,7 +22,7 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
 from . import mesh as geom
-from .errors import BridgeError
+from .errors import MAX_CHARS, BridgeError, one_line, warn
 from .hierarchy import ChainCache, ChainLink, NodeKey, TruthEntry, build_truth
 
 LEAVES_FORMAT = "scenegrammar.leaves/1"
@@ -33,17 +32,35 @@ DEFAULT_PURPOSES = ("default", "render")
 _GPRIM_TYPES = ("Mesh", "Cube", "Sphere", "Cylinder", "Cone", "Capsule", "Plane")
 
 
-def warn(path: str | os.PathLike[str], message: str) -> None:
-    print(f"warning: {os.fspath(path)}: {message}", file=sys.stderr)
-
-
 # --- opening ----------------------------------------------------------------------------
 
 
-def _tf_message(exc: BaseException) -> str:
-    """The first error text of a Tf.ErrorException, without usd-core's C++ location."""
-    quoted = re.findall(r" : '(.*?)'\s*(?:\n|$)", str(exc))
-    return quoted[0] if quoted else str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+_PXR_NAMESPACE = re.compile(r"pxrInternal_v\w+?__pxrReserved__(?:_pegtl)?::")
+_PARSE_LOCATION = re.compile(r"(?P<file>.+?):(?P<line>\d+):(?P<column>\d+): (?P<what>.*)", re.S)
+
+
+def _tf_message(exc: BaseException, path: str | os.PathLike[str]) -> str:
+    """The first error of a Tf.ErrorException, without usd-core's C++ location and
+    namespaces. A text-format parse error (`/abs/room.usda:7:12: parse error ...`) is
+    preferred and given as `line 7, column 12: ...`: the line is what the user needs."""
+    parts = str(exc).split("\n\tError in ")[1:]
+    messages = [p.split(" : '", 1)[1].rstrip().removesuffix("'") for p in parts if " : '" in p]
+    located = [m for m in map(_PARSE_LOCATION.fullmatch, messages) if m]
+    if located:
+        m = located[0]
+        where = f"line {m['line']}, column {m['column']}"
+        if Path(m["file"]).resolve() != Path(path).resolve():
+            where = f"{m['file']}, {where}"
+        text = f"{where}: {m['what']}"
+    else:
+        text = messages[0] if messages else str(exc).strip() or type(exc).__name__
+    return one_line(_PXR_NAMESPACE.sub("", text), max_chars=MAX_CHARS - 100)
+
+
+def composition_text(error: object) -> str:
+    """A Pcp composition error's text without the anonymous session layer usd-core names
+    in every site (`,@anon:0x55d0…:a-session.usda@`), which differs from run to run."""
+    return re.sub(r",@anon:[^@]*@", "", str(error)).strip()
 
 
 def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
@@ -61,7 +78,7 @@ def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
     try:
         stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
-        raise BridgeError(path, f"not a valid USD file: {_tf_message(exc)}") from None
+        raise BridgeError(path, f"not a valid USD file: {_tf_message(exc, path)}") from None
     if stage is None:
         raise BridgeError(path, "usd-core could not open the stage")
     try:
@@ -69,8 +86,27 @@ def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
     except AttributeError:  # older usd-core
         errors = []
     for err in errors[:10]:
-        warn(path, f"composition: {err}")
+        warn(path, f"composition: {composition_text(err)}")
     return stage
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-file caps, as the engine's `--max-meshes`, `--max-triangles`, `--max-instances`
+    and `--max-depth` give them (None: no cap). The walk stops at the first prim past a
+    cap, before any more geometry is read, so a hostile file costs little."""
+
+    meshes: int | None = None
+    triangles: int | None = None
+    instances: int | None = None
+    depth: int | None = None
+
+
+NO_LIMITS = Limits()
+
+
+def _over(path: str, what: str, limit: int, flag: str) -> BridgeError:
+    return BridgeError(path, f"more than {limit:,} {what}, the limit (raise it with {flag})")
 
 
 @dataclass(frozen=True)
@@ -124,8 +160,10 @@ def _is_leaf_type(prim: Usd.Prim) -> bool:
 class _Walker:
     """One traversal of a stage, yielding LeafSources in namespace order."""
 
-    def __init__(self, stage: Usd.Stage, time: Usd.TimeCode, purposes: Sequence[str], path: str):
+    def __init__(self, stage: Usd.Stage, time: Usd.TimeCode, purposes: Sequence[str], path: str, limits: Limits):
         self.stage = stage
+        self.limits = limits
+        self.instances = 0
         self.time = time
         self.purposes = set(purposes)
         self.path = path
@@ -145,14 +183,22 @@ class _Walker:
         return str(UsdGeom.Imageable(prim).ComputePurpose()) in self.purposes
 
     def _xform_might_vary(self, prim: Usd.Prim) -> bool:
-        key = str(prim.GetPath())
-        hit = self._xform_varies.get(key)
-        if hit is None:
-            parent = prim.GetParent()
-            own = prim.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(prim).TransformMightBeTimeVarying()
-            hit = own or (bool(parent) and not parent.IsPseudoRoot() and self._xform_might_vary(parent))
-            self._xform_varies[key] = hit
-        return hit
+        # Iterative, not recursive: a hierarchy may be deeper than Python's stack.
+        pending: list[tuple[str, Usd.Prim]] = []
+        varies = False
+        p = prim
+        while p and not p.IsPseudoRoot():
+            key = str(p.GetPath())
+            hit = self._xform_varies.get(key)
+            if hit is not None:
+                varies = hit
+                break
+            pending.append((key, p))
+            p = p.GetParent()
+        for key, p in reversed(pending):
+            varies = varies or (p.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(p).TransformMightBeTimeVarying())
+            self._xform_varies[key] = varies
+        return varies
 
     def _attrs_vary(self, prim: Usd.Prim) -> bool:
         return any(a.ValueMightBeTimeVarying() for a in prim.GetAuthoredAttributes())
@@ -160,7 +206,10 @@ class _Walker:
     def _leaf_prims_under(self, root: Usd.Prim) -> Iterator[Usd.Prim]:
         """Renderable leaf prims in `root`'s subtree (root included)."""
         it = iter(Usd.PrimRange(root, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+        depth = self.limits.depth
         for prim in it:
+            if depth is not None and prim.GetPath().pathElementCount > depth:
+                raise _over(self.path, "levels of prims", depth, "--max-depth")
             if not self._visible_here(prim):
                 it.PruneChildren()
                 continue
@@ -176,6 +225,13 @@ class _Walker:
                     self._skipped_types.add(prim.GetTypeName())
 
     def leaves(self) -> Iterator[LeafSource]:
+        cap = self.limits.meshes
+        for count, source in enumerate(self._sources(), start=1):
+            if cap is not None and count > cap:
+                raise _over(self.path, "meshes", cap, "--max-meshes")
+            yield source
+
+    def _sources(self) -> Iterator[LeafSource]:
         for prim in self._leaf_prims_under(self.stage.GetPseudoRoot()):
             if prim.IsA(UsdGeom.PointInstancer):
                 if self._purpose_kept(prim):
@@ -203,6 +259,9 @@ class _Walker:
         if not proto_indices or not protos:
             return
         proto_indices = np.asarray(proto_indices, dtype=np.int64)
+        self.instances += proto_indices.size
+        if self.limits.instances is not None and self.instances > self.limits.instances:
+            raise _over(self.path, "point instances", self.limits.instances, "--max-instances")
         if proto_indices.min() < 0 or proto_indices.max() >= len(protos):
             raise BridgeError(
                 self.path,
@@ -282,6 +341,7 @@ def collect_leaves(
     path: str,
     time_code: float | None,
     purposes: Sequence[str] = DEFAULT_PURPOSES,
+    limits: Limits = NO_LIMITS,
 ) -> tuple[list[LeafSource], Usd.TimeCode]:
     """All leaves of the stage, at `time_code`; for None, the default time, or the
     first frame (startTimeCode, else the earliest time sample) when the leaves are
@@ -291,15 +351,15 @@ def collect_leaves(
         raise BridgeError(path, f"unknown purpose {sorted(bad)[0] if bad else '(none)'}; choose from {', '.join(ALL_PURPOSES)}")
     if time_code is not None:
         t = Usd.TimeCode(float(time_code))
-        return list(_Walker(stage, t, purposes, path).leaves()), t
+        return list(_Walker(stage, t, purposes, path, limits).leaves()), t
     t = Usd.TimeCode.Default()
-    sources = list(_Walker(stage, t, purposes, path).leaves())
+    sources = list(_Walker(stage, t, purposes, path, limits).leaves())
     if any(s.time_varying for s in sources):
         first = _first_sample_time(stage, sources)
         if first is not None:
             t = Usd.TimeCode(first)
             warn(path, f"stage is animated; reading time code {first:g} (use --time to choose)")
-            sources = list(_Walker(stage, t, purposes, path).leaves())
+            sources = list(_Walker(stage, t, purposes, path, limits).leaves())
     return sources, t
 
 
@@ -387,13 +447,15 @@ class _Export:
         purposes: Sequence[str],
         scene_id: str | None,
         lenient: bool,
+        limits: Limits = NO_LIMITS,
     ) -> None:
         self.path = os.fspath(path)
         self.lenient = lenient
+        self.limits = limits
         self.stage = open_stage(path)
         self.frame = stage_frame(self.stage, self.path)
         self.sources, self.time = collect_leaves(
-            self.stage, path=self.path, time_code=time_code, purposes=purposes
+            self.stage, path=self.path, time_code=time_code, purposes=purposes, limits=limits
         )
         if not self.sources:
             raise BridgeError(self.path, "no renderable meshes (no visible Mesh or gprim with a kept purpose)")
@@ -425,6 +487,7 @@ class _Export:
         }
 
     def leaves(self) -> Iterator[dict[str, Any]]:
+        triangles, cap = 0, self.limits.triangles
         for src in self.sources:
             if src.id in self.dropped:
                 continue
@@ -433,6 +496,9 @@ class _Export:
                 warn(self.path, f"{src.id}: empty mesh, skipped")
                 continue
             points, tris, area = g
+            triangles += len(tris)
+            if cap is not None and triangles > cap:
+                raise _over(self.path, "triangles", cap, "--max-triangles")
             self.kept.append(src)
             yield {
                 "id": src.id,
@@ -476,11 +542,12 @@ def export_to_file(
     purposes: Sequence[str] = DEFAULT_PURPOSES,
     scene_id: str | None = None,
     lenient: bool = False,
+    limits: Limits = NO_LIMITS,
 ) -> int:
     """Export straight to a JSON file, streaming: one leaf's geometry in memory at a
     time. Returns the number of leaves written. The file appears complete or not at
     all."""
-    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient)
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, limits=limits)
 
     def body(f: IO[str]) -> None:
         _write_document(f, ex.header(), ex.leaves(), ex.truth)

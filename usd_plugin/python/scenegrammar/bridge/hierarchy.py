@@ -5,20 +5,27 @@ its nearest labeled ancestor; a labeled mesh is an object with one leaf; a label
 whose subtree holds meshes but no labeled prims is an object whose meshes are its
 subparts; other labeled prims are groups; the topmost labeled prim is the root (the
 scene type). Export uses this to write `truth`; author writes stages that read back
-through it to the hierarchy it was given.
+through it to the hierarchy it was given. Hierarchy files themselves are read and checked
+here too, once for author and render.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import os
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from pxr import Usd
 
 from .errors import BridgeError
 from .schema import LABEL_ATTR
+
+HIERARCHY_FORMAT = "scenegrammar.hierarchy/1"
 
 NodeKey = tuple[str, int | None]
 """A labeled prim's path, with the PointInstancer instance index for prims inside a
@@ -56,16 +63,23 @@ class ChainCache:
         self._chains: dict[str, tuple[ChainLink, ...]] = {}
 
     def chain(self, prim: Usd.Prim) -> tuple[ChainLink, ...]:
-        path = str(prim.GetPath())
-        hit = self._chains.get(path)
-        if hit is not None:
-            return hit
-        parent = prim.GetParent()
-        base = self.chain(parent) if parent and not parent.IsPseudoRoot() else ()
-        label = label_of(prim)
-        result = base + (ChainLink((path, None), label),) if label else base
-        self._chains[path] = result
-        return result
+        # Iterative, not recursive: a hierarchy may be deeper than Python's stack.
+        pending: list[tuple[str, Usd.Prim]] = []
+        base: tuple[ChainLink, ...] = ()
+        p = prim
+        while p and not p.IsPseudoRoot():
+            path = str(p.GetPath())
+            hit = self._chains.get(path)
+            if hit is not None:
+                base = hit
+                break
+            pending.append((path, p))
+            p = p.GetParent()
+        for path, p in reversed(pending):
+            label = label_of(p)
+            base = base + (ChainLink((path, None), label),) if label else base
+            self._chains[path] = base
+        return base
 
     def instance_chain(
         self, instancer: Usd.Prim, prim: Usd.Prim, instance_index: int
@@ -176,6 +190,50 @@ def leaf_ids(node: dict[str, Any]) -> Iterable[str]:
         yield from leaf_ids(child)
 
 
+def _not_json(constant: str) -> Any:
+    raise ValueError(f"{constant} is not a JSON number")
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """A JSON file given to the bridge or to render (hierarchy, leaves). Strict:
+    Python's json reads `NaN` and `Infinity`, which are not JSON (RFC 8259) and which no
+    schema allows, as floats that would reach USD attributes and pictures."""
+    p = Path(path)
+    if not p.is_file():
+        raise BridgeError(path, "no such file")
+    try:
+        with p.open(encoding="utf-8") as f:
+            return json.load(f, parse_constant=_not_json)
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError is a ValueError
+        raise BridgeError(path, f"not valid JSON: {exc}") from None
+    except OSError as exc:
+        raise BridgeError(path, f"cannot read the file: {exc.strerror}") from None
+
+
+def validate_hierarchy(doc: Any, path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Structural check of a hierarchy document (hierarchy.schema.json: format, the node
+    tree, the total energy); returns its root node."""
+    where = os.fspath(path)
+    if not isinstance(doc, dict):
+        raise BridgeError(where, "a hierarchy document must be a JSON object")
+    if doc.get("format") != HIERARCHY_FORMAT:
+        raise BridgeError(where, f"format must be {HIERARCHY_FORMAT!r}, found {doc.get('format')!r}")
+    if "root" not in doc:
+        raise BridgeError(where, "missing root")
+    validate_node(doc["root"], "root", where)
+    _check_energy(doc.get("energy"), "energy", where)
+    return doc["root"]
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _check_energy(energy: Any, where: str, path: str) -> None:
+    if energy is not None and not (isinstance(energy, dict) and _is_number(energy.get("total"))):
+        raise BridgeError(path, f"{where}: must be an object with a finite numeric total")
+
+
 def validate_node(node: Any, where: str, path: str) -> None:
     """Structural check of a hierarchy node (hierarchy.schema.json's node), with the
     JSON path of the first defect."""
@@ -197,9 +255,7 @@ def validate_node(node: Any, where: str, path: str) -> None:
         leaves = node["leaves"]
         if not isinstance(leaves, list) or not leaves or not all(isinstance(x, str) and x for x in leaves):
             raise BridgeError(path, f"{where}.leaves: must be a non-empty array of leaf ids")
-    energy = node.get("energy")
-    if energy is not None and not (isinstance(energy, dict) and isinstance(energy.get("total"), (int, float))):
-        raise BridgeError(path, f"{where}.energy: must be an object with a numeric total")
+    _check_energy(node.get("energy"), f"{where}.energy", path)
     share = node.get("area_share")
-    if share is not None and not isinstance(share, (int, float)):
-        raise BridgeError(path, f"{where}.area_share: must be a number")
+    if share is not None and not _is_number(share):
+        raise BridgeError(path, f"{where}.area_share: must be a finite number")

@@ -14,6 +14,11 @@ Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 """Row-vector rotation +90 degrees about X: (x, y, z) -> (x, -z, y)."""
 
 
+MAX_COORDINATE_M = 1e7
+"""The largest world coordinate, in metres (10,000 km), as the engine's leaves reader
+(`interchange::leaves::MAX_COORDINATE_M`): past it areas and energies overflow."""
+
+
 def canonical_matrix(meters_per_unit: float, up_axis: str) -> np.ndarray:
     """4x4 row-vector matrix from stage units and axis to metres, Z up."""
     m = np.eye(4)
@@ -96,6 +101,12 @@ def finish_leaf(
         pts = pts[used]
         tris = remap[tris]
     world = pts.astype(np.float64) @ to_canonical[:3, :3] + to_canonical[3, :3]
+    beyond = ~(np.abs(world) <= MAX_COORDINATE_M).all(axis=1)
+    if beyond.any():
+        bad = int(np.flatnonzero(beyond)[0])
+        raise BridgeError(
+            path, f"{where}: point {bad} lies beyond ±{MAX_COORDINATE_M:g} m in the world: no scene is that large "
+            "(check metersPerUnit and the transforms)")
     flip = left_handed != (np.linalg.det(to_canonical[:3, :3]) < 0)
     tris = tris.astype(np.uint32, copy=False)
     if flip:
