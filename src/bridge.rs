@@ -7,6 +7,9 @@ use std::process::Command;
 
 use crate::limits::Limits;
 
+/// Warnings already printed by this process.
+static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync::Mutex::new(std::collections::BTreeSet::new());
+
 /// Environment variable naming the Python interpreter that has usd-core.
 pub const PYTHON_ENV: &str = "SCENEGRAMMAR_PYTHON";
 
@@ -129,9 +132,12 @@ impl Bridge {
             .output()
             .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
         let stderr = String::from_utf8_lossy(&output.stderr);
-        // Warnings reach the user on success and on failure alike, once each.
+        // Warnings reach the user on success and on failure alike, once each: export
+        // and author open the same stage and would say the same twice.
         for w in stderr.lines().filter(|l| l.starts_with("warning: ")) {
-            eprintln!("{w}");
+            if WARNED.lock().map_or(true, |mut seen| seen.insert(w.to_owned())) {
+                eprintln!("{w}");
+            }
         }
         let errors: Vec<&str> = stderr.lines().filter_map(|l| l.strip_prefix("error: ")).collect();
         let other: String = stderr.lines().filter(|l| !l.starts_with("warning: ")).collect::<Vec<_>>().join("\n");
@@ -196,18 +202,25 @@ impl Bridge {
         Ok(())
     }
 
-    /// Authors a new labeled stage from `stage` and a hierarchy file.
-    pub fn author(&self, stage: &Path, hierarchy: &Path, out: &Path) -> Result<(), BridgeError> {
+    /// Authors a new labeled stage from `stage` and a hierarchy file, at the time code
+    /// recorded in the leaves file the hierarchy was parsed from, if given (as the
+    /// in-process `engine.parse_stage` does). The output sublayers `stage`, or with
+    /// `self_contained` holds the composed result flattened and names no input layer.
+    pub fn author(
+        &self,
+        stage: &Path,
+        hierarchy: &Path,
+        leaves: Option<&Path>,
+        out: &Path,
+        self_contained: bool,
+    ) -> Result<(), BridgeError> {
         let mut opts = vec![("--output", out.as_os_str())];
-        opts.extend(self.strictness());
-        self.run(&command_line("author", &opts, &[stage, hierarchy]))?;
-        Ok(())
-    }
-
-    /// Authors as [`Bridge::author`] does, at the time code recorded in the leaves file the
-    /// hierarchy was parsed from (as the in-process `engine.parse_stage` does).
-    pub fn author_with_leaves(&self, stage: &Path, hierarchy: &Path, leaves: &Path, out: &Path) -> Result<(), BridgeError> {
-        let mut opts = vec![("--leaves", leaves.as_os_str()), ("--output", out.as_os_str())];
+        if let Some(l) = leaves {
+            opts.push(("--leaves", l.as_os_str()));
+        }
+        if self_contained {
+            opts.push(("--self-contained", "".as_ref()));
+        }
         opts.extend(self.strictness());
         self.run(&command_line("author", &opts, &[stage, hierarchy]))?;
         Ok(())

@@ -18,6 +18,7 @@ fn options(out: &Path) -> BatchOptions {
         max_input_bytes: 1 << 20,
         report: None,
         items: None,
+        self_contained: false,
     }
 }
 
@@ -147,6 +148,9 @@ fn keys_change_with_the_input_bytes_and_the_options() {
     let mut o = options(&out);
     o.grammar = GrammarSource::SceneType("library".into());
     assert_ne!(k0, key(&o));
+    let mut o = options(&out);
+    o.self_contained = true;
+    assert_ne!(k0, key(&o), "a self-contained output is another output");
     std::fs::write(inp.join("a/x.usda"), "changed").unwrap();
     assert_ne!(k0, key(&options(&out)));
 }

@@ -10,6 +10,7 @@ use std::process::{Command, Output};
 /// `tests/fixtures/bad/README.md`).
 const BAD_LEAVES: &[(&str, &str)] = &[
     ("leaves_bad_up_axis.json", r#"at source.up_axis: must be "Y" or "Z", got "X""#),
+    ("leaves_coordinate_too_large.json", "at leaves[0].points[3]: coordinate 1e308 m is beyond ±1e7 m"),
     ("leaves_duplicate_leaf_id.json", r#"at leaves[1].id: duplicate leaf id "/room/mesh_1""#),
     ("leaves_empty_file.json", "not valid JSON: EOF while parsing"),
     ("leaves_empty_leaves.json", "at leaves: no leaves"),
@@ -28,6 +29,7 @@ const BAD_LEAVES: &[(&str, &str)] = &[
     ("leaves_triangles_not_triples.json", "at leaves[0].triangles: length 2 is not a multiple of 3"),
     ("leaves_truncated.json", "not valid JSON: EOF while parsing"),
     ("leaves_truth_empty_children.json", r#"at truth: node "bedroom" must have either non-empty children"#),
+    ("leaves_truth_control_character_label.json", r#"at truth.label: "bed\u{7}room" holds a control character"#),
     ("leaves_truth_empty_label.json", "at truth.label: is empty"),
     ("leaves_truth_leaf_twice.json", r#"at truth.children[1].leaves[0]: leaf "/room/mesh_1" appears twice"#),
     ("leaves_truth_missing_leaf.json", "at truth: 1 of 2 leaves are not in the hierarchy"),
@@ -43,6 +45,7 @@ const BAD_LEAVES: &[(&str, &str)] = &[
 const BAD_GRAMMARS: &[(&str, &str)] = &[
     ("grammar_axiom_not_axiom_kind.json", r#"axiom "bedside" is not of kind axiom"#),
     ("grammar_cardinality_zero.json", "rules[1]: cardinality probability 0 out of range"),
+    ("grammar_control_character_label.json", r#"labels[2]: label "night\u{1b}[2Jstand" holds a control character"#),
     ("grammar_duplicate_label.json", r#"labels[3]: duplicate label "nightstand""#),
     ("grammar_exemplar_wrong_length.json", "at spatial[0].exemplars[0]: too many values"),
     ("grammar_leaves_file_instead.json", r#"format "scenegrammar.leaves/1" is not "scenegrammar.grammar/1""#),
@@ -476,4 +479,16 @@ fn render_draws_a_parse_and_refuses_bad_input_with_exit_2() {
     let o = run(&[&"render", &two_boxes(), &h, &"-o", &other]);
     assert_bad_input(&o, "h.json", "is not in the scene", "hierarchy of another scene");
     assert_eq!(files_in(tmp.path()), ["h.json", "tiny.png"], "nothing else written");
+}
+
+/// Regression: `--scene-type` was silently ignored when `--grammar` was given.
+#[test]
+fn scene_type_and_grammar_together_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("h.json");
+    let grammar = fixture("grammars/minimal_bedroom.grammar.json");
+    let o = run(&[&"parse", &two_boxes(), &"--grammar", &grammar, &"--scene-type", &"library", &"-o", &out]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("'--grammar <GRAMMAR>' cannot be used with '--scene-type <SCENE_TYPE>'"), "{}", stderr(&o));
+    assert!(!out.exists());
 }

@@ -64,6 +64,8 @@ pub struct BatchOptions {
     pub report: Option<PathBuf>,
     /// Only these 1-based, inclusive positions of the discovered list (render-farm chunks).
     pub items: Option<Vec<(usize, usize)>>,
+    /// Outputs name no input layer (`--self-contained`).
+    pub self_contained: bool,
 }
 
 impl BatchOptions {
@@ -236,12 +238,13 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
 /// its input by a path relative to the output.
 pub fn job_key(input_sha256: &str, input: &Path, output: &Path, options: &BatchOptions, grammar_id: &str) -> String {
     let text = format!(
-        "scenegrammar-batch-key/1\nversion={}\ninput_sha256={input_sha256}\ninput={}\noutput={}\nformat={}\nmethod={}\ngrammar={grammar_id}\n",
+        "scenegrammar-batch-key/1\nversion={}\ninput_sha256={input_sha256}\ninput={}\noutput={}\nformat={}\nmethod={}\ngrammar={grammar_id}\nself_contained={}\n",
         crate::VERSION,
         absolute(input).display(),
         absolute(output).display(),
         options.format.ext(),
         options.method.name(),
+        options.self_contained,
     );
     hex(&sha2::Sha256::digest(text.as_bytes()))[..32].to_owned()
 }

@@ -66,6 +66,10 @@ pub struct FileRecord {
     pub peak_memory_bytes: Option<u64>,
     /// Why it failed.
     pub error: Option<String>,
+    /// Files outside itself the output names: its input stage, which it sublayers by
+    /// relative path (empty for a self-contained or usdz output, or a failure).
+    #[serde(default)]
+    pub output_depends_on: Vec<PathBuf>,
     /// The bridge's warnings about the input (missing layers, skipped meshes, the time
     /// code read), each `warning: <file>: …`.
     #[serde(default)]
@@ -100,6 +104,7 @@ impl FileRecord {
             peak_memory_bytes,
             error: None,
             warnings: Vec::new(),
+            output_depends_on: Vec::new(),
             output_bytes: None,
             output_sha256: None,
             phases: None,

@@ -280,6 +280,7 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         output_bytes: Some(bytes),
         output_sha256: Some(sha),
         phases: Some(summary.phases),
+        output_depends_on: summary.depends_on,
         warnings: warnings(&stderr),
         ..FileRecord::local(item, Status::Done, seconds, peak)
     }

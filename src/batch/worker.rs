@@ -2,7 +2,7 @@
 //! bridge, parse with the engine, author the labeled stage (which the bridge writes to a
 //! temporary file and renames, so the output is complete or absent).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -28,6 +28,9 @@ pub struct WorkerSummary {
     pub energy: f64,
     /// Seconds per phase.
     pub phases: PhaseSecs,
+    /// The input layer the output names (it sublayers the input by relative path), or
+    /// none for a self-contained or usdz output.
+    pub depends_on: Vec<PathBuf>,
 }
 
 /// Why a conversion failed; the message names the file.
@@ -83,6 +86,7 @@ pub fn convert(
     job: &ParseJob,
     grammars: Vec<Grammar>,
     bridge: &Bridge,
+    self_contained: bool,
 ) -> Result<WorkerSummary, WorkerError> {
     let mut protected = Protected::inputs([input]);
     protected.check(output)?;
@@ -94,7 +98,7 @@ pub fn convert(
     }
     protected.check(output)?;
     let leaves_file = exported.leaves;
-    let mut scene = leaves::read(&leaves_file)?;
+    let mut scene = leaves::read_exported(&leaves_file, input)?;
     if scene.source.path.is_none() {
         scene.source.path = Some(input.display().to_string());
     }
@@ -107,13 +111,18 @@ pub fn convert(
     let hfile = tmp.path().join("hierarchy.json");
     hierarchy::write(&hfile, &h)?;
     let t2 = Instant::now();
-    bridge.author_with_leaves(input, &hfile, &leaves_file, output)?;
+    bridge.author(input, &hfile, Some(&leaves_file), output, self_contained)?;
     let t3 = Instant::now();
     Ok(WorkerSummary {
         scene_type: h.root.label.clone(),
         leaves: h.stats.leaves,
         labels: labels_below_root(&h.root),
         energy: h.energy.total,
+        depends_on: if self_contained || output.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz")) {
+            Vec::new()
+        } else {
+            vec![crate::guard::absolute(input)]
+        },
         phases: PhaseSecs {
             export_secs: (t1 - t0).as_secs_f64(),
             engine_secs: (t2 - t1).as_secs_f64(),

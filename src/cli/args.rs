@@ -165,7 +165,7 @@ pub struct ParseArgs {
     pub grammar: Option<PathBuf>,
     /// Scene type for the embedded grammars; without it, the type whose parse has the
     /// lowest energy.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "grammar")]
     pub scene_type: Option<String>,
     /// Parsing method.
     #[arg(long, value_enum, default_value_t = Method::Hierarchical)]
@@ -182,6 +182,10 @@ pub struct ParseArgs {
     /// Record wall-clock timing in the hierarchy file (makes outputs differ run to run).
     #[arg(long)]
     pub timing: bool,
+    /// Write a USD output that names no input layer (the composed result, flattened), so
+    /// it can move without its input; by default it sublayers the input by relative path.
+    #[arg(long)]
+    pub self_contained: bool,
     #[command(flatten)]
     pub limits: LimitArgs,
 }

@@ -86,6 +86,9 @@ pub struct BatchArgs {
     /// No progress, only the summary.
     #[arg(long)]
     pub quiet: bool,
+    /// Outputs that name no input layer (see `parse --self-contained`).
+    #[arg(long)]
+    pub self_contained: bool,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -102,6 +105,9 @@ pub struct WorkerArgs {
     /// Parsing method.
     #[arg(long, value_enum, default_value_t = MethodArg::Hierarchical)]
     pub method: MethodArg,
+    /// As `batch --self-contained`.
+    #[arg(long)]
+    pub self_contained: bool,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -146,10 +152,14 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         max_input_bytes: parse_bytes(&args.max_size).map_err(|e| BadInput(format!("--max-size: {e}")))? as u64,
         report: args.report.clone(),
         items: args.items.as_deref().map(parse_items).transpose().map_err(bad)?,
+        self_contained: args.self_contained,
     };
     if let Some(address) = &args.dask {
         if args.dry_run {
             return Err(BadInput("--dask and --dry-run: the plan is the same; drop --dask".into()).into());
+        }
+        if args.self_contained || bridge.is_strict() {
+            return Err(BadInput("--dask runs neither --self-contained nor --strict yet; use the local runner".into()).into());
         }
         return dask(&args, address, bridge);
     }
@@ -198,6 +208,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             global_args,
             job_args: [
                 vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
+                args.self_contained.then(|| "--self-contained".into()).into_iter().collect(),
                 limit_flags(&args.limits),
             ]
             .concat(),
@@ -329,7 +340,7 @@ pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
         ..ParseJob::default()
     };
     let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;
-    let summary = batch_worker::convert(&args.input, &args.output, &job, grammars, bridge)?;
+    let summary = batch_worker::convert(&args.input, &args.output, &job, grammars, bridge, args.self_contained)?;
     println!("{}", serde_json::to_string(&summary)?);
     Ok(ExitCode::SUCCESS)
 }

@@ -260,7 +260,10 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     };
     let read_secs = started.elapsed().as_secs_f64();
     let parse_start = Instant::now();
-    let (g, p) = job::run_with(&job, grammars, &scene).map_err(bad_choice)?;
+    let (g, p) = job::run_with(&job, grammars, &scene).map_err(|e| match e {
+        JobError::Parse(e) => anyhow::Error::new(e).context(args.input.display().to_string()),
+        other => bad_choice(other),
+    })?;
     let parse_secs = parse_start.elapsed().as_secs_f64();
     let timing =
         args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
@@ -271,7 +274,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
             let hfile = tmp.path().join("hierarchy.json");
             hierarchy::write(&hfile, &h)?;
-            bridge.author(&stage, &hfile, &args.output)?;
+            bridge.author(&stage, &hfile, None, &args.output, args.self_contained)?;
         }
     }
     eprintln!(

@@ -81,8 +81,11 @@ pub fn load_scenes(paths: &[PathBuf], bridge: &Bridge, outputs: &[&Path], limits
     paths
         .iter()
         .map(|p| {
-            let file = if is_usd(p) { exported.next().expect("one leaves file per stage").leaves } else { p.clone() };
-            let mut scene = leaves::read(&file)?;
+            let mut scene = if is_usd(p) {
+                leaves::read_exported(&exported.next().expect("one leaves file per stage").leaves, p)?
+            } else {
+                leaves::read(p)?
+            };
             if is_usd(p) && scene.source.path.is_none() {
                 scene.source.path = Some(p.display().to_string());
             }

@@ -194,6 +194,10 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         if l.name.trim().is_empty() {
             return Err(bad(format!("labels[{i}]: empty label")));
         }
+        // A control character would reach terminals raw (`grammar show`) and USD values.
+        if l.name.chars().any(char::is_control) {
+            return Err(bad(format!("labels[{i}]: label {:?} holds a control character", l.name)));
+        }
         if ids.insert(l.name.as_str(), i).is_some() {
             return Err(bad(format!("labels[{i}]: duplicate label {:?}", l.name)));
         }
@@ -340,6 +344,10 @@ mod tests {
             (Box::new(|w| w.geometry[0].std[3] = 0.0), "deviations positive"),
             (Box::new(|w| w.labels[1].name = "room".into()), "duplicate label"),
             (Box::new(|w| w.labels[1].name = String::new()), "labels[1]: empty label"),
+            (
+                Box::new(|w| w.labels[1].name = "bed\u{1b}[31m".into()),
+                r#"labels[1]: label "bed\u{1b}[31m" holds a control character"#,
+            ),
             (
                 Box::new(|w| {
                     // bedside → room makes the rules recursive

@@ -150,3 +150,8 @@ pub fn write(file: &Path, h: &HierarchyFile) -> Result<(), InterchangeError> {
 pub fn read(file: &Path) -> Result<HierarchyFile, InterchangeError> {
     read_json(file, FORMAT)
 }
+
+/// Reads hierarchy-file text; `file` names it in messages.
+pub fn parse_str(text: &str, file: &Path) -> Result<HierarchyFile, InterchangeError> {
+    super::parse_json(file, text, FORMAT)
+}

@@ -86,6 +86,19 @@ pub fn read(file: &Path) -> Result<Scene, InterchangeError> {
     from_wire(file, wire)
 }
 
+/// Reads the leaves file the bridge exported from `stage`; a problem is reported as the
+/// stage's, not the temporary file's.
+pub fn read_exported(file: &Path, stage: &Path) -> Result<Scene, InterchangeError> {
+    let text = std::fs::read_to_string(file).map_err(|io| InterchangeError::Read { file: file.display().to_string(), io })?;
+    parse_str(&text, stage)
+}
+
+/// Checks leaves-file text; `file` names it in messages.
+pub fn parse_str(text: &str, file: &Path) -> Result<Scene, InterchangeError> {
+    let wire: LeavesFile = super::parse_json(file, text, FORMAT)?;
+    from_wire(file, wire)
+}
+
 /// The largest coordinate, in metres, of a leaves file (10,000 km). Past it, areas and
 /// descriptors overflow to infinity and energies to NaN; no scene is that large, so such
 /// a file is a unit error (a metersPerUnit of 1e100) or hostile. The bridge checks the same.
@@ -206,6 +219,9 @@ fn node_from_wire(
 ) -> Result<Node, InterchangeError> {
     if w.label.is_empty() {
         return Err(InterchangeError::invalid(file, format!("{at}.label"), "is empty"));
+    }
+    if w.label.chars().any(char::is_control) {
+        return Err(InterchangeError::invalid(file, format!("{at}.label"), format!("{:?} holds a control character", w.label)));
     }
     let content = match (&w.children, &w.leaves) {
         (Some(children), None) if !children.is_empty() => Content::Children(

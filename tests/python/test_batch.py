@@ -100,7 +100,11 @@ def scenes(tmp_path_factory) -> dict:
                        capture_output=True, text=True, env=env())
     assert p.returncode == 0, p.stderr
     broken = write_broken(inp / "b", inp / "b" / "room_00.usda")
-    return {"root": root, "in": inp, "broken": broken}
+    return {"root": root, "in": inp, "broken": broken, "hashes": tree_hashes(inp)}
+
+
+def tree_hashes(d: Path) -> dict[str, str]:
+    return {str(p.relative_to(d)): sha256(p) for p in sorted(d.rglob("*")) if p.is_file()}
 
 
 @pytest.fixture(scope="module")
@@ -253,3 +257,11 @@ def test_openjd_template_runs_locally_on_a_small_manifest(scenes, tmp_path):
         if r["status"] == "done":
             assert out / Path(r["input"]).relative_to(scenes["in"]) == Path(r["output"]), "mirrored under OutDir"
             assert Usd.Stage.Open(r["output"]) is not None
+
+
+def test_no_batch_changed_or_removed_an_input(scenes, local_run):
+    """Last in this file: every run above (local, killed and resumed, Dask, Open Job
+    Description) read these inputs; each must be byte for byte as it was made (a test
+    above adds a manifest beside them, which is no input of a batch)."""
+    now = tree_hashes(scenes["in"])
+    assert {name: now.get(name) for name in scenes["hashes"]} == scenes["hashes"]

@@ -304,3 +304,223 @@ def test_a_usd_syntax_error_names_its_line(tmp_path):
                      "error: room.usda: not a valid USD file: line 7, column ")
     assert len(line) <= 500, len(line)
     assert hashes(tmp_path) == before
+
+
+# --- 3. limits --------------------------------------------------------------------------
+
+
+def write_boxes(path: Path, count: int, *, depth: int = 0, instances: int = 0) -> None:
+    """A stage of `count` small triangles side by side, under `depth` nested Xforms, plus a
+    PointInstancer of `instances` triangles."""
+    from pxr import Gf, Usd, UsdGeom, Vt
+
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    parent = "/room"
+    UsdGeom.Xform.Define(stage, parent)
+    for i in range(depth):
+        parent += f"/level{i}"
+        UsdGeom.Xform.Define(stage, parent)
+
+    def triangle(at: str, x: float) -> None:
+        m = UsdGeom.Mesh.Define(stage, at)
+        m.CreatePointsAttr([Gf.Vec3f(x, 0, 0), Gf.Vec3f(x + 0.2, 0, 0), Gf.Vec3f(x, 0.2, 0)])
+        m.CreateFaceVertexCountsAttr([3])
+        m.CreateFaceVertexIndicesAttr([0, 1, 2])
+
+    for i in range(count):
+        triangle(f"{parent}/m{i}", i * 0.3)
+    if instances:
+        pi = UsdGeom.PointInstancer.Define(stage, "/room/scatter")
+        triangle("/room/scatter/proto", 0.0)
+        pi.CreatePrototypesRel().SetTargets(["/room/scatter/proto"])
+        pi.CreateProtoIndicesAttr(Vt.IntArray([0] * instances))
+        pi.CreatePositionsAttr([Gf.Vec3f(i * 0.3, 5, 0) for i in range(instances)])
+    stage.Save()
+
+
+@pytest.mark.parametrize("case, flags, fragment", [
+    ("meshes", ["--max-meshes", "20"], "more than 20 meshes, the limit (raise it with --max-meshes)"),
+    ("triangles", ["--max-triangles", "10"], "more than 10 triangles, the limit (raise it with --max-triangles)"),
+    ("instances", ["--max-instances", "5"], "more than 5 point instances, the limit (raise it with --max-instances)"),
+    ("depth", ["--max-depth", "8"], "more than 8 levels of prims, the limit (raise it with --max-depth)"),
+    ("memory", ["--max-memory", "64K"], "the parse needs more than the memory limit of 64 KiB"),
+])
+def test_a_file_over_a_limit_stops_early_naming_the_limit(tmp_path, case, flags, fragment):
+    write_boxes(tmp_path / "room.usda", 30, depth=10, instances=8)
+    before = hashes(tmp_path)
+    one_error(run("parse", "room.usda", "--scene-type", "bedroom", "-o", "out.usda", *flags, cwd=tmp_path),
+              "error: room.usda: ", fragment)
+    assert hashes(tmp_path) == before, "nothing written"
+    # Raised, the same file parses.
+    raised = {"meshes": "100", "triangles": "100", "instances": "100", "depth": "100", "memory": "1G"}[case]
+    ok = run("parse", "room.usda", "--scene-type", "bedroom", "-o", "out.json", flags[0], raised, cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
+
+
+def test_the_2000_mesh_stage_is_refused_at_once_by_default(tmp_path):
+    """The issue's stage: 2,000 small meshes reached 14.4 GB after 13.7 min."""
+    write_boxes(tmp_path / "many.usda", 2000)
+    p = run("parse", "many.usda", "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path)
+    one_error(p, "error: many.usda: more than 1,000 meshes, the limit (raise it with --max-meshes)")
+
+
+def test_a_prim_hierarchy_deeper_than_python_recursion_parses_when_allowed(tmp_path):
+    """2,000 levels: the ancestor walks were recursive and exited 1 (RecursionError)."""
+    write_boxes(tmp_path / "deep.usda", 2, depth=2000)
+    one_error(run("parse", "deep.usda", "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path),
+              "more than 256 levels of prims")
+    p = run("parse", "deep.usda", "--scene-type", "bedroom", "-o", "out.usda", "--max-depth", "3000", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_batch_records_the_limit_and_goes_on(tmp_path):
+    inputs = tmp_path / "in"
+    inputs.mkdir()
+    write_boxes(inputs / "many.usda", 40)
+    shutil.copy(EXAMPLE, inputs / "bedroom.usda")
+    before = hashes(inputs)
+    p = run("batch", "in", "--out", "out", "--grammar", "bedroom", "--quiet", "--max-meshes", "30", cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    records = {Path(r["input"]).name: r for r in map(json.loads, (tmp_path / "out/batch-report.jsonl").open())
+               if r["record"] == "file"}
+    assert records["bedroom.usda"]["status"] == "done"
+    assert records["many.usda"]["status"] == "failed"
+    assert "more than 30 meshes, the limit (raise it with --max-meshes)" in records["many.usda"]["error"]
+    assert hashes(inputs) == before
+
+
+# --- 5. warnings ------------------------------------------------------------------------
+
+
+def missing_reference_stage(folder: Path) -> Path:
+    text = EXAMPLE.read_text()
+    stage = folder / "room.usda"
+    stage.write_text(text + '\ndef Xform "extra" (\n    references = @./gone.usda@\n)\n{\n}\n')
+    return stage
+
+
+def test_warnings_reach_stderr_and_the_batch_report_and_strict_makes_them_errors(tmp_path):
+    inputs = tmp_path / "in"
+    inputs.mkdir()
+    missing_reference_stage(inputs)
+    before = hashes(inputs)
+    p = run("parse", "in/room.usda", "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert any(line.startswith("warning: in/room.usda: ") and "gone.usda" in line for line in p.stderr.splitlines()), p.stderr
+
+    p = run("batch", "in", "--out", "out", "--grammar", "bedroom", "--quiet", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    (record,) = [r for r in map(json.loads, (tmp_path / "out/batch-report.jsonl").open()) if r["record"] == "file"]
+    assert record["status"] == "done"
+    assert any("gone.usda" in w for w in record["warnings"]), record["warnings"]
+
+    strict = run("--strict", "parse", "in/room.usda", "--scene-type", "bedroom", "-o", "strict.usda", cwd=tmp_path)
+    one_error(strict, "error: in/room.usda: ", "gone.usda", "--strict makes it an error")
+    assert not (tmp_path / "strict.usda").exists()
+    p = run("--strict", "batch", "in", "--out", "out-strict", "--grammar", "bedroom", "--quiet", cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    (record,) = [r for r in map(json.loads, (tmp_path / "out-strict/batch-report.jsonl").open()) if r["record"] == "file"]
+    assert record["status"] == "failed" and "--strict" in record["error"], record
+    assert hashes(inputs) == before
+
+
+# --- 8, 10. values past what a scene can hold; unwritable outputs -------------------------
+
+
+@pytest.mark.parametrize("case", ["huge_coordinates", "huge_meters_per_unit"])
+def test_coordinates_past_10000_km_are_refused(tmp_path, case):
+    text = EXAMPLE.read_text()
+    if case == "huge_meters_per_unit":
+        text = text.replace("metersPerUnit = 1", "metersPerUnit = 1e100", 1)
+        assert "1e100" in text
+    else:
+        text += ('\ndef Mesh "far"\n{\n    point3f[] points = [(3e38, 0, 0), (-3e38, 1, 0), (0, 3e38, 0)]\n'
+                 '    int[] faceVertexCounts = [3]\n    int[] faceVertexIndices = [0, 1, 2]\n}\n')
+    (tmp_path / "room.usda").write_text(text)
+    one_error(run("parse", "room.usda", "--scene-type", "bedroom", "-o", "h.json", cwd=tmp_path),
+              "error: room.usda: ", "beyond ±1e+07 m in the world")
+    assert not (tmp_path / "h.json").exists()
+
+
+@pytest.mark.parametrize("ext", ["usda", "json"])
+def test_a_read_only_output_folder_is_bad_input(tmp_path, ext):
+    (tmp_path / "ro").mkdir()
+    (tmp_path / "ro").chmod(0o555)
+    try:
+        p = run("parse", EXAMPLE, "--scene-type", "bedroom", "-o", f"ro/out.{ext}", cwd=tmp_path, read_only_for_root=True)
+        one_error(p, "ro/", "ermission denied")
+        assert list((tmp_path / "ro").iterdir()) == []
+    finally:
+        (tmp_path / "ro").chmod(0o755)
+
+
+# --- outputs that travel ------------------------------------------------------------------
+
+
+def test_a_self_contained_output_moves_without_its_input(tmp_path):
+    """By default the output sublayers its input by relative path; moved, it lost its
+    geometry without a word. `--self-contained` writes the composed result flattened."""
+    from pxr import Usd, UsdGeom
+
+    (tmp_path / "in").mkdir()
+    shutil.copy(EXAMPLE, tmp_path / "in/room.usda")
+    runs = [run("parse", "in/room.usda", "--scene-type", "bedroom", "-o", name, "--self-contained", cwd=tmp_path)
+            for name in ("a.usda", "b.usda")]
+    assert all(p.returncode == 0 for p in runs), runs[0].stderr
+    assert (tmp_path / "a.usda").read_bytes() == (tmp_path / "b.usda").read_bytes(), "identical run to run"
+    moved = tmp_path / "elsewhere"
+    moved.mkdir()
+    shutil.move(tmp_path / "a.usda", moved / "a.usda")
+    shutil.rmtree(tmp_path / "in")
+    stage = Usd.Stage.Open(str(moved / "a.usda"))
+    assert stage.GetRootLayer().subLayerPaths == []
+    assert sum(1 for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)) == 28
+    assert any(p.HasAttribute("semantic:label") for p in stage.Traverse())
+
+
+def test_a_newline_in_a_file_name_is_bad_input_only_where_usd_cannot_hold_it(tmp_path):
+    """It exited 1 (internal error). The bridge gets its paths after `--`, so the file is
+    read and parsed; but no USD asset path may hold a control character, so a USD output,
+    which sublayers its input, is refused in one line."""
+    shutil.copy(EXAMPLE, tmp_path / "new\nline.usda")
+    p = run("parse", "new\nline.usda", "--scene-type", "bedroom", "-o", "out.json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    p = run("parse", "new\nline.usda", "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path)
+    one_error(p, "holds a control character", "rename the file")
+    assert not (tmp_path / "out.usda").exists()
+
+
+def test_an_instanceable_leaf_whose_insides_point_outside_it_is_authored(tmp_path):
+    """Found by scripts/fuzz_usd.py: author exited 1 ("authoring to an instance proxy is
+    not allowed") re-targeting a relationship inside an instanceable leaf."""
+    (tmp_path / "room.usda").write_text("""#usda 1.0
+(
+    metersPerUnit = 1
+)
+
+def Xform "proto"
+{
+}
+
+def Sphere "ball" (
+    instanceable = true
+)
+{
+    def PointInstancer "scatter"
+    {
+        int[] protoIndices = []
+        point3f[] positions = []
+        rel prototypes = [</proto>]
+    }
+}
+""")
+    p = run("parse", "room.usda", "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(tmp_path / "out.usda"))
+    (ball,) = [prim for prim in stage.Traverse() if prim.GetTypeName() == "Sphere" and prim.HasAttribute("semantic:sourcePath")]
+    assert ball.GetChild("scatter").GetRelationship("prototypes").GetTargets() == ["/proto"]

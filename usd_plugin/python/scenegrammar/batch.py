@@ -71,7 +71,7 @@ def _record(item: dict[str, Any], status: str, seconds: float, **fields: Any) ->
     r: dict[str, Any] = {
         "format": REPORT_FORMAT, "record": "file", "key": item["key"], "input": item["input"],
         "output": item["output"], "status": status, "scene_type": None, "leaves": None, "labels": None,
-        "energy": None, "seconds": seconds, "peak_memory_bytes": None, "error": None, "warnings": [], "output_bytes": None,
+        "energy": None, "seconds": seconds, "peak_memory_bytes": None, "error": None, "warnings": [], "output_depends_on": [], "output_bytes": None,
         "output_sha256": None, "phases": None, "runner": "dask", "finished_unix": time.time(),
     }
     r.update(fields)
@@ -123,6 +123,7 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
         item, "done", seconds, scene_type=h["root"]["label"], leaves=h["stats"]["leaves"],
         labels=_labels_below_root(h["root"]), energy=h["energy"]["total"], peak_memory_bytes=peak(),
         output_bytes=size, output_sha256=sha, warnings=warnings,
+        output_depends_on=[] if out.suffix.lower() == ".usdz" else [os.path.abspath(inp)],
         phases={"export_secs": t1 - started, "engine_secs": t2 - t1, "author_secs": t3 - t2},
     )
 

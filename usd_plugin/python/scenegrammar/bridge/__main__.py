@@ -22,7 +22,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import report_internal, set_strict
+from .errors import report_bad_input, report_internal, set_strict
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,6 +53,7 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--leaves", default=None, metavar="LEAVES.json", help="the leaves file the hierarchy was parsed from (its time code is used)")
     a.add_argument("--time", type=float, default=None, metavar="T")
     a.add_argument("--purpose", default="default,render", metavar="LIST")
+    a.add_argument("--self-contained", action="store_true", help="write the composed result flattened: the output names no input layer")
     for cmd in (e, a):
         cmd.add_argument("--strict", action="store_true", help="a warning about the input is an error (exit 2)")
     d = sub.add_parser("deps", help="list the files each stage depends on, as JSON lines")
@@ -98,7 +99,7 @@ def _export(args: argparse.Namespace) -> int:
             export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose),
                            scene_id=args.scene_id, lenient=args.lenient, limits=limits)
         except BridgeError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            report_bad_input(exc)
             status = status or 2
         except Exception as exc:  # a bug: say so in one line, carry on with the batch
             report_internal(stage, exc)
@@ -131,9 +132,10 @@ def _author(args: argparse.Namespace) -> int:
         hierarchy = read_json(args.hierarchy)
         leaves = load_leaves_source(args.leaves) if args.leaves else None
         author_stage(args.stage, hierarchy, args.output, leaves_doc=leaves, time_code=args.time,
-                     purposes=_purposes(args.purpose), hierarchy_path=args.hierarchy)
+                     purposes=_purposes(args.purpose), hierarchy_path=args.hierarchy,
+                     self_contained=args.self_contained)
     except BridgeError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        report_bad_input(exc)
         return 2
     except Exception as exc:
         report_internal(args.stage, exc)

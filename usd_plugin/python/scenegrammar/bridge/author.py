@@ -27,8 +27,7 @@ import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdUtils
 
 from . import naming
-from .errors import BridgeError
-from .errors import warn
+from .errors import BridgeError, warn
 from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, composition_text, open_stage, stage_frame
 from .hierarchy import leaf_ids, read_json, validate_hierarchy
 from .schema import API_NAME, AREA_SHARE_ATTR, ENERGY_ATTR, LABEL_ATTR, SOURCE_PATH_ATTR
@@ -209,6 +208,11 @@ class _Author:
                 mapped = [t.ReplacePrefix(src_root, new_root) if t.HasPrefix(src_root) else t for t in targets]
                 dst_path = sp.GetPath().ReplacePrefix(src_root, new_root)
                 dst = self.new.GetPrimAtPath(dst_path)
+                if dst and dst.IsInstanceProxy():
+                    # An instanceable leaf: its insides cannot be edited until the new
+                    # prim is made an ordinary one (found by scripts/fuzz_usd.py).
+                    prim.SetInstanceable(False)
+                    dst = self.new.GetPrimAtPath(dst_path)
                 if not dst:
                     continue
                 name = rel.GetName()
@@ -289,11 +293,18 @@ def author_stage(
     time_code: float | None = None,
     purposes: Sequence[str] = DEFAULT_PURPOSES,
     hierarchy_path: str | os.PathLike[str] | None = None,
+    self_contained: bool = False,
 ) -> dict[str, Any]:
     """Write `out_path` (.usda, .usdc, .usd or .usdz): the stage at `stage_path` with
     `hierarchy_doc` authored over it. The transforms are baked at `time_code`, else the
     leaves document's `source.time_code`, else export's default rule. Returns a small
-    summary. The input is never modified; the output appears complete or not at all."""
+    summary. The input is never modified; the output appears complete or not at all.
+
+    By default the output sublayers the input by relative path, so it stays small and
+    follows edits of the input, but cannot move without it. `self_contained` writes the
+    composed result flattened instead: geometry, materials and labels in one layer that
+    names no input layer; asset files it still names (textures) are given by absolute
+    path, one warning each (a .usdz output packages them)."""
     src_path = os.fspath(stage_path)
     hwhere = os.fspath(hierarchy_path) if hierarchy_path is not None else "hierarchy"
     root = validate_hierarchy(hierarchy_doc, hwhere)
@@ -361,6 +372,9 @@ def author_stage(
         new = Usd.Stage.CreateNew(str(layer_file), load=Usd.Stage.LoadAll)
         layer = new.GetRootLayer()
         src_asset = _asset_path(src_abs, anchor.resolve())
+        if any(ord(ch) < 32 or ord(ch) == 127 for ch in src_asset):
+            raise BridgeError(src_path, "its path holds a control character (a newline?), which no USD asset path "
+                                        "may hold, so a USD output cannot name it: rename the file, or write .json")
         layer.subLayerPaths.append(src_asset)
         UsdGeom.SetStageUpAxis(new, frame.up_axis)
         UsdGeom.SetStageMetersPerUnit(new, frame.meters_per_unit)
@@ -384,7 +398,10 @@ def author_stage(
             new.SetDefaultPrim(new.GetPrimAtPath(parent.GetPath()))
         else:
             new.SetDefaultPrim(new.GetPrimAtPath(root_path))
-        layer.Save()
+        if self_contained:
+            _write_flattened(new, layer_file, src_path)
+        else:
+            layer.Save()
         del a
         try:
             if ext == ".usdz":
@@ -401,6 +418,26 @@ def author_stage(
             shutil.rmtree(work, ignore_errors=True)
         elif layer_file.exists():
             layer_file.unlink()
+
+
+def _write_flattened(stage: Usd.Stage, layer_file: Path, src_path: str) -> None:
+    """The composed `stage` as one layer at `layer_file`, saying which asset files it
+    still depends on (Flatten makes every asset path absolute)."""
+    flat = stage.Flatten()
+    # Flatten notes the temporary file's name; outputs must be identical run to run.
+    flat.documentation = stage.GetRootLayer().documentation
+    named: list[str] = []
+
+    def note(path: str) -> str:
+        if path and path not in named:
+            named.append(path)
+        return path
+
+    UsdUtils.ModifyAssetPaths(flat, note)
+    for path in named:
+        warn(src_path, f"the self-contained output still names asset {path} (a .usdz output packages it)")
+    if not flat.Export(str(layer_file)):
+        raise RuntimeError(f"usd-core could not write {layer_file}")
 
 
 def _package_usdz(layer_file: Path, packed: Path, src_path: str, work: Path) -> None:

@@ -43,8 +43,10 @@ def set_strict(on: bool) -> None:
 def warn(path: str | os.PathLike[str], message: str) -> None:
     """One `warning:` line; usd-core diagnostics in `message` span lines (a cycle's arcs),
     and the engine passes on only the first line of each."""
-    if _strict:
-        raise BridgeError(path, f"{message} (a warning; --strict makes it an error)")
+    if _strict:  # the message cut to leave room for the note (and `error: PATH: `, a cut's note)
+        note = " (a warning; --strict makes it an error)"
+        budget = max(100, MAX_CHARS - len(note) - len(os.fspath(path)) - 70)
+        raise BridgeError(path, one_line(message, budget) + note)
     line = one_line(f"warning: {os.fspath(path)}: {message}")
     collected = _collected.get()
     if collected is None:
@@ -77,6 +79,12 @@ def one_line(text: str, max_chars: int = MAX_CHARS) -> str:
 def debug() -> bool:
     """SCENEGRAMMAR_DEBUG set to anything but empty or 0, as the engine reads it."""
     return os.environ.get("SCENEGRAMMAR_DEBUG", "0") not in ("", "0")
+
+
+def report_bad_input(exc: BridgeError) -> None:
+    """Print refused input as one bounded `error:` line (a usd-core diagnostic in the
+    problem can span lines, and the engine passes on only the first)."""
+    print(one_line(f"error: {exc}"), file=sys.stderr)
 
 
 def report_internal(path: str | os.PathLike[str], exc: BaseException) -> None:

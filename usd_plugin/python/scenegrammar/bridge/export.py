@@ -8,6 +8,7 @@ with the true hierarchy when the stage follows the annotated-USD convention.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -43,24 +44,40 @@ def _tf_message(exc: BaseException, path: str | os.PathLike[str]) -> str:
     """The first error of a Tf.ErrorException, without usd-core's C++ location and
     namespaces. A text-format parse error (`/abs/room.usda:7:12: parse error ...`) is
     preferred and given as `line 7, column 12: ...`: the line is what the user needs."""
-    parts = str(exc).split("\n\tError in ")[1:]
-    messages = [p.split(" : '", 1)[1].rstrip().removesuffix("'") for p in parts if " : '" in p]
+    texts, undecodable = [], False
+    for error in exc.args:
+        text, bad_bytes = _tf_error_text(error)
+        texts.append(text)
+        undecodable = undecodable or bad_bytes
+    messages = [t.split(" : '", 1)[1].rstrip().removesuffix("'") for t in texts
+                if t.startswith("Error in ") and " : '" in t]
     located = [m for m in map(_PARSE_LOCATION.fullmatch, messages) if m]
     if located:
         m = located[0]
         where = f"line {m['line']}, column {m['column']}"
         if Path(m["file"]).resolve() != Path(path).resolve():
             where = f"{m['file']}, {where}"
-        text = f"{where}: {m['what']}"
+        text = f"{where}: {'not valid UTF-8 text: ' if undecodable else ''}{m['what']}"
     else:
-        text = messages[0] if messages else str(exc).strip() or type(exc).__name__
+        text = messages[0] if messages else " ".join(texts).strip() or type(exc).__name__
     return one_line(_PXR_NAMESPACE.sub("", text), max_chars=MAX_CHARS - 100)
+
+
+def _tf_error_text(error: object) -> tuple[str, bool]:
+    """A usd-core error as text, and whether it held bytes that are not UTF-8: usd-core
+    quotes the offending text of a parse error (and a crate file's strings are not
+    checked), and Python cannot decode them (str() raises)."""
+    try:
+        return str(error), False
+    except UnicodeDecodeError as exc:
+        return bytes(exc.object).decode("utf-8", "replace"), True
 
 
 def composition_text(error: object) -> str:
     """A Pcp composition error's text without the anonymous session layer usd-core names
-    in every site (`,@anon:0x55d0…:a-session.usda@`), which differs from run to run."""
-    return re.sub(r",@anon:[^@]*@", "", str(error)).strip()
+    in every site (`,@anon:0x55d0…:a-session.usda@`), which differs from run to run, and
+    without C++ namespaces (a sublayer's parse error names its parser's rules)."""
+    return _PXR_NAMESPACE.sub("", re.sub(r",@anon:[^@]*@", "", _tf_error_text(error)[0])).strip()
 
 
 def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
@@ -73,6 +90,8 @@ def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
         raise BridgeError(path, "is a directory, not a USD file")
     if not os.access(p, os.R_OK):
         raise BridgeError(path, "permission denied: cannot read the file")
+    if p.stat().st_size == 0:
+        raise BridgeError(path, "empty file (0 bytes), not a USD stage")
     if not p.suffix or not Sdf.FileFormat.FindByExtension(p.suffix.lstrip(".")):
         raise BridgeError(path, f"not a USD file (usd-core has no file format for '{p.suffix or p.name}')")
     try:
@@ -88,6 +107,17 @@ def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
     for err in errors[:10]:
         warn(path, f"composition: {composition_text(err)}")
     return stage
+
+
+@contextlib.contextmanager
+def _usd_errors(path: str, where: str) -> Iterator[None]:
+    """usd-core's errors on reading a prim (an xformOp whose value is not of its op's
+    type) as bad input: one line naming the file and the prim."""
+    try:
+        yield
+    except Tf.ErrorException as exc:
+        problem = _tf_message(exc, path).removesuffix(" Returning identity matrix.")
+        raise BridgeError(path, f"{where}: cannot compute its transform: {problem}") from None
 
 
 @dataclass(frozen=True)
@@ -172,6 +202,13 @@ class _Walker:
         self._xform_varies: dict[str, bool] = {}
         self._skipped_types: set[str] = set()
 
+    def _world(self, prim: Usd.Prim, relative_to: Usd.Prim | None = None) -> np.ndarray:
+        """Local-to-world (or to `relative_to`, an ancestor, its own transform excluded)."""
+        with _usd_errors(self.path, str(prim.GetPath())):
+            if relative_to is None:
+                return _np_matrix(self.xcache.GetLocalToWorldTransform(prim))
+            return _np_matrix(self.xcache.ComputeRelativeTransform(prim, relative_to)[0])
+
     def _visible_here(self, prim: Usd.Prim) -> bool:
         """False when the prim's own visibility is invisible (which hides its subtree)."""
         if not prim.IsA(UsdGeom.Imageable):
@@ -242,7 +279,7 @@ class _Walker:
                 id=path,
                 prim=prim,
                 instance_index=None,
-                world=_np_matrix(self.xcache.GetLocalToWorldTransform(prim)),
+                world=self._world(prim),
                 key=(path, None),
                 chain=self.chains.chain(prim),
                 time_varying=self._xform_might_vary(prim) or self._attrs_vary(prim),
@@ -255,29 +292,32 @@ class _Walker:
         t = self.time
         where = str(prim.GetPath())
         protos = list(pi.GetPrototypesRel().GetForwardedTargets())
-        proto_indices = pi.GetProtoIndicesAttr().Get(t)
-        if not proto_indices or not protos:
+        proto_indices = _array(pi.GetProtoIndicesAttr(), t, columns=None, where=where, path=self.path)
+        if not proto_indices.size or not protos:
             return
-        proto_indices = np.asarray(proto_indices, dtype=np.int64)
+        proto_indices = proto_indices.astype(np.int64)
         self.instances += proto_indices.size
         if self.limits.instances is not None and self.instances > self.limits.instances:
             raise _over(self.path, "point instances", self.limits.instances, "--max-instances")
-        if proto_indices.min() < 0 or proto_indices.max() >= len(protos):
+        lo, hi = int(proto_indices.min()), int(proto_indices.max())
+        if lo < 0 or hi >= len(protos):
             raise BridgeError(
                 self.path,
-                f"{where}: protoIndices entry {int(proto_indices.max())} out of range for {len(protos)} prototypes",
+                f"{where}: protoIndices entry {lo if lo < 0 else hi} out of range for {len(protos)} prototypes",
             )
-        xforms = pi.ComputeInstanceTransformsAtTime(
-            t, t, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask
-        )
+        with _usd_errors(self.path, where):
+            xforms = pi.ComputeInstanceTransformsAtTime(
+                t, t, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask
+            )
         xforms = np.array(xforms, dtype=np.float64).reshape(-1, 4, 4)
         if xforms.shape[0] != proto_indices.size:
             raise BridgeError(
                 self.path,
                 f"{where}: positions, orientations and scales do not match the {proto_indices.size} protoIndices",
             )
-        mask = list(pi.ComputeMaskAtTime(t))
-        instancer_world = _np_matrix(self.xcache.GetLocalToWorldTransform(prim))
+        with _usd_errors(self.path, where):
+            mask = list(pi.ComputeMaskAtTime(t))
+        instancer_world = self._world(prim)
         varies = self._xform_might_vary(prim) or self._attrs_vary(prim)
         # Per prototype: its leaf prims and their transform relative to the prototype root.
         per_proto: list[list[tuple[Usd.Prim, np.ndarray, bool]]] = []
@@ -285,12 +325,13 @@ class _Walker:
             root = self.stage.GetPrimAtPath(proto_path)
             entries: list[tuple[Usd.Prim, np.ndarray, bool]] = []
             if root and root.IsActive():
-                root_inv = np.linalg.inv(_np_matrix(self.xcache.GetLocalToWorldTransform(root)))
                 for leaf in self._leaf_prims_under(root):
                     if leaf.IsA(UsdGeom.PointInstancer):
                         warn(self.path, f"{leaf.GetPath()}: nested PointInstancer in a prototype, skipped")
                         continue
-                    rel = _np_matrix(self.xcache.GetLocalToWorldTransform(leaf)) @ root_inv
+                    # The transforms below the root (whose own is in `xforms`), composed
+                    # rather than found by inverting the root's: a zero scale is valid USD.
+                    rel = np.eye(4) if leaf == root else self._world(leaf, relative_to=root)
                     entries.append((leaf, rel, self._xform_might_vary(leaf) or self._attrs_vary(leaf)))
             per_proto.append(entries)
         for i in range(proto_indices.size):
@@ -371,6 +412,41 @@ def _get(attr: Usd.Attribute, t: Usd.TimeCode, fallback: Any = None) -> Any:
     return fallback if v is None else v
 
 
+def _authored_type(attr: Usd.Attribute, value: Any) -> str:
+    """The type a layer gave the attribute (`string points`), which GetTypeName does not
+    say for a schema attribute (it gives the schema's)."""
+    for spec in attr.GetPropertyStack(Usd.TimeCode.Default()):
+        return str(spec.typeName)
+    return type(value).__name__
+
+
+def _array(attr: Usd.Attribute, t: Usd.TimeCode, *, columns: int | None, where: str, path: str) -> np.ndarray:
+    """The attribute's array at `t` (empty when it has none): integers (`columns` None),
+    or rows of `columns` numbers. A value of another type, which usd-core returns as
+    authored (`string points = "abc"`, `float[] faceVertexCounts`), is refused."""
+    value = attr.Get(t) if attr else None
+    if value is None:
+        return np.zeros((0,) if columns is None else (0, columns))
+    arr = np.asarray(value)
+    if columns is None:
+        ok = arr.ndim == 1 and (arr.size == 0 or np.issubdtype(arr.dtype, np.integer))
+        expected = "an array of integers (int[])"
+    else:
+        ok = arr.size == 0 or (arr.ndim == 2 and arr.shape[1] == columns and np.issubdtype(arr.dtype, np.number))
+        expected = f"an array of {columns}-vectors (point{columns}f[])"
+    if not ok:
+        raise BridgeError(path, f"{where}: {attr.GetName()} must be {expected}, found {_authored_type(attr, value)}")
+    return arr.reshape(0, columns) if columns is not None and arr.size == 0 else arr
+
+
+def _number(attr: Usd.Attribute, t: Usd.TimeCode, fallback: float, *, where: str, path: str) -> float:
+    """A gprim's size, radius, height, width or length at `t`; refused unless a number."""
+    value = _get(attr, t, fallback)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise BridgeError(path, f"{where}: {attr.GetName()} must be a number (double), found {_authored_type(attr, value)}")
+    return float(value)
+
+
 def leaf_geometry(
     src: LeafSource, t: Usd.TimeCode, frame: Frame, path: str
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
@@ -382,18 +458,17 @@ def leaf_geometry(
     left_handed = False
     if prim.IsA(UsdGeom.Mesh):
         m = UsdGeom.Mesh(prim)
-        pts = m.GetPointsAttr().Get(t)
-        counts = m.GetFaceVertexCountsAttr().Get(t)
-        indices = m.GetFaceVertexIndicesAttr().Get(t)
-        if not counts and not indices:
+        counts = _array(m.GetFaceVertexCountsAttr(), t, columns=None, where=src.id, path=path)
+        indices = _array(m.GetFaceVertexIndicesAttr(), t, columns=None, where=src.id, path=path)
+        if not counts.size and not indices.size:
             return None
-        pts = np.asarray(pts if pts is not None else [], dtype=np.float32).reshape(-1, 3)
-        holes = m.GetHoleIndicesAttr().Get(t)
+        pts = _array(m.GetPointsAttr(), t, columns=3, where=src.id, path=path).astype(np.float32)
+        holes = _array(m.GetHoleIndicesAttr(), t, columns=None, where=src.id, path=path)
         tris = geom.triangulate(
-            np.asarray(counts if counts is not None else [], dtype=np.int64),
-            np.asarray(indices if indices is not None else [], dtype=np.int64),
+            counts.astype(np.int64),
+            indices.astype(np.int64),
             pts.shape[0],
-            np.asarray(holes) if holes else None,
+            holes if holes.size else None,
             where=src.id,
             path=path,
         )
@@ -401,20 +476,20 @@ def leaf_geometry(
     else:
         g = UsdGeom.Gprim(prim)
         if type_name == "Cube":
-            pts, tris = geom.tessellate_cube(float(_get(UsdGeom.Cube(prim).GetSizeAttr(), t, 2.0)))
+            pts, tris = geom.tessellate_cube(_number(UsdGeom.Cube(prim).GetSizeAttr(), t, 2.0, where=src.id, path=path))
         elif type_name == "Sphere":
-            pts, tris = geom.tessellate_sphere(float(_get(UsdGeom.Sphere(prim).GetRadiusAttr(), t, 1.0)))
+            pts, tris = geom.tessellate_sphere(_number(UsdGeom.Sphere(prim).GetRadiusAttr(), t, 1.0, where=src.id, path=path))
         elif type_name in ("Cylinder", "Cone", "Capsule"):
             schema = getattr(UsdGeom, type_name)(prim)
-            r = float(_get(schema.GetRadiusAttr(), t, 1.0 if type_name != "Capsule" else 0.5))
-            h = float(_get(schema.GetHeightAttr(), t, 2.0 if type_name != "Capsule" else 1.0))
+            r = _number(schema.GetRadiusAttr(), t, 1.0 if type_name != "Capsule" else 0.5, where=src.id, path=path)
+            h = _number(schema.GetHeightAttr(), t, 2.0 if type_name != "Capsule" else 1.0, where=src.id, path=path)
             axis = str(_get(schema.GetAxisAttr(), t, "Z"))
             fn = {"Cylinder": geom.tessellate_cylinder, "Cone": geom.tessellate_cone, "Capsule": geom.tessellate_capsule}[type_name]
             pts, tris = fn(r, h, axis)
         elif type_name == "Plane":
             pl = UsdGeom.Plane(prim)
-            w = float(_get(pl.GetWidthAttr(), t, 2.0)) / 2
-            ln = float(_get(pl.GetLengthAttr(), t, 2.0)) / 2
+            w = _number(pl.GetWidthAttr(), t, 2.0, where=src.id, path=path) / 2
+            ln = _number(pl.GetLengthAttr(), t, 2.0, where=src.id, path=path) / 2
             axis = str(_get(pl.GetAxisAttr(), t, "Z"))
             # Counter-clockwise seen from +axis (the plane's normal), as usd-core's extent.
             if axis == "X":

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
+import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +22,7 @@ from typing import Any
 
 from pxr import Usd
 
-from .errors import BridgeError
+from .errors import BridgeError, warn
 from .schema import LABEL_ATTR
 
 HIERARCHY_FORMAT = "scenegrammar.hierarchy/1"
@@ -40,7 +40,7 @@ class ChainLink:
 
 def label_of(prim: Usd.Prim) -> str | None:
     """The prim's `semantic:label`, or None when it is unauthored, blocked or empty.
-    Raises BridgeError for a label that is not a string."""
+    Raises BridgeError for a label that is not a string or holds a control character."""
     attr = prim.GetAttribute(LABEL_ATTR)
     if not attr or not attr.HasAuthoredValue():
         return None
@@ -51,6 +51,13 @@ def label_of(prim: Usd.Prim) -> str | None:
         raise BridgeError(
             prim.GetStage().GetRootLayer().identifier,
             f"{prim.GetPath()}: {LABEL_ATTR} must be a string, found {type(value).__name__}",
+        )
+    if any(unicodedata.category(c) == "Cc" for c in value):
+        # As the engine refuses it in a leaves file's truth; found here, the message names
+        # the stage rather than the engine's temporary leaves file.
+        raise BridgeError(
+            prim.GetStage().GetRootLayer().identifier,
+            f"{prim.GetPath()}: {LABEL_ATTR} {value!r} holds a control character",
         )
     return value or None
 
@@ -179,7 +186,7 @@ def build_truth(
 def _refuse(path: str, problem: str, lenient: bool) -> None:
     if not lenient:
         raise BridgeError(path, problem + " (use --lenient to skip such meshes)")
-    print(f"warning: {path}: {problem}; skipped", file=sys.stderr)
+    warn(path, f"{problem}; skipped")
 
 
 def leaf_ids(node: dict[str, Any]) -> Iterable[str]:

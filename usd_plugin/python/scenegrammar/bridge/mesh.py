@@ -164,6 +164,8 @@ def _lathe(profile: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
             tris.append(np.stack([lo, lo[nxt], hi[nxt]], axis=1))
         if not hi_pole:
             tris.append(np.stack([lo, hi[nxt], hi], axis=1))
+    if not tris:  # every radius 0 (or negative): no surface, an empty leaf
+        return np.concatenate(pts), np.zeros((0, 3), dtype=np.int64)
     return np.concatenate(pts), np.concatenate(tris)
 
 
