@@ -3,7 +3,7 @@ runs every experiment through `scenegrammar eval --json`, and writes `docs/resul
 with tables, paper-style plots (docs/img/results/) and example parses drawn like the
 paper's Figure 10 (`scenegrammar render`).
 
-    scripts/reproduce [--quick] [--out docs] [--datasets DIR] [--work DIR] [--seed 0]
+    scripts/reproduce [--quick] [--out docs] [--datasets DIR] [--work DIR] [--seed 0] [--procthor DIR]
 
 `--quick` builds the `--quick` datasets (2-3 scenes each) and uses split protocols: it
 checks the pipeline end to end in a few minutes, not the numbers. Results of each `eval`
@@ -76,6 +76,7 @@ class Ctx:
     fresh: bool
     threads: int | None
     reuse: bool = False
+    procthor: Path | None = None
     exe_hash: str = ""
     runs: list[dict[str, Any]] = field(default_factory=list)
     env: dict[str, str] = field(default_factory=lambda: dict(os.environ))
@@ -86,6 +87,8 @@ class Ctx:
 
     def shown(self, path: Path) -> str:
         """A path as it appears in the commands printed in results.md."""
+        if self.procthor is not None and path.is_relative_to(self.procthor):
+            return "procthor/" + str(path.relative_to(self.procthor))
         try:
             return "datasets/" + str(path.relative_to(self.datasets))
         except ValueError:
@@ -535,6 +538,37 @@ def fig14(ctx: Ctx, main: dict[str, dict], over: dict) -> Section:
 # --- examples (Figure 10) ----------------------------------------------------------------
 
 
+PROCTHOR_ROOMS = ("bedroom", "living_room", "kitchen")
+
+
+def real_data(ctx: Ctx) -> Section:
+    """ProcTHOR-1k's train split (real-scenes issue, item 7): 5-fold cross-validation per
+    room type, the paper's method against shape-only."""
+    assert ctx.procthor is not None
+    rows = []
+    for room in PROCTHOR_ROOMS:
+        if not (ctx.procthor / room).is_dir():
+            raise SystemExit(f"reproduce: {ctx.procthor / room} is missing (scripts/procthor_to_usd.py writes it)")
+        r = run_eval(ctx, f"procthor_{room}_kfold5", str(ctx.procthor / room), ["--protocol", "kfold", "--folds", "5"],
+                     methods=["hierarchical", "shape-only"])
+        for m in ("hierarchical", "shape-only"):
+            s = summary(r, m)
+            rows.append([room.replace("_", " "), m, str(s["scenes"]), fmt(s["object_f1"]), fmt(s["object_instance_f1"]),
+                         fmt(s["group_instance_f1"]), fmt(s["missing_true_internal"]), fmt(s["parse_at_most_truth"])])
+    body = ("ProcTHOR-1k (`Ram81/procthor-1k`, asset groups of `allenai/procthor`) is a real, independently made set "
+            "of houses: objects are their assets' boxes, groups the asset-group templates they were placed from, plus "
+            "walls, floor, doors and windows (`docs/datasets.md`). Only its train split is used here (all its houses "
+            "are single rooms), converted by `scripts/procthor_to_usd.py`; the data stays out of the repository, and "
+            "this section is written only when `scripts/reproduce --procthor DIR` is given the converted folder. "
+            "5-fold cross-validation (seeded): every room parsed once with a grammar learned from the other four "
+            "folds. Object F1 is area-weighted (architecture included); instance F1 counts objects and groups "
+            "matched by their leaf sets; 'missing' is the share of true groups that are not candidates; "
+            "'E ≤ truth' the share of rooms whose parse has at most the annotation's energy.\n\n")
+    body += table(["room type", "method", "rooms", "object F1 %", "object instance F1 %", "group instance F1 %",
+                   "missing %", "E ≤ truth %"], rows)
+    return Section("Real data: ProcTHOR-1k train split, 5-fold", body)
+
+
 def examples(ctx: Ctx) -> Section:
     """A few held-out parses drawn by `scenegrammar render`."""
     picks = [("bedroom", 4), (OVERSEG, 4), ("classroom", 1), ("library", 2), ("library-hard", 1)]
@@ -693,6 +727,8 @@ def run(ctx: Ctx) -> list[str]:
     s7, _ = fig7(ctx, main, over)
     sections = [s6, s7, fig8(ctx, over), fig9(ctx), examples(ctx), fig11(ctx), fig12(ctx), fig13(ctx, main, over),
                 fig14(ctx, main, over)]
+    if ctx.procthor is not None:
+        sections.append(real_data(ctx))
     gt, misses = goals(main, over)
     write_doc(ctx, sections, gt, misses, time.monotonic() - started, notes(main, over, misses))
     summaries = {k: v["summaries"] for k, v in {**main, OVERSEG: over}.items()}
@@ -713,6 +749,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=None, help="engine worker threads (default: all cores)")
     p.add_argument("--fresh", action="store_true", help="ignore cached eval results")
     p.add_argument("--exe", type=Path, default=REPO / "target" / "release" / "scenegrammar")
+    p.add_argument("--procthor", type=Path, default=None,
+                   help="ProcTHOR-1k stages converted by scripts/procthor_to_usd.py (DIR/bedroom, DIR/living_room, "
+                        "DIR/kitchen): adds the real-data section; without it the section is skipped")
     return p
 
 
@@ -740,6 +779,7 @@ def main(argv: list[str] | None = None) -> int:
     env["PYTHONPATH"] = os.pathsep.join(p for p in [str(REPO / "usd_plugin" / "python"), env.get("PYTHONPATH", "")] if p)
     ctx = Ctx(exe=frozen, datasets=datasets, work=work, out=args.out.resolve(),
               quick=args.quick, seed=args.seed, fresh=args.fresh, threads=args.threads, reuse=reuse,
+              procthor=args.procthor.resolve() if args.procthor else None,
               exe_hash=hashlib.sha256(frozen.read_bytes()).hexdigest(), env=env)
     try:
         misses = run(ctx)

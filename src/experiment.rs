@@ -29,6 +29,12 @@ pub enum Protocol {
         /// Share of scenes parsed.
         test_share: f64,
     },
+    /// k-fold cross-validation: a seeded shuffle dealt into `folds` folds; each scene is
+    /// parsed once, with a grammar trained on the other folds.
+    KFold {
+        /// Number of folds (at least 2).
+        folds: usize,
+    },
 }
 
 /// Settings of one experiment.
@@ -211,19 +217,37 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
     SceneOutcome { per_method }
 }
 
-/// Runs an experiment over annotated scenes; `progress(done, total)` is called as scenes finish.
-pub fn run(scenes: &[Scene], e: &Experiment, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<MethodResult> {
-    let mut rng = ChaCha8Rng::seed_from_u64(e.seed);
-    let tests: Vec<(usize, Vec<usize>)> = match e.protocol {
-        Protocol::LeaveOneOut => (0..scenes.len()).map(|i| (i, (0..scenes.len()).filter(|&j| j != i).collect())).collect(),
+/// Which scenes are parsed, each with the scenes its grammar is learned from.
+fn assignments(n: usize, protocol: Protocol, rng: &mut ChaCha8Rng) -> Vec<(usize, Vec<usize>)> {
+    match protocol {
+        Protocol::LeaveOneOut => (0..n).map(|i| (i, (0..n).filter(|&j| j != i).collect())).collect(),
         Protocol::Split { test_share } => {
-            let mut order: Vec<usize> = (0..scenes.len()).collect();
-            order.shuffle(&mut rng);
-            let n_test = ((scenes.len() as f64 * test_share).round() as usize).clamp(1, scenes.len().saturating_sub(1).max(1));
+            let mut order: Vec<usize> = (0..n).collect();
+            order.shuffle(rng);
+            let n_test = ((n as f64 * test_share).round() as usize).clamp(1, n.saturating_sub(1).max(1));
             let (test, train) = order.split_at(n_test);
             test.iter().map(|&i| (i, train.to_vec())).collect()
         }
-    };
+        Protocol::KFold { folds } => {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.shuffle(rng);
+            let folds = folds.clamp(2, n.max(2));
+            let fold_of: Vec<usize> = {
+                let mut f = vec![0; n];
+                for (position, &i) in order.iter().enumerate() {
+                    f[i] = position % folds;
+                }
+                f
+            };
+            (0..n).map(|i| (i, (0..n).filter(|&j| fold_of[j] != fold_of[i]).collect())).collect()
+        }
+    }
+}
+
+/// Runs an experiment over annotated scenes; `progress(done, total)` is called as scenes finish.
+pub fn run(scenes: &[Scene], e: &Experiment, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<MethodResult> {
+    let mut rng = ChaCha8Rng::seed_from_u64(e.seed);
+    let tests = assignments(scenes.len(), e.protocol, &mut rng);
     // Training subsets drawn up front, so results do not depend on thread scheduling.
     let tests: Vec<(usize, Vec<usize>)> = tests
         .into_iter()
@@ -292,4 +316,27 @@ fn collect(e: &Experiment, scenes: &[Scene], outcomes: Vec<(usize, SceneOutcome)
         }
     }
     results
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn k_fold_parses_every_scene_once_never_with_itself_and_with_the_other_folds() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let tests = assignments(23, Protocol::KFold { folds: 5 }, &mut rng);
+        let parsed: Vec<usize> = tests.iter().map(|(i, _)| *i).collect();
+        assert_eq!(parsed, (0..23).collect::<Vec<_>>(), "each scene once");
+        for (i, train) in &tests {
+            assert!(!train.contains(i));
+            // 23 scenes in 5 folds: folds of 5 and 4, so 18 or 19 training scenes.
+            assert!(train.len() == 18 || train.len() == 19, "{}", train.len());
+            // A scene's fold-mates are the scenes missing from its training set, and they
+            // have the same training set.
+            for j in (0..23).filter(|j| j != i && !train.contains(j)) {
+                assert_eq!(&tests[j].1, train);
+            }
+        }
+    }
 }

@@ -56,3 +56,39 @@ fn architecture_is_one_structure_group_and_never_inside_furniture() {
         assert!((rescored.energy.total() - p.energy.total()).abs() < 1e-9, "seed {seed}: the energy of its tree");
     }
 }
+
+/// Loose objects first: a leaf that shape alone labels `plant` (which the grammar only
+/// places below the room, in no group and never in parts) by a wide margin skips the
+/// search, a direct child of the root; the parse is still a valid tree of every leaf once,
+/// with the energy of its tree, and taking the plants out changes no other label.
+#[test]
+fn sure_loose_objects_skip_the_search_and_the_parse_stays_valid() {
+    let train: Vec<Scene> = (0..12).map(|i| common::room(300 + i, 9)).collect();
+    let g = learn(&train, None, &LearnOptions::default()).unwrap();
+    assert!(g.label("plant").is_some());
+    let off = DpOptions { loose_margin: f64::INFINITY, ..DpOptions::default() };
+    let mut searched_fewer = 0;
+    for seed in 0..8 {
+        let scene = common::hidden(common::room(500 + seed, 9));
+        let p = parse_with_structure(&g, &scene, &DpOptions::default()).unwrap();
+        g.validate(&p.tree, scene.leaves.len()).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let rescored = score(&g, &scene, p.tree.clone());
+        assert!((rescored.energy.total() - p.energy.total()).abs() < 1e-9, "seed {seed}: the energy of its tree");
+        let q = parse_with_structure(&g, &scene, &off).unwrap();
+        // Fewer candidates: the DP searched fewer leaves.
+        searched_fewer += usize::from(p.stats.candidates < q.stats.candidates);
+        let labels = |t: &scenegrammar::grammar::ParseNode| {
+            let mut out = vec![usize::MAX; scene.leaves.len()];
+            fn walk(n: &scenegrammar::grammar::ParseNode, out: &mut Vec<usize>) {
+                if n.children.is_empty() {
+                    n.leaves.iter().for_each(|&l| out[l] = n.label);
+                }
+                n.children.iter().for_each(|c| walk(c, out));
+            }
+            walk(t, &mut out);
+            out
+        };
+        assert_eq!(labels(&p.tree), labels(&q.tree), "seed {seed}: the same object labels with the search doing it all");
+    }
+    assert!(searched_fewer > 0, "some plants were taken out of the search");
+}

@@ -176,6 +176,10 @@ pub struct ParseArgs {
     /// Keep at most this many states per candidate; 0 keeps all.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
     pub label_beam: usize,
+    /// Log-likelihood margin (nats) by which shape must prefer a loose-only label over
+    /// every group member's before a leaf skips the search as a loose object; `inf` off.
+    #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
+    pub loose_margin: f64,
     /// Switch an energy term off (ablation).
     #[arg(long, value_enum)]
     pub disable_term: Vec<Term>,
@@ -242,6 +246,8 @@ pub enum ProtocolArg {
     Loo,
     /// A seeded train/test split.
     Split,
+    /// k-fold cross-validation (`--folds`, seeded): every scene parsed once.
+    Kfold,
 }
 
 #[derive(Debug, Args)]
@@ -255,6 +261,9 @@ pub struct EvalArgs {
     /// Share of scenes parsed, with --protocol split.
     #[arg(long, default_value_t = 0.3)]
     pub test_share: f64,
+    /// Folds, with --protocol kfold.
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
     /// Methods to compare.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Method::Hierarchical, Method::Flat, Method::ShapeOnly])]
     pub methods: Vec<Method>,
@@ -273,6 +282,10 @@ pub struct EvalArgs {
     /// Keep at most this many states per candidate; 0 keeps all.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
     pub label_beam: usize,
+    /// Log-likelihood margin (nats) by which shape must prefer a loose-only label over
+    /// every group member's before a leaf skips the search as a loose object; `inf` off.
+    #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
+    pub loose_margin: f64,
     /// Train on these scenes instead (cross-dataset transfer, paper Sec. 6.3); every
     /// input scene is then parsed.
     #[arg(long, num_args = 1..)]

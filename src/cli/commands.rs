@@ -238,6 +238,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
+            loose_margin: args.loose_margin,
             ..DpOptions::default()
         },
         terms: term_mask(&args.disable_term),
@@ -314,6 +315,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         protocol: match args.protocol {
             ProtocolArg::Loo => Protocol::LeaveOneOut,
             ProtocolArg::Split => Protocol::Split { test_share: args.test_share },
+            ProtocolArg::Kfold => Protocol::KFold { folds: args.folds },
         },
         methods: args.methods.iter().map(|&m| method(m)).collect(),
         train_fraction: args.train_fraction,
@@ -322,6 +324,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
+            loose_margin: args.loose_margin,
             ..DpOptions::default()
         },
         seed: args.seed,

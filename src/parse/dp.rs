@@ -35,7 +35,14 @@ pub struct DpOptions {
     /// Stop with [`ParseError::OverMemory`] when candidates and states would hold more
     /// than this many bytes.
     pub max_memory: Option<usize>,
+    /// How sure shape must be (log-likelihood margin, nats) before a leaf is taken out of
+    /// the search as a loose object (`structure.rs`); infinity takes none out.
+    pub loose_margin: f64,
 }
+
+/// The default [`DpOptions::loose_margin`]: chosen on ProcTHOR-1k's train split
+/// (`docs/algorithm.md`, "Loose objects first").
+pub const DEFAULT_LOOSE_MARGIN: f64 = 6.0;
 
 /// States kept per candidate by default: on over-segmented bedrooms 12 finds the same
 /// energy as keeping all, 40× faster (docs/algorithm.md).
@@ -43,7 +50,12 @@ pub const DEFAULT_LABEL_BEAM: usize = 12;
 
 impl Default for DpOptions {
     fn default() -> Self {
-        DpOptions { candidates: CandidateOptions::default(), label_beam: Some(DEFAULT_LABEL_BEAM), max_memory: None }
+        DpOptions {
+            candidates: CandidateOptions::default(),
+            label_beam: Some(DEFAULT_LABEL_BEAM),
+            max_memory: None,
+            loose_margin: DEFAULT_LOOSE_MARGIN,
+        }
     }
 }
 

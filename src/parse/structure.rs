@@ -1,15 +1,22 @@
-//! Architecture first (real-scenes issue, item 3). Walls, floor, ceiling, doors and
-//! windows are large planar meshes that the geometry term alone recognises, but inside the
-//! furniture's search they cost it dearly: a `structure` group of twenty wall pieces is
-//! never a candidate, and its pieces are proposed into furniture groups (measured on
-//! ProcTHOR-1k bedrooms, `docs/algorithm.md`). So, when the grammar has a `structure`
-//! group below its axiom, the leaves whose best object label by shape alone is one of that
-//! group's objects form the `structure` node, and the DP parses the rest; the two are
-//! joined below the root and the whole tree is scored by the energy function.
+//! Architecture and loose objects first (real-scenes issue, item 3). Walls, floor,
+//! ceiling, doors and windows are large planar meshes that the geometry term alone
+//! recognises, but inside the furniture's search they cost it dearly: a `structure` group
+//! of twenty wall pieces is never a candidate, and its pieces are proposed into furniture
+//! groups. Loose objects do the same on a smaller scale: the books, phones and plates on a
+//! sofa or a table lie between the members of the group they do not belong to, so the
+//! nearest-first candidate growth never proposes the group (a living room's sofa, TV stand
+//! and TV, 5 m apart). So, when the grammar has a `structure` group below its axiom, the
+//! leaves whose best object label by shape alone is one of that group's objects form the
+//! `structure` node; the leaves whose best label is one the grammar only places directly
+//! below its axiom (no group rule holds it), by a margin of `DpOptions::loose_margin`
+//! nats over every group member's label, become loose objects; the DP parses the rest.
+//! They are joined below the root and the whole tree is scored by the energy function.
+//! Measured on ProcTHOR-1k in `docs/algorithm.md`.
 
 use crate::baseline::shape_only;
+use crate::descriptor::{sample_scene, shape_descriptor};
 use crate::grammar::{Grammar, LabelKind, ParseNode};
-use crate::scene::Scene;
+use crate::scene::{Content, Node, Scene};
 
 use super::{parse_scene, score, DpOptions, Parse, ParseError};
 
@@ -18,25 +25,52 @@ pub const STRUCTURE: &str = "structure";
 
 /// Parses `scene`, taking the architecture out first when the grammar models it.
 pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
-    let Some((structure, parts)) = structure_rule(g) else { return parse_scene(g, scene, options) };
-    let by_shape = shape_only(g, scene).tree.children;
-    let (arch, rest): (Vec<&ParseNode>, Vec<&ParseNode>) = by_shape.iter().partition(|n| parts.contains(&n.label));
-    if arch.is_empty() || rest.is_empty() {
+    let structure = structure_rule(g);
+    let loose = if options.loose_margin.is_finite() { loose_only(g) } else { Vec::new() };
+    if structure.is_none() && loose.is_empty() {
         return parse_scene(g, scene, options);
     }
-    let kept: Vec<usize> = rest.iter().map(|n| n.leaves[0]).collect();
+    let parts = structure.as_ref().map(|(_, p)| p.clone()).unwrap_or_default();
+    let by_shape = shape_only(g, scene).tree.children;
+    let (arch, rest): (Vec<&ParseNode>, Vec<&ParseNode>) = by_shape.iter().partition(|n| parts.contains(&n.label));
+    // A loose object is taken out only when its shape is surely not a group member's, nor
+    // a part of an over-segmented object.
+    let samples = sample_scene(scene, g.options.sample_seed);
+    let members: Vec<usize> = (0..g.labels.len())
+        .filter(|&l| match g.labels[l].kind {
+            LabelKind::Object => !loose.contains(&l),
+            LabelKind::Part => true,
+            _ => false,
+        })
+        .collect();
+    let sure = |n: &ParseNode| {
+        let d = shape_descriptor(&samples, &n.leaves);
+        let best_member = members.iter().map(|&l| g.geometry[l].log_pdf(&d)).fold(f64::NEG_INFINITY, f64::max);
+        g.geometry[n.label].log_pdf(&d) - best_member >= options.loose_margin
+    };
+    let (loose_nodes, rest): (Vec<&ParseNode>, Vec<&ParseNode>) =
+        rest.into_iter().partition(|n| loose.contains(&n.label) && sure(n));
+    if (arch.is_empty() && loose_nodes.is_empty()) || rest.is_empty() {
+        return parse_scene(g, scene, options);
+    }
+    let mut kept: Vec<usize> = rest.iter().map(|n| n.leaves[0]).collect();
+    kept.sort_unstable();
     let furniture = Scene {
         id: scene.id.clone(),
         source: scene.source.clone(),
         leaves: kept.iter().map(|&i| scene.leaves[i].clone()).collect(),
-        truth: None,
+        // The truth over the furniture, for the search's missing-candidates statistic.
+        truth: scene.truth.as_ref().and_then(|t| restrict(t, &kept)),
     };
     let sub = parse_scene(g, &furniture, options)?;
     let mut root = renumber(sub.tree, &kept);
-    let mut arch_leaves: Vec<usize> = arch.iter().map(|n| n.leaves[0]).collect();
-    arch_leaves.sort_unstable();
-    let children = arch.into_iter().cloned().collect();
-    root.children.push(ParseNode { label: structure, leaves: arch_leaves, children });
+    root.children.extend(loose_nodes.into_iter().cloned());
+    if let (Some((structure, _)), false) = (structure, arch.is_empty()) {
+        let mut arch_leaves: Vec<usize> = arch.iter().map(|n| n.leaves[0]).collect();
+        arch_leaves.sort_unstable();
+        let children = arch.into_iter().cloned().collect();
+        root.children.push(ParseNode { label: structure, leaves: arch_leaves, children });
+    }
     root.leaves = (0..scene.leaves.len()).collect();
     let mut parse = score(g, scene, root);
     parse.stats = super::ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
@@ -49,6 +83,36 @@ fn structure_rule(g: &Grammar) -> Option<(usize, Vec<usize>)> {
     g.rules[g.axiom].as_ref()?.position(s)?;
     let parts: Vec<usize> = g.rules[s].as_ref()?.rhs.iter().copied().filter(|&l| g.labels[l].kind == LabelKind::Object).collect();
     (!parts.is_empty()).then_some((s, parts))
+}
+
+/// The truth restricted to the leaves `kept` (renumbered to their positions in it), with
+/// nodes left empty dropped; `None` if nothing is left.
+fn restrict(n: &Node, kept: &[usize]) -> Option<Node> {
+    let content = match &n.content {
+        Content::Leaves(leaves) => {
+            let mine: Vec<usize> = leaves.iter().filter_map(|l| kept.binary_search(l).ok()).collect();
+            (!mine.is_empty()).then_some(Content::Leaves(mine))?
+        }
+        Content::Children(children) => {
+            let mine: Vec<Node> = children.iter().filter_map(|c| restrict(c, kept)).collect();
+            (!mine.is_empty()).then_some(Content::Children(mine))?
+        }
+    };
+    Some(Node { label: n.label.clone(), content })
+}
+
+/// Object labels the grammar places only directly below its axiom (no group rule holds
+/// them: ProcTHOR's clutter on furniture, a room's loose plants) and never splits into
+/// parts (a loose object of several meshes must stay one node, which only the DP builds).
+fn loose_only(g: &Grammar) -> Vec<usize> {
+    let Some(axiom_rule) = &g.rules[g.axiom] else { return Vec::new() };
+    axiom_rule
+        .rhs
+        .iter()
+        .copied()
+        .filter(|&l| g.labels[l].kind == LabelKind::Object && g.rules[l].is_none())
+        .filter(|&l| g.rules.iter().enumerate().all(|(lhs, r)| lhs == g.axiom || r.as_ref().is_none_or(|r| !r.rhs.contains(&l))))
+        .collect()
 }
 
 /// A tree over a subset's leaf indices, renumbered to the whole scene's.

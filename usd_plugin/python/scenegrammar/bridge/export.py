@@ -24,7 +24,7 @@ from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
 from . import mesh as geom
 from .errors import MAX_CHARS, BridgeError, one_line, warn
-from .hierarchy import ChainCache, ChainLink, NodeKey, TruthEntry, build_truth
+from .hierarchy import ChainCache, ChainLink, NodeKey, TruthEntry, build_truth, uncached_ancestors
 
 LEAVES_FORMAT = "scenegrammar.leaves/1"
 ALL_PURPOSES = ("default", "render", "proxy", "guide")
@@ -220,19 +220,9 @@ class _Walker:
         return str(UsdGeom.Imageable(prim).ComputePurpose()) in self.purposes
 
     def _xform_might_vary(self, prim: Usd.Prim) -> bool:
-        # Iterative, not recursive: a hierarchy may be deeper than Python's stack.
-        pending: list[tuple[str, Usd.Prim]] = []
-        varies = False
-        p = prim
-        while p and not p.IsPseudoRoot():
-            key = str(p.GetPath())
-            hit = self._xform_varies.get(key)
-            if hit is not None:
-                varies = hit
-                break
-            pending.append((key, p))
-            p = p.GetParent()
-        for key, p in reversed(pending):
+        pending, hit = uncached_ancestors(prim, self._xform_varies)
+        varies = bool(hit)
+        for key, p in pending:
             varies = varies or (p.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(p).TransformMightBeTimeVarying())
             self._xform_varies[key] = varies
         return varies

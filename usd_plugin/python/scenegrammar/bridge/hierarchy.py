@@ -18,7 +18,7 @@ import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pxr import Usd
 
@@ -62,6 +62,24 @@ def label_of(prim: Usd.Prim) -> str | None:
     return value or None
 
 
+T = TypeVar("T")
+
+
+def uncached_ancestors(prim: Usd.Prim, cache: dict[str, T]) -> tuple[list[tuple[str, Usd.Prim]], T | None]:
+    """`prim` and its ancestors below the nearest one whose path is in `cache`, outermost
+    first, with that one's cached value (None if there is none). A loop, not recursion: a
+    prim hierarchy may be deeper than Python's stack."""
+    pending: list[tuple[str, Usd.Prim]] = []
+    p = prim
+    while p and not p.IsPseudoRoot():
+        path = str(p.GetPath())
+        if path in cache:
+            return pending[::-1], cache[path]
+        pending.append((path, p))
+        p = p.GetParent()
+    return pending[::-1], None
+
+
 class ChainCache:
     """Labeled ancestors (outermost first, the prim itself included) of prims, cached
     per path so that a traversal costs one label lookup per prim."""
@@ -70,19 +88,9 @@ class ChainCache:
         self._chains: dict[str, tuple[ChainLink, ...]] = {}
 
     def chain(self, prim: Usd.Prim) -> tuple[ChainLink, ...]:
-        # Iterative, not recursive: a hierarchy may be deeper than Python's stack.
-        pending: list[tuple[str, Usd.Prim]] = []
-        base: tuple[ChainLink, ...] = ()
-        p = prim
-        while p and not p.IsPseudoRoot():
-            path = str(p.GetPath())
-            hit = self._chains.get(path)
-            if hit is not None:
-                base = hit
-                break
-            pending.append((path, p))
-            p = p.GetParent()
-        for path, p in reversed(pending):
+        pending, hit = uncached_ancestors(prim, self._chains)
+        base: tuple[ChainLink, ...] = hit if hit is not None else ()
+        for path, p in pending:
             label = label_of(p)
             base = base + (ChainLink((path, None), label),) if label else base
             self._chains[path] = base
