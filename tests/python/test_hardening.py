@@ -524,3 +524,14 @@ def Sphere "ball" (
     stage = Usd.Stage.Open(str(tmp_path / "out.usda"))
     (ball,) = [prim for prim in stage.Traverse() if prim.GetTypeName() == "Sphere" and prim.HasAttribute("semantic:sourcePath")]
     assert ball.GetChild("scatter").GetRelationship("prototypes").GetTargets() == ["/proto"]
+
+
+def test_a_parse_does_not_read_the_annotation_so_a_stray_mesh_cannot_stop_it(tmp_path):
+    """An annotated stage with one unlabeled mesh outside the labeled root was refused by
+    `parse` ("use --lenient", a flag parse does not have); training still refuses it."""
+    stage = REPO / "tests" / "fixtures" / "scenes" / "annotated_with_stray_mesh.usda"
+    before = hashes(stage.parent)
+    p = run("parse", stage, "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    one_error(run("train", stage, "-o", "g.json", cwd=tmp_path), "unlabeled mesh /stray is not under the labeled root")
+    assert hashes(stage.parent) == before

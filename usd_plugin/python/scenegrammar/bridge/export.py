@@ -513,10 +513,12 @@ class _Export:
         scene_id: str | None,
         lenient: bool,
         limits: Limits = NO_LIMITS,
+        truth: bool = True,
     ) -> None:
         self.path = os.fspath(path)
         self.lenient = lenient
         self.limits = limits
+        self.with_truth = truth
         self.stage = open_stage(path)
         self.frame = stage_frame(self.stage, self.path)
         self.sources, self.time = collect_leaves(
@@ -530,7 +532,9 @@ class _Export:
                 raise BridgeError(self.path, f"duplicate leaf id {s.id}")
             seen.add(s.id)
         # Fail fast on convention errors before any geometry is read.
-        _, self.dropped = build_truth(self._entries(self.sources), path=self.path, lenient=lenient)
+        self.dropped: set[str] = set()
+        if truth:
+            _, self.dropped = build_truth(self._entries(self.sources), path=self.path, lenient=lenient)
         self.scene_id = scene_id or Path(self.path).stem
         self.kept: list[LeafSource] = []
 
@@ -577,6 +581,8 @@ class _Export:
             raise BridgeError(self.path, "no renderable meshes (every mesh is empty)")
 
     def truth(self) -> dict[str, Any] | None:
+        if not self.with_truth:
+            return None
         truth, _ = build_truth(self._entries(self.kept), path=self.path, lenient=True)
         return truth
 
@@ -588,11 +594,13 @@ def export_stage(
     purposes: Sequence[str] = DEFAULT_PURPOSES,
     scene_id: str | None = None,
     lenient: bool = False,
+    truth: bool = True,
 ) -> dict[str, Any]:
     """The leaves document of the stage at `path`. Leaves carry `points` as (N, 3)
     float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
-    them as the flat lists of schemas/leaves.schema.json."""
-    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient)
+    them as the flat lists of schemas/leaves.schema.json. Without `truth` the stage's
+    annotation is not read (a parse needs none, and its conventions must not stop one)."""
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, truth=truth)
     doc = ex.header()
     doc["leaves"] = list(ex.leaves())
     doc["truth"] = ex.truth()
@@ -608,11 +616,13 @@ def export_to_file(
     scene_id: str | None = None,
     lenient: bool = False,
     limits: Limits = NO_LIMITS,
+    truth: bool = True,
 ) -> int:
     """Export straight to a JSON file, streaming: one leaf's geometry in memory at a
     time. Returns the number of leaves written. The file appears complete or not at
     all."""
-    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, limits=limits)
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, limits=limits,
+                 truth=truth)
 
     def body(f: IO[str]) -> None:
         _write_document(f, ex.header(), ex.leaves(), ex.truth)
