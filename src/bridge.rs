@@ -165,9 +165,9 @@ impl Bridge {
     /// Exports stages to leaves files in `out_dir` (`<stem>.leaves.json` each), in one
     /// interpreter start; each with the files its stage depends on. `to_parse` is for an
     /// export a parse will read: the bridge stops at the first mesh, triangle, instance or
-    /// prim level past a cap, and does not read the annotation (a parse needs none, and a
-    /// stray unlabeled mesh in an annotated stage must not stop it). Without it, the
-    /// annotation is read, for training and evaluation.
+    /// prim level past a cap, and ignores an annotation that breaks the convention, with a
+    /// warning (a parse needs none, and a stray unlabeled mesh in an annotated stage must
+    /// not stop it). Without it, such an annotation is refused, for training and evaluation.
     pub fn export(&self, stages: &[PathBuf], out_dir: &Path, to_parse: Option<&Limits>) -> Result<Vec<Exported>, BridgeError> {
         let caps: Vec<(&str, OsString)> = to_parse.map_or_else(Vec::new, |l| {
             [
@@ -183,7 +183,7 @@ impl Bridge {
         let mut opts = vec![("--out-dir", out_dir.as_os_str())];
         opts.extend(caps.iter().map(|(flag, n)| (*flag, n.as_os_str())));
         if to_parse.is_some() {
-            opts.push(("--no-truth", "".as_ref()));
+            opts.push(("--optional-truth", "".as_ref()));
         }
         opts.extend(self.strictness());
         let deps = parse_dependencies(&self.run(&command_line("export", &opts, stages))?);

@@ -526,12 +526,13 @@ def Sphere "ball" (
     assert ball.GetChild("scatter").GetRelationship("prototypes").GetTargets() == ["/proto"]
 
 
-def test_a_parse_does_not_read_the_annotation_so_a_stray_mesh_cannot_stop_it(tmp_path):
+def test_a_parse_ignores_a_broken_annotation_so_a_stray_mesh_cannot_stop_it(tmp_path):
     """An annotated stage with one unlabeled mesh outside the labeled root was refused by
     `parse` ("use --lenient", a flag parse does not have); training still refuses it."""
-    stage = REPO / "tests" / "fixtures" / "scenes" / "annotated_with_stray_mesh.usda"
+    stage = REPO / "tests" / "fixtures" / "bad" / "usd" / "usd_unlabeled_mesh_outside_root.usda"
     before = hashes(stage.parent)
     p = run("parse", stage, "--scene-type", "bedroom", "-o", "out.usda", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
-    one_error(run("train", stage, "-o", "g.json", cwd=tmp_path), "unlabeled mesh /stray is not under the labeled root")
+    assert "annotation ignored: unlabeled mesh /room/stray is not under the labeled root" in p.stderr
+    one_error(run("train", stage, "-o", "g.json", cwd=tmp_path), "unlabeled mesh /room/stray is not under the labeled root")
     assert hashes(stage.parent) == before

@@ -102,7 +102,7 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
         try:
             out.parent.mkdir(parents=True, exist_ok=True)
             _remove_stale_temporaries(out)
-            doc = export_stage(inp, truth=False)
+            doc = export_stage(inp, truth_optional=True)
             t1 = time.perf_counter()
             h = parse_document(doc, grammar=value if kind == "file" else None,
                                scene_type=value if kind == "scene_type" else None, method=method)

@@ -49,7 +49,7 @@ def parse_stage(
 ) -> dict[str, Any]:
     """Parses the stage at `stage_path` and writes the labeled stage to `out_path`;
     returns the hierarchy document."""
-    doc = export_stage(stage_path, truth=False)
+    doc = export_stage(stage_path, truth_optional=True)
     hierarchy = parse_document(doc, grammar=grammar, scene_type=scene_type, method=method)
     author_stage(stage_path, hierarchy, out_path, leaves_doc=doc)
     return hierarchy

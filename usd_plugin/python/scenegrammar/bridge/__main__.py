@@ -44,7 +44,8 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--purpose", default="default,render", metavar="LIST", help="purposes kept, comma separated (default: default,render)")
     e.add_argument("--scene-id", default=None, metavar="ID", help="scene id (default: the file stem; one stage only)")
     e.add_argument("--lenient", action="store_true", help="skip unlabeled meshes outside objects of an annotated stage, with a warning")
-    e.add_argument("--no-truth", action="store_true", help="do not read the annotation (to parse: its conventions are not checked)")
+    e.add_argument("--optional-truth", action="store_true",
+                   help="an annotation that breaks the convention is ignored with a warning (to parse), not refused")
     for name, what in (("meshes", "meshes"), ("triangles", "triangles"), ("instances", "point instances"), ("depth", "prim levels")):
         e.add_argument(f"--max-{name}", type=int, default=None, metavar="N", help=f"stop with exit 2 past N {what} (default: no cap)")
     a = sub.add_parser("author", help="a stage and a hierarchy to a new labeled stage")
@@ -98,7 +99,7 @@ def _export(args: argparse.Namespace) -> int:
         try:
             _print_deps(stage)
             export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose),
-                           scene_id=args.scene_id, lenient=args.lenient, limits=limits, truth=not args.no_truth)
+                           scene_id=args.scene_id, lenient=args.lenient, limits=limits, truth_optional=args.optional_truth)
         except BridgeError as exc:
             report_bad_input(exc)
             status = status or 2

@@ -513,12 +513,12 @@ class _Export:
         scene_id: str | None,
         lenient: bool,
         limits: Limits = NO_LIMITS,
-        truth: bool = True,
+        truth_optional: bool = False,
     ) -> None:
         self.path = os.fspath(path)
         self.lenient = lenient
         self.limits = limits
-        self.with_truth = truth
+        self.with_truth = True
         self.stage = open_stage(path)
         self.frame = stage_frame(self.stage, self.path)
         self.sources, self.time = collect_leaves(
@@ -531,10 +531,16 @@ class _Export:
             if s.id in seen:  # pragma: no cover - paths are unique by construction
                 raise BridgeError(self.path, f"duplicate leaf id {s.id}")
             seen.add(s.id)
-        # Fail fast on convention errors before any geometry is read.
+        # Fail fast on convention errors before any geometry is read; an export for a
+        # parse, which needs no annotation, ignores a broken one instead.
         self.dropped: set[str] = set()
-        if truth:
+        try:
             _, self.dropped = build_truth(self._entries(self.sources), path=self.path, lenient=lenient)
+        except BridgeError as exc:
+            if not truth_optional:
+                raise
+            warn(self.path, f"annotation ignored: {exc.problem}")
+            self.with_truth = False
         self.scene_id = scene_id or Path(self.path).stem
         self.kept: list[LeafSource] = []
 
@@ -594,13 +600,15 @@ def export_stage(
     purposes: Sequence[str] = DEFAULT_PURPOSES,
     scene_id: str | None = None,
     lenient: bool = False,
-    truth: bool = True,
+    truth_optional: bool = False,
 ) -> dict[str, Any]:
     """The leaves document of the stage at `path`. Leaves carry `points` as (N, 3)
     float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
-    them as the flat lists of schemas/leaves.schema.json. Without `truth` the stage's
-    annotation is not read (a parse needs none, and its conventions must not stop one)."""
-    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, truth=truth)
+    them as the flat lists of schemas/leaves.schema.json. With `truth_optional` an
+    annotation that breaks the convention is ignored with a warning, not refused (a parse
+    needs no annotation, so its conventions must not stop one)."""
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient,
+                 truth_optional=truth_optional)
     doc = ex.header()
     doc["leaves"] = list(ex.leaves())
     doc["truth"] = ex.truth()
@@ -616,13 +624,13 @@ def export_to_file(
     scene_id: str | None = None,
     lenient: bool = False,
     limits: Limits = NO_LIMITS,
-    truth: bool = True,
+    truth_optional: bool = False,
 ) -> int:
     """Export straight to a JSON file, streaming: one leaf's geometry in memory at a
     time. Returns the number of leaves written. The file appears complete or not at
     all."""
     ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, limits=limits,
-                 truth=truth)
+                 truth_optional=truth_optional)
 
     def body(f: IO[str]) -> None:
         _write_document(f, ex.header(), ex.leaves(), ex.truth)
