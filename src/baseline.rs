@@ -21,6 +21,30 @@ pub fn flatten(truth: &Node) -> Node {
     Node { label: truth.label.clone(), content: Content::Children(objects) }
 }
 
+/// Each leaf's log-likelihood under the geometry term of every object and part label
+/// (−∞ for the other labels), indexed `[leaf][label]`.
+pub fn leaf_log_geometry(g: &Grammar, scene: &Scene) -> Vec<Vec<f64>> {
+    let samples = sample_scene(scene, g.options.sample_seed);
+    (0..scene.leaves.len())
+        .map(|leaf| {
+            let d = shape_descriptor(&samples, &[leaf]);
+            (0..g.labels.len())
+                .map(|l| match g.labels[l].kind {
+                    LabelKind::Object | LabelKind::Part => g.geometry[l].log_pdf(&d),
+                    _ => f64::NEG_INFINITY,
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The object label of highest log-likelihood in a row of [`leaf_log_geometry`], with it
+/// (the first such label on ties).
+pub fn best_object(g: &Grammar, row: &[f64]) -> (usize, f64) {
+    let objects: Vec<usize> = (0..g.labels.len()).filter(|&l| g.labels[l].kind == LabelKind::Object).collect();
+    objects.iter().fold((objects[0], f64::NEG_INFINITY), |best, &l| if row[l] > best.1 { (l, row[l]) } else { best })
+}
+
 /// A scene with its annotation flattened, for learning a flat grammar.
 pub fn flatten_scene(scene: &Scene) -> Scene {
     Scene { truth: scene.truth.as_ref().map(flatten), ..scene.clone() }
@@ -30,17 +54,13 @@ pub fn flatten_scene(scene: &Scene) -> Scene {
 /// directly under the axiom. The energy reported is the geometry term alone, since the
 /// result need not be a parse of the (hierarchical) grammar.
 pub fn shape_only(g: &Grammar, scene: &Scene) -> Parse {
-    let samples = sample_scene(scene, g.options.sample_seed);
-    let objects: Vec<usize> = (0..g.labels.len()).filter(|&l| g.labels[l].kind == LabelKind::Object).collect();
     let mut energy = Terms::default();
     let mut node_energies = vec![Terms::default()];
-    let children: Vec<ParseNode> = (0..scene.leaves.len())
-        .map(|leaf| {
-            let d = shape_descriptor(&samples, &[leaf]);
-            let (label, lp) = objects
-                .iter()
-                .map(|&l| (l, g.geometry[l].log_pdf(&d)))
-                .fold((objects[0], f64::NEG_INFINITY), |best, c| if c.1 > best.1 { c } else { best });
+    let children: Vec<ParseNode> = leaf_log_geometry(g, scene)
+        .iter()
+        .enumerate()
+        .map(|(leaf, row)| {
+            let (label, lp) = best_object(g, row);
             let t = Terms { geometry: -lp, ..Terms::default() };
             energy += t;
             node_energies.push(t);

@@ -169,17 +169,9 @@ impl Bridge {
     /// warning (a parse needs none, and a stray unlabeled mesh in an annotated stage must
     /// not stop it). Without it, such an annotation is refused, for training and evaluation.
     pub fn export(&self, stages: &[PathBuf], out_dir: &Path, to_parse: Option<&Limits>) -> Result<Vec<Exported>, BridgeError> {
-        let caps: Vec<(&str, OsString)> = to_parse.map_or_else(Vec::new, |l| {
-            [
-                ("--max-meshes", l.max_meshes),
-                ("--max-triangles", l.max_triangles),
-                ("--max-instances", l.max_instances),
-                ("--max-depth", l.max_depth),
-            ]
-            .into_iter()
-            .map(|(flag, n)| (flag, OsString::from(n.to_string())))
-            .collect()
-        });
+        let caps: Vec<(&str, OsString)> = to_parse
+            .map(|l| l.bridge_flags().into_iter().map(|(flag, n)| (flag, OsString::from(n.to_string()))).collect())
+            .unwrap_or_default();
         let mut opts = vec![("--out-dir", out_dir.as_os_str())];
         opts.extend(caps.iter().map(|(flag, n)| (*flag, n.as_os_str())));
         if to_parse.is_some() {

@@ -46,6 +46,22 @@ pub struct OverLimit {
 }
 
 impl Limits {
+    /// The caps the bridge applies while reading a stage, as its flags take them.
+    pub fn bridge_flags(&self) -> [(&'static str, usize); 4] {
+        [
+            ("--max-meshes", self.max_meshes),
+            ("--max-triangles", self.max_triangles),
+            ("--max-instances", self.max_instances),
+            ("--max-depth", self.max_depth),
+        ]
+    }
+
+    /// Every limit as the CLI's flags take them (`--max-meshes=1000`, …).
+    pub fn flags(&self) -> Vec<String> {
+        let memory = ("--max-memory", self.max_memory);
+        self.bridge_flags().into_iter().chain([memory]).map(|(flag, n)| format!("{flag}={n}")).collect()
+    }
+
     /// Checks a scene's mesh and triangle counts.
     pub fn check_scene(&self, scene: &Scene) -> Result<(), OverLimit> {
         let meshes = scene.leaves.len();

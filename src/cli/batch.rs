@@ -209,7 +209,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             job_args: [
                 vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
                 args.self_contained.then(|| "--self-contained".into()).into_iter().collect(),
-                limit_flags(&args.limits),
+                args.limits.limits().flags().into_iter().map(OsString::from).collect(),
             ]
             .concat(),
             memory_ceiling: Some(worker_memory_ceiling(args.limits.max_memory)),
@@ -237,20 +237,6 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         options.report_path().display()
     );
     Ok(if summary.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
-}
-
-/// The limit flags as `batch-worker` takes them.
-fn limit_flags(l: &LimitArgs) -> Vec<OsString> {
-    [
-        ("--max-meshes", l.max_meshes),
-        ("--max-triangles", l.max_triangles),
-        ("--max-instances", l.max_instances),
-        ("--max-depth", l.max_depth),
-        ("--max-memory", l.max_memory),
-    ]
-    .into_iter()
-    .map(|(flag, value)| format!("{flag}={value}").into())
-    .collect()
 }
 
 /// The address-space-independent memory ceiling a worker process gets (`RLIMIT_DATA`):

@@ -13,8 +13,7 @@
 //! They are joined below the root and the whole tree is scored by the energy function.
 //! Measured on ProcTHOR-1k in `docs/algorithm.md`.
 
-use crate::baseline::shape_only;
-use crate::descriptor::{sample_scene, shape_descriptor};
+use crate::baseline::{best_object, leaf_log_geometry};
 use crate::grammar::{Grammar, LabelKind, ParseNode};
 use crate::scene::{Content, Node, Scene};
 
@@ -31,11 +30,8 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
         return parse_scene(g, scene, options);
     }
     let parts = structure.as_ref().map(|(_, p)| p.clone()).unwrap_or_default();
-    let by_shape = shape_only(g, scene).tree.children;
-    let (arch, rest): (Vec<&ParseNode>, Vec<&ParseNode>) = by_shape.iter().partition(|n| parts.contains(&n.label));
     // A loose object is taken out only when its shape is surely not a group member's, nor
     // a part of an over-segmented object.
-    let samples = sample_scene(scene, g.options.sample_seed);
     let members: Vec<usize> = (0..g.labels.len())
         .filter(|&l| match g.labels[l].kind {
             LabelKind::Object => !loose.contains(&l),
@@ -43,18 +39,23 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
             _ => false,
         })
         .collect();
-    let sure = |n: &ParseNode| {
-        let d = shape_descriptor(&samples, &n.leaves);
-        let best_member = members.iter().map(|&l| g.geometry[l].log_pdf(&d)).fold(f64::NEG_INFINITY, f64::max);
-        g.geometry[n.label].log_pdf(&d) - best_member >= options.loose_margin
-    };
-    let (loose_nodes, rest): (Vec<&ParseNode>, Vec<&ParseNode>) =
-        rest.into_iter().partition(|n| loose.contains(&n.label) && sure(n));
-    if (arch.is_empty() && loose_nodes.is_empty()) || rest.is_empty() {
+    // Leaves in order, so `kept` is ascending (`restrict` searches it).
+    let (mut arch, mut loose_nodes, mut kept) = (Vec::new(), Vec::new(), Vec::new());
+    for (leaf, row) in leaf_log_geometry(g, scene).iter().enumerate() {
+        let (label, lp) = best_object(g, row);
+        let node = ParseNode { label, leaves: vec![leaf], children: vec![] };
+        let best_member = members.iter().map(|&l| row[l]).fold(f64::NEG_INFINITY, f64::max);
+        if parts.contains(&label) {
+            arch.push(node);
+        } else if loose.contains(&label) && lp - best_member >= options.loose_margin {
+            loose_nodes.push(node);
+        } else {
+            kept.push(leaf);
+        }
+    }
+    if (arch.is_empty() && loose_nodes.is_empty()) || kept.is_empty() {
         return parse_scene(g, scene, options);
     }
-    let mut kept: Vec<usize> = rest.iter().map(|n| n.leaves[0]).collect();
-    kept.sort_unstable();
     let furniture = Scene {
         id: scene.id.clone(),
         source: scene.source.clone(),
@@ -64,12 +65,10 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     };
     let sub = parse_scene(g, &furniture, options)?;
     let mut root = renumber(sub.tree, &kept);
-    root.children.extend(loose_nodes.into_iter().cloned());
+    root.children.extend(loose_nodes);
     if let (Some((structure, _)), false) = (structure, arch.is_empty()) {
-        let mut arch_leaves: Vec<usize> = arch.iter().map(|n| n.leaves[0]).collect();
-        arch_leaves.sort_unstable();
-        let children = arch.into_iter().cloned().collect();
-        root.children.push(ParseNode { label: structure, leaves: arch_leaves, children });
+        let arch_leaves: Vec<usize> = arch.iter().map(|n| n.leaves[0]).collect();
+        root.children.push(ParseNode { label: structure, leaves: arch_leaves, children: arch });
     }
     root.leaves = (0..scene.leaves.len()).collect();
     let mut parse = score(g, scene, root);
