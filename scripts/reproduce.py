@@ -539,6 +539,10 @@ def fig14(ctx: Ctx, main: dict[str, dict], over: dict) -> Section:
 
 
 PROCTHOR_ROOMS = ("bedroom", "living_room", "kitchen")
+# Decor, toys, sports gear and appliances held out as out of vocabulary to measure
+# `unknown` on real data (labels a room type lacks are ignored).
+PROCTHOR_OUT_OF_VOCABULARY = ("statue", "vase", "box", "dog_bed", "safe", "teddy_bear", "baseball_bat", "basket_ball",
+                              "tennis_racket", "candle", "cart", "garbage_bag", "kettle", "toaster", "coffee_machine")
 
 
 def real_data(ctx: Ctx) -> Section:
@@ -566,6 +570,25 @@ def real_data(ctx: Ctx) -> Section:
             "'E ≤ truth' the share of rooms whose parse has at most the annotation's energy.\n\n")
     body += table(["room type", "method", "rooms", "object F1 %", "object instance F1 %", "group instance F1 %",
                    "missing %", "E ≤ truth %"], rows)
+    oov = [a for label in PROCTHOR_OUT_OF_VOCABULARY for a in ("--out-of-vocabulary", label)]
+    rows = []
+    for room in PROCTHOR_ROOMS:
+        for threshold in ("off", "learned"):
+            r = run_eval(ctx, f"procthor_{room}_kfold5_oov_{threshold}", str(ctx.procthor / room),
+                         ["--protocol", "kfold", "--folds", "5"], methods=["hierarchical"],
+                         extra=[*oov, "--unknown-threshold", threshold])
+            s = summary(r, "hierarchical")
+            rows.append([room.replace("_", " "), threshold, fmt(s["object_f1"]), fmt(s["object_instance_f1"]),
+                         fmt(s["group_instance_f1"]), fmt(s["unknown_recall"]), fmt(s["unknown_precision"]),
+                         fmt(s["false_unknown"])])
+    body += ("\n\nUnknown on real data: the labels " + ", ".join(f"`{l}`" for l in PROCTHOR_OUT_OF_VOCABULARY)
+             + " are held out as out of vocabulary (`eval --out-of-vocabulary`): removed from every training fold, "
+             "annotated `unknown` in the parsed rooms. 'OOV left unknown' is the share of their area the parse left "
+             "`unknown`; 'precision' the share of the area left unknown that is out of vocabulary; 'false unknown' "
+             "the share of in-vocabulary object area wrongly left unknown. ProcTHOR's objects are their assets' "
+             "boxes, so a vase and a bowl differ only in size: a hard case for any shape-based unknown.\n\n")
+    body += table(["room type", "unknown threshold", "object F1 %", "object instance F1 %", "group instance F1 %",
+                   "OOV left unknown %", "precision %", "false unknown %"], rows)
     return Section("Real data: ProcTHOR-1k train split, 5-fold", body)
 
 

@@ -72,5 +72,6 @@ pub fn shape_only(g: &Grammar, scene: &Scene) -> Parse {
         energy,
         node_energies,
         stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() },
+        unknown: Vec::new(),
     }
 }

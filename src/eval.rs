@@ -6,6 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
+use crate::grammar::UNKNOWN;
 use crate::scene::{Content, Node, Scene};
 
 /// The annotation guide's look-alike labels (⚠), per scene type: only context separates them.
@@ -98,7 +99,49 @@ impl InstanceCounts {
     }
 }
 
-/// Scores of one or many parses against their truths; scores add up over scenes.
+/// Surface areas behind the `unknown` figures: how much out-of-vocabulary area (truth
+/// `unknown`) the parse left unknown, and how much in-vocabulary area it wrongly did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct UnknownCounts {
+    /// Object area annotated `unknown`.
+    pub oov: f64,
+    /// Of it, area the parse left unknown.
+    pub oov_unknown: f64,
+    /// Object area annotated with a vocabulary label.
+    pub in_vocabulary: f64,
+    /// Of it, area the parse left unknown.
+    pub in_vocabulary_unknown: f64,
+}
+
+impl UnknownCounts {
+    fn add(&mut self, o: &UnknownCounts) {
+        self.oov += o.oov;
+        self.oov_unknown += o.oov_unknown;
+        self.in_vocabulary += o.in_vocabulary;
+        self.in_vocabulary_unknown += o.in_vocabulary_unknown;
+    }
+
+    /// Share of out-of-vocabulary area left unknown (`None` without any).
+    pub fn oov_recall(&self) -> Option<f64> {
+        (self.oov > 0.0).then(|| self.oov_unknown / self.oov)
+    }
+
+    /// Share of in-vocabulary area wrongly left unknown.
+    pub fn false_unknown(&self) -> Option<f64> {
+        (self.in_vocabulary > 0.0).then(|| self.in_vocabulary_unknown / self.in_vocabulary)
+    }
+
+    /// Share of the area left unknown that is out of vocabulary.
+    pub fn precision(&self) -> Option<f64> {
+        let unknown = self.oov_unknown + self.in_vocabulary_unknown;
+        (unknown > 0.0).then(|| self.oov_unknown / unknown)
+    }
+}
+
+/// Scores of one or many parses against their truths; scores add up over scenes. The
+/// label `unknown` is never right or wrong: where the truth is `unknown` (out of the
+/// vocabulary) a parse's `unknown` costs nothing and any other label costs precision;
+/// where the truth has a vocabulary label, `unknown` costs recall ([`UnknownCounts`]).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Score {
     /// Per object label, the labels of the leaves' objects.
@@ -109,15 +152,17 @@ pub struct Score {
     pub object_instances: InstanceCounts,
     /// Group instances (every group but the root).
     pub group_instances: InstanceCounts,
+    /// Out-of-vocabulary area and what was left unknown.
+    pub unknown: UnknownCounts,
     /// Scenes scored.
     pub scenes: usize,
 }
 
-/// What a node of a tree covers: (label, is object, leaves).
+/// What a node of a tree covers: (label, is object, leaves); `unknown` nodes are left out.
 fn nodes(tree: &Node) -> Vec<(&str, bool, BTreeSet<usize>)> {
     let mut out = Vec::new();
     tree.walk(0, &mut |n, depth| {
-        if depth > 0 {
+        if depth > 0 && n.label != UNKNOWN {
             let is_object = matches!(n.content, Content::Leaves(_));
             out.push((n.label.as_str(), is_object, n.leaf_indices().into_iter().collect()));
         }
@@ -140,6 +185,21 @@ fn leaf_labels(tree: &Node, n_leaves: usize) -> (Vec<BTreeSet<&str>>, Vec<Option
         }
     }
     (on_path, object)
+}
+
+/// Whether each leaf lies below a node labeled `unknown`.
+fn unknown_leaves(tree: &Node, n_leaves: usize) -> Vec<bool> {
+    let mut unknown = vec![false; n_leaves];
+    tree.walk(0, &mut |n, _| {
+        if n.label == UNKNOWN {
+            for l in n.leaf_indices() {
+                if l < n_leaves {
+                    unknown[l] = true;
+                }
+            }
+        }
+    });
+    unknown
 }
 
 fn area_of(leaves: &BTreeSet<usize>, areas: &[f64]) -> f64 {
@@ -183,9 +243,22 @@ pub fn score(scene: &Scene, truth: &Node, predicted: &Node) -> Score {
     let areas: Vec<f64> = scene.leaves.iter().map(|l| l.area_m2).collect();
     let (truth_path, truth_object) = leaf_labels(truth, n);
     let (pred_path, pred_object) = leaf_labels(predicted, n);
+    let (truth_unknown, pred_unknown) = (unknown_leaves(truth, n), unknown_leaves(predicted, n));
     let mut s = Score { scenes: 1, ..Score::default() };
     for leaf in 0..n {
         let a = areas[leaf];
+        let u = &mut s.unknown;
+        match (truth_unknown[leaf], truth_object[leaf].is_some()) {
+            (true, _) => {
+                u.oov += a;
+                u.oov_unknown += if pred_unknown[leaf] { a } else { 0.0 };
+            }
+            (false, true) => {
+                u.in_vocabulary += a;
+                u.in_vocabulary_unknown += if pred_unknown[leaf] { a } else { 0.0 };
+            }
+            (false, false) => {}
+        }
         for &l in &pred_path[leaf] {
             s.all.entry(l.to_owned()).or_default().predicted += a;
         }
@@ -224,6 +297,7 @@ impl Score {
         }
         self.object_instances.add(&o.object_instances);
         self.group_instances.add(&o.group_instances);
+        self.unknown.add(&o.unknown);
         self.scenes += o.scenes;
     }
 

@@ -16,7 +16,7 @@ use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
 use crate::parse::exact::exact_parse;
-use crate::parse::{parse_with_structure, DpOptions};
+use crate::parse::{labeled_tree, mark_unknown, parse_with_structure, DpOptions};
 use crate::scene::Scene;
 
 /// How scenes are split into training and test sets.
@@ -57,6 +57,10 @@ pub struct Experiment {
     /// Label mapping applied to parse and truth before scoring (Sec. 6.3: a coarser
     /// vocabulary); labels it does not name are kept.
     pub label_map: BTreeMap<String, String>,
+    /// Object labels treated as outside the vocabulary, to measure `unknown` on real
+    /// data: their objects are removed from the training scenes (neither the grammar nor
+    /// its null model sees them) and annotated `unknown` in the test scenes.
+    pub out_of_vocabulary: Vec<String>,
 }
 
 /// One method's results over a dataset.
@@ -76,6 +80,9 @@ pub struct MethodResult {
     pub failures: Vec<(String, String)>,
     /// One record per parsed scene, in input order.
     pub per_scene: Vec<SceneRecord>,
+    /// With given grammars ([`run_given`]): per parsed scene, (true scene type, the type
+    /// of the grammar of lowest energy).
+    pub scene_types: Vec<(String, String)>,
 }
 
 /// What one method gave on one scene.
@@ -116,8 +123,16 @@ pub struct Summary {
     pub missing_true_internal: Option<f64>,
     /// Share of scenes whose parse energy is at most the truth's.
     pub parse_at_most_truth: Option<f64>,
+    /// Share of out-of-vocabulary area (truth `unknown`) left unknown.
+    pub unknown_recall: Option<f64>,
+    /// Share of the area left unknown that is out of vocabulary.
+    pub unknown_precision: Option<f64>,
+    /// Share of in-vocabulary object area wrongly left unknown.
+    pub false_unknown: Option<f64>,
     /// Mean parse seconds.
     pub mean_parse_secs: f64,
+    /// With given grammars: share of scenes whose lowest-energy grammar is of their type.
+    pub scene_type_accuracy: Option<f64>,
     /// Scenes scored.
     pub scenes: usize,
     /// Scenes that failed.
@@ -140,7 +155,13 @@ impl MethodResult {
             group_instance_f1: self.score.group_instances.prf().2,
             missing_true_internal: mean(&self.missing_true_internal),
             parse_at_most_truth: mean(&below),
+            unknown_recall: self.score.unknown.oov_recall(),
+            unknown_precision: self.score.unknown.precision(),
+            false_unknown: self.score.unknown.false_unknown(),
             mean_parse_secs: mean(&self.timings.iter().map(|t| t.1).collect::<Vec<_>>()).unwrap_or(0.0),
+            scene_type_accuracy: mean(
+                &self.scene_types.iter().map(|(t, chosen)| if t == chosen { 1.0 } else { 0.0 }).collect::<Vec<_>>(),
+            ),
             scenes: self.score.scenes,
             failures: self.failures.len(),
         }
@@ -149,6 +170,8 @@ impl MethodResult {
 
 /// What one method gave on one test scene.
 struct MethodOutcome {
+    /// The scene type of the grammar that parsed it.
+    scene_type: String,
     score: Score,
     missing_true_internal: Option<f64>,
     /// Energy of the parse.
@@ -163,8 +186,13 @@ struct SceneOutcome {
     per_method: Vec<Result<MethodOutcome, String>>,
 }
 
-fn learn_for(train: &[&Scene], flat: bool, options: &LearnOptions, terms: TermMask) -> Result<Grammar, GrammarError> {
-    let scenes: Vec<Scene> = train.iter().map(|s| if flat { baseline::flatten_scene(s) } else { (*s).clone() }).collect();
+fn learn_for(e: &Experiment, train: &[&Scene], flat: bool) -> Result<Grammar, GrammarError> {
+    let (options, terms) = (&e.learn, e.terms);
+    let scenes: Vec<Scene> = train
+        .iter()
+        .map(|s| without_labels(s, &e.out_of_vocabulary))
+        .map(|s| if flat { baseline::flatten_scene(&s) } else { s })
+        .collect();
     let mut g = grammar::learn(&scenes, None, options)?;
     g.terms = terms;
     Ok(g)
@@ -174,9 +202,33 @@ fn learn_for(train: &[&Scene], flat: bool, options: &LearnOptions, terms: TermMa
 type Grammars = (Result<Grammar, GrammarError>, Option<Result<Grammar, GrammarError>>);
 
 fn learn_grammars(e: &Experiment, train: &[&Scene]) -> Grammars {
-    let hier = learn_for(train, false, &e.learn, e.terms);
-    let flat = e.methods.contains(&Method::Flat).then(|| learn_for(train, true, &e.learn, e.terms));
+    let hier = learn_for(e, train, false);
+    let flat = e.methods.contains(&Method::Flat).then(|| learn_for(e, train, true));
     (hier, flat)
+}
+
+/// The scene without the leaves of objects labeled with any of `labels`.
+fn without_labels(scene: &Scene, labels: &[String]) -> Scene {
+    let Some(truth) = scene.truth.as_ref().filter(|_| !labels.is_empty()) else { return scene.clone() };
+    let mut dropped = vec![false; scene.leaves.len()];
+    truth.walk(0, &mut |n, _| {
+        if labels.contains(&n.label) {
+            for l in n.leaf_indices() {
+                if let Some(d) = dropped.get_mut(l) {
+                    *d = true;
+                }
+            }
+        }
+    });
+    let kept: Vec<usize> = (0..scene.leaves.len()).filter(|&l| !dropped[l]).collect();
+    scene.subset(&kept)
+}
+
+/// The label map of scoring, with the out-of-vocabulary labels mapped to `unknown`.
+fn scoring_map(e: &Experiment) -> BTreeMap<String, String> {
+    let mut map = e.label_map.clone();
+    map.extend(e.out_of_vocabulary.iter().map(|l| (l.clone(), grammar::UNKNOWN.to_owned())));
+    map
 }
 
 fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutcome {
@@ -191,21 +243,24 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
             };
             let g = g.as_ref().map_err(|err| err.to_string())?;
             let started = Instant::now();
-            let parse = match m {
+            let mut parse = match m {
                 Method::ShapeOnly => baseline::shape_only(g, test),
                 Method::Exact => exact_parse(g, test).map_err(|err| err.to_string())?,
                 _ => parse_with_structure(g, test, &e.dp).map_err(|err| err.to_string())?,
             };
+            mark_unknown(g, test, &mut parse, e.dp.unknown);
             let secs = started.elapsed().as_secs_f64();
-            let predicted = g.to_scene_node(&parse.tree);
+            let predicted = labeled_tree(g, &parse);
             let true_tree = if m == Method::Flat { baseline::flatten(truth) } else { truth.clone() };
-            let score = eval::score(test, &eval::map_labels(truth, &e.label_map), &eval::map_labels(&predicted, &e.label_map));
+            let map = scoring_map(e);
+            let score = eval::score(test, &eval::map_labels(truth, &map), &eval::map_labels(&predicted, &map));
             let energies = (m != Method::ShapeOnly)
                 .then(|| g.parse_node(&true_tree).ok())
                 .flatten()
                 .filter(|t| g.validate(t, test.leaves.len()).is_ok())
                 .map(|t| (parse.energy.total(), crate::parse::score(g, test, t).energy.total()));
             Ok(MethodOutcome {
+                scene_type: g.name(g.axiom).to_owned(),
                 score,
                 missing_true_internal: parse.stats.missing_true_internal,
                 energy: parse.energy.total(),
@@ -289,6 +344,66 @@ pub fn run_cross(train: &[Scene], test: &[Scene], e: &Experiment, progress: &(dy
         })
         .collect();
     collect(e, test, outcomes)
+}
+
+/// Every scene parsed with given grammars (a grammar file, or the embedded defaults),
+/// without training: per method, the grammar of lowest energy parses it, as `parse`
+/// chooses its scene type.
+pub fn run_given(
+    scenes: &[Scene],
+    grammars: &[Grammar],
+    e: &Experiment,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<MethodResult> {
+    let grammars: Vec<Grammars> = grammars
+        .iter()
+        .map(|g| {
+            let mut g = g.clone();
+            g.terms = e.terms;
+            (Ok(g), None)
+        })
+        .collect();
+    let done = AtomicUsize::new(0);
+    let outcomes: Vec<(usize, SceneOutcome)> = (0..scenes.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut best: Option<SceneOutcome> = None;
+            for g in &grammars {
+                let o = run_scene(e, g, &scenes[i]);
+                best = Some(match best {
+                    None => o,
+                    Some(b) => SceneOutcome {
+                        per_method: b
+                            .per_method
+                            .into_iter()
+                            .zip(o.per_method)
+                            .map(|(b, o)| match (b, o) {
+                                (Ok(b), Ok(o)) => Ok(if o.energy < b.energy { o } else { b }),
+                                (Err(_), o) => o,
+                                (b, Err(_)) => b,
+                            })
+                            .collect(),
+                    },
+                });
+            }
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, scenes.len());
+            (i, best.expect("at least one grammar"))
+        })
+        .collect();
+    let chosen: Vec<(String, Vec<Option<String>>)> = outcomes
+        .iter()
+        .map(|(i, o)| {
+            let truth = scenes[*i].truth.as_ref().map(|t| t.label.clone()).unwrap_or_default();
+            (truth, o.per_method.iter().map(|m| m.as_ref().ok().map(|m| m.scene_type.clone())).collect())
+        })
+        .collect();
+    let mut results = collect(e, scenes, outcomes);
+    for (truth, per_method) in chosen {
+        for (r, m) in results.iter_mut().zip(per_method) {
+            r.scene_types.extend(m.map(|m| (truth.clone(), m)));
+        }
+    }
+    results
 }
 
 fn collect(e: &Experiment, scenes: &[Scene], outcomes: Vec<(usize, SceneOutcome)>) -> Vec<MethodResult> {

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use crate::grammar::{file, Grammar, GrammarError, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
-use crate::parse::{parse_with_structure, DpOptions, Parse, ParseError};
+use crate::parse::{mark_unknown, parse_with_structure, DpOptions, Parse, ParseError};
 use crate::scene::Scene;
 use crate::{baseline, defaults};
 
@@ -129,7 +129,9 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
             best = Some((g, p));
         }
     }
-    best.ok_or_else(|| JobError::BadGrammarChoice("no grammar to parse with".into()))
+    let (g, mut p) = best.ok_or_else(|| JobError::BadGrammarChoice("no grammar to parse with".into()))?;
+    mark_unknown(&g, scene, &mut p, job.dp.unknown);
+    Ok((g, p))
 }
 
 /// Loads the grammars and runs the job.

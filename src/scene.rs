@@ -66,6 +66,22 @@ impl Node {
         }
     }
 
+    /// The tree over the leaves `kept` only (ascending), renumbered to their positions in
+    /// `kept`, with nodes left empty dropped; `None` if nothing is left.
+    pub fn restrict(&self, kept: &[usize]) -> Option<Node> {
+        let content = match &self.content {
+            Content::Leaves(leaves) => {
+                let mine: Vec<usize> = leaves.iter().filter_map(|l| kept.binary_search(l).ok()).collect();
+                (!mine.is_empty()).then_some(Content::Leaves(mine))?
+            }
+            Content::Children(children) => {
+                let mine: Vec<Node> = children.iter().filter_map(|c| c.restrict(kept)).collect();
+                (!mine.is_empty()).then_some(Content::Children(mine))?
+            }
+        };
+        Some(Node { label: self.label.clone(), content })
+    }
+
     /// Visits every node, parents before children, with its depth.
     pub fn walk<'a>(&'a self, depth: usize, f: &mut impl FnMut(&'a Node, usize)) {
         f(self, depth);
@@ -89,6 +105,16 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The scene of the leaves `kept` only (ascending), its truth restricted to them.
+    pub fn subset(&self, kept: &[usize]) -> Scene {
+        Scene {
+            id: self.id.clone(),
+            source: self.source.clone(),
+            leaves: kept.iter().map(|&i| self.leaves[i].clone()).collect(),
+            truth: self.truth.as_ref().and_then(|t| t.restrict(kept)),
+        }
+    }
+
     /// Total surface area of all leaves.
     pub fn area_m2(&self) -> f64 {
         self.leaves.iter().map(|l| l.area_m2).sum()

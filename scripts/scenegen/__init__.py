@@ -7,6 +7,8 @@ Modules, in data-flow order:
     layouts     group layouts (the spatial rules inside each functional group)
     rooms       room sizing, collision-free placement, leaf-count targets
     variants    clean / overseg / raw twin / instanced stages
+    realistic   the realistic variant: meshes by material, objects of many meshes, clutter
+                labeled `unknown`, architecture, back-faces, floating objects; the study corner
     usdwrite    writing .usda (metres Z-up or centimetres Y-up), byte-stable
     datasets    dataset specs, manifests, statistics
     lookalike   the bounding-box classifier check of the look-alike pairs

@@ -1,6 +1,7 @@
 """Command line of the scene-dataset generator: parses arguments and calls the library.
 
-    python -m scenegen scene --type bedroom --seed 3 [--variant clean|overseg|raw] [--hard]
+    python -m scenegen scene --type bedroom --seed 3 [--variant clean|overseg|realistic|raw]
+                             [--raw-of clean|overseg|realistic] [--study-corner] [--hard]
                              [--small] [--y-up-cm] [--instanced] -o out.usda
     python -m scenegen datasets --out DIR [--seed 0] [--quick] [--jobs N] [--only NAME ...]
     python -m scenegen plan SCENE.usda -o plan.png
@@ -24,7 +25,9 @@ from .vocabulary import SCENE_TYPES
 
 
 def _cmd_scene(a: argparse.Namespace) -> int:
-    scene = generate(a.type, a.seed, hard=a.hard, small=a.small)
+    variant = a.raw_of if a.variant == "raw" else a.variant
+    scene = D.make_scene(a.type, a.seed, variant, hard=a.hard, small=a.small,
+                         layout="study_corner" if a.study_corner else "standard")
     frame = Y_UP_CM if a.y_up_cm else Z_UP_M
     out = Path(a.output)
     if a.variant == "raw":
@@ -92,9 +95,11 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scene", help="write one scene")
     s.add_argument("--type", required=True, choices=SCENE_TYPES)
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--variant", choices=("clean", "overseg", "raw"), default="clean")
-    s.add_argument("--raw-of", choices=("clean", "overseg"), default="clean",
+    s.add_argument("--variant", choices=(*D.VARIANTS, "raw"), default="clean")
+    s.add_argument("--raw-of", choices=D.VARIANTS, default="clean",
                    help="with --variant raw: which annotated variant the raw file is the twin of")
+    s.add_argument("--study-corner", action="store_true",
+                   help="the study-corner room (with --type library and a realistic variant)")
     s.add_argument("--twin", help="with --variant raw: where to write the annotated twin (default OUT_annotated.usda)")
     s.add_argument("--hard", action="store_true", help="look-alike pairs from one shared distribution")
     s.add_argument("--small", action="store_true", help="basic objects only, at most 10 leaves")

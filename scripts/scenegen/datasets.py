@@ -3,7 +3,9 @@ with manifests, and the statistics printed per dataset.
 
 Scene i of a dataset built with seed S uses scene seed S * 1000 + i, so
 `scenegen scene --type bedroom --seed 3` is scene_003 of the seed-0 bedroom dataset, and
-bedroom-overseg scene i is the over-segmented version of bedroom scene i.
+bedroom-overseg scene i is the over-segmented version of bedroom scene i. The realistic
+sets (`*-realistic`, `study-corner`) build their rooms with author scale jitter, so their
+scene i is another room than the clean set's scene i (same seed, same draws, other sizes).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import realistic as R
 from . import variants as V
 from .rooms import LEAF_TARGETS, SMALL_LEAF_TARGET, Scene, generate
 from .usdwrite import Frame, Z_UP_M, _umask, write_stage
@@ -29,16 +32,19 @@ INDEX_FORMAT = "scenegrammar.datasets/1"
 class DatasetSpec:
     name: str
     scene_type: str
-    variant: str          # clean | overseg
+    variant: str          # clean | overseg | realistic
     scenes: int
     quick_scenes: int
     hard: bool = False
     small: bool = False
+    layout: str = "standard"  # standard | study_corner (realistic.study_corner, library)
 
     @property
     def leaf_target(self) -> tuple[int, int]:
         if self.small:
             return SMALL_LEAF_TARGET
+        if self.variant == "realistic":
+            return R.LEAF_LIMITS["study_corner" if self.layout == "study_corner" else self.scene_type]
         if self.variant == "overseg":
             return V.OVERSEG_LEAF_TARGET
         return LEAF_TARGETS[self.scene_type]
@@ -54,7 +60,13 @@ DATASETS: tuple[DatasetSpec, ...] = (
     DatasetSpec("bedroom-hard", "bedroom", "clean", 77, 2, hard=True),
     DatasetSpec("classroom-hard", "classroom", "clean", 30, 2, hard=True),
     DatasetSpec("library-hard", "library", "clean", 8, 2, hard=True),
+    DatasetSpec("bedroom-realistic", "bedroom", "realistic", 77, 2),
+    DatasetSpec("classroom-realistic", "classroom", "realistic", 30, 2),
+    DatasetSpec("library-realistic", "library", "realistic", 8, 2),
+    DatasetSpec("study-corner", "library", "realistic", 4, 2, layout="study_corner"),
 )
+
+VARIANTS = ("clean", "overseg", "realistic")
 
 
 def scene_seed(dataset_seed: int, index: int) -> int:
@@ -62,10 +74,28 @@ def scene_seed(dataset_seed: int, index: int) -> int:
 
 
 def seed_tag(scene: Scene) -> str:
-    return f"{scene.scene_type}:{scene.seed}:{scene.hard}:{scene.small}"
+    tag = f"{scene.scene_type}:{scene.seed}:{scene.hard}:{scene.small}"
+    return tag if scene.layout == "standard" else f"{tag}:{scene.layout}"
+
+
+def make_scene(scene_type: str, seed: int, variant: str, *, hard: bool = False, small: bool = False,
+               layout: str = "standard") -> Scene:
+    """The scene an annotated variant is built from: realistic rooms are built with author
+    scale jitter; the study corner is a room of its own (library)."""
+    if layout == "study_corner":
+        if scene_type != "library" or variant != "realistic" or hard or small:
+            raise ValueError("the study corner is a realistic library room (no hard, no small)")
+        return R.study_corner(seed)
+    if layout != "standard":
+        raise ValueError(f"unknown room layout {layout!r}")
+    return generate(scene_type, seed, hard=hard, small=small, jitter=variant == "realistic")
 
 
 def build_stage(scene: Scene, variant: str, *, instanced: bool = False) -> V.Stage:
+    if variant == "realistic":
+        if instanced:
+            raise ValueError("realistic stages are not instanced (every copy carries its own books and meshes)")
+        return R.annotated(scene, seed_tag=seed_tag(scene))
     stage = V.annotated(scene, variant, seed_tag=seed_tag(scene))
     return V.instance_repeats(stage) if instanced else stage
 
@@ -85,11 +115,14 @@ def write_scene_pair(scene: Scene, variant: str, annotated_path: Path, raw_path:
 def _build_one(job: tuple[DatasetSpec, int, int, str]) -> dict:
     spec, index, dataset_seed, out_dir = job
     seed = scene_seed(dataset_seed, index)
-    scene = generate(spec.scene_type, seed, hard=spec.hard, small=spec.small)
+    scene = make_scene(spec.scene_type, seed, spec.variant, hard=spec.hard, small=spec.small, layout=spec.layout)
     name = f"scene_{index:03d}.usda"
     d = Path(out_dir) / spec.name
     stage = write_scene_pair(scene, spec.variant, d / name, d / "raw" / name)
-    labels = Counter(n.label for n in scene.root.objects())
+    if spec.variant == "realistic":  # every labeled object: vocabulary, architecture, unknown
+        labels = Counter(R.stage_objects(stage))
+    else:
+        labels = Counter(n.label for n in scene.root.objects())
     n_leaves = len(V.leaves(stage))
     lo, hi = spec.leaf_target
     if not lo <= n_leaves <= hi:

@@ -92,12 +92,13 @@ def sleeping_area(rng: random.Random, *, hard: bool, small: bool) -> Node:
     if n_pillows:
         pillow = build("pillow", rng)
         pw, pd = pillow.size[0], pillow.size[1]
-        per_row = max(1, min(n_pillows, int((mw + 0.05) // (pw + 0.02))))
+        sw, sl = mw * mattress.scale, ml * mattress.scale  # the mattress as built (scale jitter)
+        per_row = max(1, min(n_pillows, int((sw + 0.05) // (pw + 0.02))))
         for i in range(n_pillows):
             row, col = divmod(i, per_row)
             in_row = min(per_row, n_pillows - row * per_row)
-            x = (col - (in_row - 1) / 2) * (mw / max(in_row, 1)) if in_row > 1 else 0.0
-            y = my + ml / 2 - pd / 2 - 0.04 - row * (pd * 0.6)
+            x = (col - (in_row - 1) / 2) * (sw / max(in_row, 1)) if in_row > 1 else 0.0
+            y = my + sl / 2 - pd / 2 - 0.04 - row * (pd * 0.6)
             bed.children.append(obj(pillow).at(x, y, top + row * 0.05, U(rng, -4, 4)))
     if rng.random() < (0.8 if not small else 0.4):
         blanket = build("blanket", rng, width=mw, length=ml)
@@ -180,6 +181,8 @@ def desk_with_chair(rng: random.Random, area_label: str, desk: ObjectModel, chai
     side = rng.choice((-1, 1))
     if lamp_label:
         lamp = build(lamp_label, rng, hard=hard)
+        while lamp.scale > 0.85 and lamp.scale != 1.0 and lamp.size[1] + 0.05 > d:  # jittered: keep it on the top
+            lamp = lamp.scaled(max(0.85, lamp.scale * 0.98) / lamp.scale)
         area.children.append(obj(lamp).at(side * (w / 2 - lamp.size[0] / 2 - 0.04), -lamp.size[1] / 2 - 0.05, desk.top_z, U(rng, 130, 230)))
     if with_computer:
         comp, cw = computer(rng)
@@ -347,12 +350,37 @@ def study_area_library(rng: random.Random, *, hard: bool, small: bool, chair_mod
     return area
 
 
+def _fit_jittered_chairs(chair: ObjectModel, table: ObjectModel, n: int) -> ObjectModel:
+    """With author scale jitter (objects.scale_jitter) the chairs and the table are scaled
+    independently, so a chair may no longer fit beside its neighbours at the table: shrink
+    its jitter (2 % at a time, not below the jitter's lower bound) until neighbouring
+    chairs are clear of each other. Without jitter the chair is returned as it is."""
+    if chair.scale == 1.0 and table.scale == 1.0:
+        return chair
+
+    def clear(m: ObjectModel) -> bool:
+        if table.design == "round":
+            r = table.size[0] / 2 + m.size[1] / 2 - 0.12
+            a = 2 * math.pi / max(min(n, 6), 2)
+            other = rotated_bounds(m.bounds, (-r * math.sin(a), r * math.cos(a) - r, 0.0), math.degrees(a))
+        else:
+            ends = 2 if n >= 7 else (1 if n in (3, 5) else 0)
+            other = rotated_bounds(m.bounds, (table.size[0] / max(math.ceil((n - ends) / 2), 1), 0.0, 0.0), 0.0)
+        own = rotated_bounds(m.bounds, (0.0, 0.0, 0.0), 0.0)
+        return bool(np.any(own[1][:2] + 0.01 <= other[0][:2]) or np.any(other[1][:2] + 0.01 <= own[0][:2]))
+
+    while not clear(chair) and chair.scale > 0.85:
+        chair = chair.scaled(max(0.85, chair.scale * 0.98) / chair.scale)
+    return chair
+
+
 def meeting_area(rng: random.Random, *, hard: bool, small: bool) -> Node:
     n = _count(rng, {3: 1, 4: 2, 5: 1, 6: 2, 7: 0.5, 8: 1.5} if not small else {3: 1, 4: 1})
     table = build("meeting_table", rng, design="round" if n <= 5 and rng.random() < 0.4 else None)
     if table.design == "round" and n > 6:
         n = 6
     chair_m = build("meeting_chair", rng, hard=hard)
+    chair_m = _fit_jittered_chairs(chair_m, table, n)
     cd = chair_m.size[1]
     area = group("meeting_area", obj(table).at(0, 0, 0, 0))
     if table.design == "round":

@@ -11,12 +11,13 @@ designs and sizes, so that only context tells them apart.
 from __future__ import annotations
 
 import random
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
-from .parts import Part, box, box_from, concat, cyl, ellipsoid, frustum, leg_set
+from .parts import Part, box, box_from, concat, cyl, ellipsoid, frustum, leg_set, scaled
 
 
 @dataclass(eq=False)
@@ -29,6 +30,7 @@ class ObjectModel:
     parts: list[Part]
     top_z: float = 0.0                     # height of the surface things stand on
     anchors: dict[str, float] = field(default_factory=dict)  # fitting points for layouts
+    scale: float = 1.0                     # author scale jitter (realistic variant), 1 otherwise
     bounds: np.ndarray = field(init=False)  # (2, 3) min/max corners
 
     def __post_init__(self) -> None:
@@ -38,6 +40,11 @@ class ObjectModel:
     @property
     def size(self) -> np.ndarray:
         return self.bounds[1] - self.bounds[0]
+
+    def scaled(self, s: float) -> "ObjectModel":
+        """The same object uniformly scaled by s about its origin (the centre of its base)."""
+        return ObjectModel(self.label, self.design, [scaled(p, s) for p in self.parts], top_z=self.top_z * s,
+                           anchors={k: v * s for k, v in self.anchors.items()}, scale=self.scale * s)
 
 
 Rng = random.Random
@@ -387,10 +394,61 @@ def _bed_frame(rng: Rng, mattress_w: float, mattress_l: float) -> ObjectModel:
 
 def build(label: str, rng: Rng, *, hard: bool = False, **kw) -> ObjectModel:
     """One object of `label`. With hard=True, labels of a look-alike pair come from their
-    shared distribution. Keyword hints let layouts fit objects together (bed sizes)."""
+    shared distribution. Keyword hints let layouts fit objects together (bed sizes).
+    Inside `scale_jitter` the object comes uniformly scaled (before the layouts place it)."""
     if hard and label in HARD_SHARED:
-        return HARD_SHARED[label](label, rng)
-    return _BUILDERS[label](rng, **kw)
+        model = HARD_SHARED[label](label, rng)
+    else:
+        model = _BUILDERS[label](rng, **kw)
+    if _JITTER is not None:
+        s = _JITTER.factor(label)
+        if s != 1.0:
+            model = model.scaled(s)
+    return model
+
+
+# --- author scale jitter (the realistic variant) ----------------------------------------
+
+SCALE_JITTER = (0.85, 1.25)
+# Not furniture: fitted to the room or its walls (the curtain to its window, the board to
+# its wall), left at their real sizes.
+JITTER_EXEMPT = frozenset({"rug", "curtain", "picture", "clock", "whiteboard", "projector_screen"})
+# Built to fit the bed frame: one factor for the whole bed (the factor of its frame).
+BED_PARTS = frozenset({"mattress", "pillow", "blanket"})
+
+
+class ScaleJitter:
+    """Draws the uniform scale factor of each object built while it is active, from its
+    own random stream (the scene's stream is not touched, so the same objects are built;
+    layouts then place them by their scaled bounds, which keeps the room collision-free)."""
+
+    def __init__(self, tag: str) -> None:
+        self.rng = random.Random(f"scenegen/1:scale:{tag}")
+        self.bed = 1.0
+
+    def factor(self, label: str) -> float:
+        if label in JITTER_EXEMPT:
+            return 1.0
+        if label in BED_PARTS:
+            return self.bed
+        s = round(self.rng.uniform(*SCALE_JITTER), 4)
+        if label == "bed_frame":
+            self.bed = s
+        return s
+
+
+_JITTER: ScaleJitter | None = None
+
+
+@contextmanager
+def scale_jitter(tag: str) -> Iterator[ScaleJitter]:
+    """Objects built inside come scaled by a factor in SCALE_JITTER (see ScaleJitter)."""
+    global _JITTER
+    prev, _JITTER = _JITTER, ScaleJitter(tag)
+    try:
+        yield _JITTER
+    finally:
+        _JITTER = prev
 
 
 def _b_nightstand(rng: Rng, **_):

@@ -165,6 +165,20 @@ def split(part: Part, fraction: float) -> tuple[Part, Part]:
     raise ValueError(f"unknown part kind {part.kind!r}")
 
 
+def scaled(part: Part, s: float) -> Part:
+    """The part uniformly scaled by s about the object's origin (author scale jitter)."""
+    return replace(part, dims=tuple(_r(d * s) for d in part.dims), center=tuple(_r(c * s) for c in part.center))
+
+
+def moved(part: Part, t: tuple[float, float, float], rot_deg: float) -> Part:
+    """The part carried into a parent frame: turned by rot_deg about +z, then moved by t
+    (parts only ever turn about z after their own tilt, so this stays a Part)."""
+    a = math.radians(rot_deg)
+    x, y, z = part.center
+    c = (x * math.cos(a) - y * math.sin(a) + t[0], x * math.sin(a) + y * math.cos(a) + t[1], z + t[2])
+    return replace(part, center=tuple(_r(v) for v in c), yaw_deg=_r((part.yaw_deg + rot_deg) % 360.0))
+
+
 def concat(parts: list[Part]) -> tuple[np.ndarray, np.ndarray]:
     """All parts as one mesh (the clean variant's single mesh per object)."""
     pts, tris, base = [], [], 0

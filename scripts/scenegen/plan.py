@@ -70,6 +70,7 @@ def read_meshes(path: str | Path) -> tuple[list[MeshView], dict]:
 
 def render_plan(path: str | Path, out_png: str | Path, *, size_px: int = 900, title: str | None = None) -> None:
     meshes, info = read_meshes(path)
+    meshes = [m for m in meshes if m.label != "ceiling"]  # realistic stages: see into the room
     labeled = [m for m in meshes if m.label is not None]
     all_pts = np.concatenate([m.points_world for m in meshes]) if meshes else np.zeros((1, 3))
     w = info.get("scenegen:room_width_m")

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import layouts as L
 from .layouts import Node, group, obj, own_bounds, rotated_bounds
-from .objects import U, build
+from .objects import U, build, scale_jitter
 
 # Leaf-count targets of the clean variant (issue 4).
 LEAF_TARGETS = {"bedroom": (15, 60), "classroom": (40, 150), "library": (40, 200)}
@@ -36,6 +36,8 @@ class Scene:
     root: Node
     width_m: float
     depth_m: float
+    layout: str = "standard"   # "standard" | "study_corner" (realistic.study_corner)
+    jitter: bool = False       # objects built with author scale jitter (objects.scale_jitter)
 
 
 class Room:
@@ -314,10 +316,18 @@ def scene_rng(scene_type: str, seed: int, hard: bool, small: bool) -> random.Ran
     return random.Random(f"scenegen/1:{scene_type}:{'small' if small else 'full'}:{'hard' if hard else 'std'}:{seed}")
 
 
-def generate(scene_type: str, seed: int, *, hard: bool = False, small: bool = False) -> Scene:
-    """One scene of the given type, its clean leaf count within the targets."""
+def generate(scene_type: str, seed: int, *, hard: bool = False, small: bool = False, jitter: bool = False) -> Scene:
+    """One scene of the given type, its clean leaf count within the targets. With jitter,
+    every object is built scaled by its own factor (objects.scale_jitter, the realistic
+    variant's author scale jitter) before the layouts place it, so the room is another one
+    than without (same draws, other sizes, so other placements)."""
     if scene_type not in ASSEMBLERS:
         raise ValueError(f"unknown scene type {scene_type!r}; expected one of {sorted(ASSEMBLERS)}")
+    if jitter:
+        with scale_jitter(f"{scene_type}:{seed}:{hard}:{small}"):
+            scene = generate(scene_type, seed, hard=hard, small=small)
+        scene.jitter = True
+        return scene
     rng = scene_rng(scene_type, seed, hard, small)
     lo, hi = SMALL_LEAF_TARGET if small else LEAF_TARGETS[scene_type]
     for _ in range(200):

@@ -120,6 +120,15 @@ def _define(st: Usd.Stage, p: Prim, path: str, frame: Frame) -> Usd.Prim:
         prim.CreateAttribute(LABEL_ATTR, Sdf.ValueTypeNames.String, custom=True).Set(p.label)
     if p.twin_path is not None:
         prim.CreateAttribute(TWIN_ATTR, Sdf.ValueTypeNames.String, custom=True).Set(p.twin_path)
+    for name, value in p.attrs.items():
+        if isinstance(value, str):
+            prim.CreateAttribute(name, Sdf.ValueTypeNames.String, custom=True).Set(value)
+        elif isinstance(value, (bool, np.bool_)):
+            prim.CreateAttribute(name, Sdf.ValueTypeNames.Bool, custom=True).Set(bool(value))
+        elif isinstance(value, (int, np.integer)):
+            prim.CreateAttribute(name, Sdf.ValueTypeNames.Int, custom=True).Set(int(value))
+        else:
+            prim.CreateAttribute(name, Sdf.ValueTypeNames.Double, custom=True).Set(float(value))
     if p.ref is not None:
         prim.GetReferences().AddInternalReference(Sdf.Path(f"/{PROTOTYPES}/{p.ref}"))
         prim.SetInstanceable(True)

@@ -43,6 +43,7 @@ class Prim:
     twin_path: str | None = None
     ref: str | None = None            # name of a prototype this prim instances
     proto_key: object | None = None   # identity of the geometry, for instancing
+    attrs: dict[str, object] = field(default_factory=dict)  # extra custom attributes (scenegen:*)
 
 
 @dataclass

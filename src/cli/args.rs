@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use scenegrammar::limits::{parse_bytes, Limits};
+use scenegrammar::parse::UnknownThreshold;
 
 /// Consistent, labeled scene hierarchies from raw 3D scenes, with a learned probabilistic
 /// grammar (Liu et al. 2014).
@@ -129,6 +130,10 @@ pub struct LearningArgs {
     /// Floor of each per-dimension layout density.
     #[arg(long, default_value_t = 1e-3)]
     pub spatial_floor: f64,
+    /// Share of in-vocabulary object area of held-out training scenes that the learned
+    /// `unknown` threshold may leave unknown.
+    #[arg(long, default_value_t = 0.02, value_parser = parse_share)]
+    pub unknown_false_rate: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -176,10 +181,16 @@ pub struct ParseArgs {
     /// Keep at most this many states per candidate; 0 keeps all.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
     pub label_beam: usize,
-    /// Log-likelihood margin (nats) by which shape must prefer a loose-only label over
-    /// every group member's before a leaf skips the search as a loose object; `inf` off.
+    /// Log-likelihood margin (nats) by which shape must prefer an architecture label over
+    /// every furniture label, or a loose-only label over every group member's, before a
+    /// leaf skips the search as architecture or a loose object; `inf` off.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
     pub loose_margin: f64,
+    /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
+    /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
+    /// training scenes), `off`, or a number.
+    #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
+    pub unknown_threshold: UnknownThreshold,
     /// Switch an energy term off (ablation).
     #[arg(long, value_enum)]
     pub disable_term: Vec<Term>,
@@ -282,10 +293,16 @@ pub struct EvalArgs {
     /// Keep at most this many states per candidate; 0 keeps all.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
     pub label_beam: usize,
-    /// Log-likelihood margin (nats) by which shape must prefer a loose-only label over
-    /// every group member's before a leaf skips the search as a loose object; `inf` off.
+    /// Log-likelihood margin (nats) by which shape must prefer an architecture label over
+    /// every furniture label, or a loose-only label over every group member's, before a
+    /// leaf skips the search as architecture or a loose object; `inf` off.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
     pub loose_margin: f64,
+    /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
+    /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
+    /// training scenes), `off`, or a number.
+    #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
+    pub unknown_threshold: UnknownThreshold,
     /// Train on these scenes instead (cross-dataset transfer, paper Sec. 6.3); every
     /// input scene is then parsed.
     #[arg(long, num_args = 1..)]
@@ -293,6 +310,16 @@ pub struct EvalArgs {
     /// Label mapping applied before scoring: a JSON object {"our_label": "their_label"}.
     #[arg(long)]
     pub map: Option<PathBuf>,
+    /// Parse every input scene with this grammar, without training: a grammar file, an
+    /// embedded scene type, or `auto` (every embedded grammar, the lowest energy wins, as
+    /// `parse` chooses; the share of scene types chosen right is reported).
+    #[arg(long, conflicts_with = "train")]
+    pub grammar: Option<String>,
+    /// Treat this object label as outside the vocabulary (repeatable): its objects are
+    /// removed from the training scenes and annotated `unknown` in the test scenes, to
+    /// measure how much of them the parse leaves unknown.
+    #[arg(long, value_name = "LABEL")]
+    pub out_of_vocabulary: Vec<String>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -315,4 +342,24 @@ pub struct RenderArgs {
     /// Do not mark wrong labels red, even when the scene is annotated.
     #[arg(long)]
     pub no_truth: bool,
+}
+
+/// `learned`, `off` or a finite number of nats.
+fn parse_unknown_threshold(v: &str) -> Result<UnknownThreshold, String> {
+    match v {
+        "learned" => Ok(UnknownThreshold::Learned),
+        "off" => Ok(UnknownThreshold::Off),
+        _ => match v.parse::<f64>() {
+            Ok(t) if t.is_finite() => Ok(UnknownThreshold::At(t)),
+            _ => Err(format!("{v:?} is not `learned`, `off` or a finite number")),
+        },
+    }
+}
+
+/// A share in [0, 1).
+fn parse_share(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(s) if (0.0..1.0).contains(&s) => Ok(s),
+        _ => Err(format!("{v:?} is not a share in [0, 1)")),
+    }
 }

@@ -99,6 +99,7 @@ fn learn_options(a: &LearningArgs) -> LearnOptions {
         ground_bandwidth_factor: a.ground_bandwidth_factor,
         overlap_bandwidth: a.overlap_bandwidth,
         spatial_density_floor: a.spatial_floor,
+        unknown_false_rate: a.unknown_false_rate,
         ..LearnOptions::default()
     }
 }
@@ -180,11 +181,15 @@ fn energy(grammar_path: &Path, inputs: &[std::path::PathBuf], json: bool, bridge
     Ok(ExitCode::SUCCESS)
 }
 
-/// Hierarchy nodes carry energy and area extras that plain trees do not have.
+/// Hierarchy nodes carry energy and area extras that plain trees do not have; a node left
+/// `unknown` is scored under the label the grammar gave it.
 fn strip_extras(mut v: serde_json::Value) -> serde_json::Value {
     if let Some(o) = v.as_object_mut() {
         o.remove("energy");
         o.remove("area_share");
+        if let Some(label) = o.remove("parsed_as") {
+            o.insert("label".into(), label);
+        }
         if let Some(children) = o.get_mut("children").and_then(|c| c.as_array_mut()) {
             for c in children.iter_mut() {
                 *c = strip_extras(c.take());
@@ -239,6 +244,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
             loose_margin: args.loose_margin,
+            unknown: args.unknown_threshold,
             ..DpOptions::default()
         },
         terms: term_mask(&args.disable_term),
@@ -307,9 +313,20 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     if let Some(s) = scenes.iter().find(|s| s.truth.is_none()) {
         return Err(BadInput(format!("scene {:?} has no annotated hierarchy to score against", s.id)).into());
     }
-    if scenes.len() < 2 {
+    if scenes.len() < 2 && args.grammar.is_none() {
         return Err(BadInput("an evaluation needs at least two annotated scenes".into()).into());
     }
+    let given = match args.grammar.as_deref() {
+        None => None,
+        Some(_) if args.methods.contains(&MethodArg::Flat) => {
+            return Err(BadInput(
+                "--grammar parses with a given grammar: the flat method needs training (drop flat from --methods)".into(),
+            )
+            .into())
+        }
+        Some("auto") => Some(job::load_grammar(&GrammarSource::Auto).map_err(bad_choice)?),
+        Some(name) => Some(vec![load_grammar_or_default(name)?]),
+    };
     let scene_type = scenes[0].truth.as_ref().map(|t| t.label.clone()).unwrap_or_default();
     let e = Experiment {
         protocol: match args.protocol {
@@ -325,6 +342,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
             loose_margin: args.loose_margin,
+            unknown: args.unknown_threshold,
             ..DpOptions::default()
         },
         seed: args.seed,
@@ -336,6 +354,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
                     .map_err(|e| BadInput(format!("{}: not a JSON object of label → label: {e}", path.display())))?
             }
         },
+        out_of_vocabulary: args.out_of_vocabulary.clone(),
     };
     let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge, &[], None)? };
     let started = Instant::now();
@@ -349,10 +368,10 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             eprintln!("  {done}/{total} scenes, {secs:.1} s");
         }
     };
-    let results = if train.is_empty() {
-        experiment::run(&scenes, &e, &progress)
-    } else {
-        experiment::run_cross(&train, &scenes, &e, &progress)
+    let results = match (&given, train.is_empty()) {
+        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, &progress),
+        (None, true) => experiment::run(&scenes, &e, &progress),
+        (None, false) => experiment::run_cross(&train, &scenes, &e, &progress),
     };
     if interactive {
         eprintln!();
@@ -386,6 +405,18 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
                 o(s.parse_at_most_truth),
                 s.mean_parse_secs,
                 s.failures
+            );
+        }
+        for s in summaries.iter().filter(|s| s.scene_type_accuracy.is_some()) {
+            println!("{:<13} scene type chosen right in {} of scenes", s.method, o(s.scene_type_accuracy));
+        }
+        for s in summaries.iter().filter(|s| s.unknown_recall.is_some() || s.unknown_precision.is_some()) {
+            println!(
+                "{:<13} unknown: {} of out-of-vocabulary area left unknown, precision {}, {} of in-vocabulary area wrongly unknown",
+                s.method,
+                o(s.unknown_recall),
+                o(s.unknown_precision),
+                o(s.false_unknown)
             );
         }
         for r in &results {

@@ -12,8 +12,8 @@ use crate::descriptor::{LAYOUT_DIMS, SHAPE_DIMS};
 use crate::interchange::{parse_json, read_json, write_json_atomic};
 
 use super::learn::LearnOptions;
-use super::model::{Grammar, Label, LabelId, LabelKind, Rule, SpatialModel};
-use super::GrammarError;
+use super::model::{Grammar, Label, LabelId, LabelKind, NullModel, Rule, SpatialModel};
+use super::{GrammarError, UNKNOWN};
 
 /// The `format` value this build reads and writes.
 pub const FORMAT: &str = "scenegrammar.grammar/1";
@@ -40,6 +40,25 @@ pub struct GrammarFile {
     pub options: LearnOptions,
     /// Where it came from.
     pub provenance: Provenance,
+    /// The null model of `unknown`; absent in files that predate it (nothing is unknown).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub null_model: Option<NullModelWire>,
+}
+
+/// The null model of `unknown` (`grammar/null.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NullModelWire {
+    /// Training objects it was fitted on.
+    pub count: usize,
+    /// Means of the 21 features.
+    pub mean: Vec<f64>,
+    /// Floored standard deviations of the 21 features.
+    pub std: Vec<f64>,
+    /// Default threshold on the log-likelihood ratio of label against null model, nats.
+    pub threshold: f64,
+    /// Share of held-out in-vocabulary object area below the threshold.
+    pub held_out_false_unknown: f64,
 }
 
 /// A label.
@@ -151,6 +170,13 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
             .collect(),
         options: g.options.clone(),
         provenance: Provenance { scenes: g.trained_on.clone(), tool: format!("scenegrammar {}", crate::VERSION) },
+        null_model: g.null.as_ref().map(|n| NullModelWire {
+            count: n.geometry.count,
+            mean: n.geometry.mean.clone(),
+            std: n.geometry.std.clone(),
+            threshold: n.threshold,
+            held_out_false_unknown: n.held_out_false_unknown,
+        }),
     };
     file.id = content_id(&file);
     file
@@ -197,6 +223,10 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         // A control character would reach terminals raw (`grammar show`) and USD values.
         if l.name.chars().any(char::is_control) {
             return Err(bad(format!("labels[{i}]: label {:?} holds a control character", l.name)));
+        }
+        // `unknown` is what the parser writes for what the grammar cannot explain.
+        if l.name == UNKNOWN {
+            return Err(bad(format!("labels[{i}]: {UNKNOWN:?} is reserved for objects outside the vocabulary")));
         }
         if ids.insert(l.name.as_str(), i).is_some() {
             return Err(bad(format!("labels[{i}]: duplicate label {:?}", l.name)));
@@ -255,14 +285,18 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         if gw.label != labels[i].name {
             return Err(bad(format!("geometry[{i}] is for {:?}, expected {:?}", gw.label, labels[i].name)));
         }
-        if gw.mean.len() != SHAPE_DIMS || gw.std.len() != SHAPE_DIMS {
-            return Err(bad(format!("geometry[{i}]: mean and std need {SHAPE_DIMS} values")));
-        }
-        if gw.mean.iter().any(|v| !v.is_finite()) || gw.std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-            return Err(bad(format!("geometry[{i}]: means must be finite and deviations positive")));
-        }
-        geometry.push(DiagGaussian::new(gw.mean.clone(), gw.std.clone(), gw.count));
+        geometry.push(gaussian(&gw.mean, &gw.std, gw.count).map_err(|p| bad(format!("geometry[{i}]: {p}")))?);
     }
+    let null = match &w.null_model {
+        None => None,
+        Some(n) => {
+            let geometry = gaussian(&n.mean, &n.std, n.count).map_err(|p| bad(format!("null_model: {p}")))?;
+            if !n.threshold.is_finite() || !(0.0..=1.0).contains(&n.held_out_false_unknown) {
+                return Err(bad("null_model: threshold must be finite and the held-out share in [0, 1]".into()));
+            }
+            Some(NullModel { geometry, threshold: n.threshold, held_out_false_unknown: n.held_out_false_unknown })
+        }
+    };
     let floor = w.options.spatial_density_floor;
     if !(floor.is_finite() && floor > 0.0) {
         return Err(bad("options.spatial_density_floor must be positive".into()));
@@ -287,7 +321,20 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         spatial.push(SpatialModel::new(p, x, y, s.exemplars.clone(), bandwidths, floor));
     }
     check_not_recursive(&rules, &labels).map_err(bad)?;
-    Ok(Grammar::assemble(w.id, axiom, labels, rules, geometry, spatial, w.options, w.provenance.scenes))
+    let mut g = Grammar::assemble(w.id, axiom, labels, rules, geometry, spatial, w.options, w.provenance.scenes);
+    g.null = null;
+    Ok(g)
+}
+
+/// A shape density from its wire values, checked.
+fn gaussian(mean: &[f64], std: &[f64], count: usize) -> Result<DiagGaussian, String> {
+    if mean.len() != SHAPE_DIMS || std.len() != SHAPE_DIMS {
+        return Err(format!("mean and std need {SHAPE_DIMS} values"));
+    }
+    if mean.iter().any(|v| !v.is_finite()) || std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err("means must be finite and deviations positive".into());
+    }
+    Ok(DiagGaussian::new(mean.to_vec(), std.to_vec(), count))
 }
 
 fn check_not_recursive(rules: &[Option<Rule>], labels: &[Label]) -> Result<(), String> {

@@ -10,7 +10,7 @@ use crate::scene::{Content, Node, Scene};
 
 use super::energy::{bucket, build_parse_node, union_box, ParseNode};
 use super::model::{Grammar, Label, LabelId, LabelKind, Rule, SpatialModel};
-use super::GrammarError;
+use super::{null, GrammarError, UNKNOWN};
 
 /// Every learning constant; stored in the grammar file, since several also fix how the
 /// grammar scores (floors, bandwidths, the sampling seed).
@@ -38,6 +38,22 @@ pub struct LearnOptions {
     pub overlap_bandwidth: f64,
     /// Floor on each per-dimension layout density, which also scores pairs never seen together.
     pub spatial_density_floor: f64,
+    /// Share of in-vocabulary object area of held-out training scenes that the default
+    /// `unknown` threshold may leave unknown (`null.rs`).
+    #[serde(default = "default_unknown_false_rate")]
+    pub unknown_false_rate: f64,
+    /// Most exemplar pairs kept per spatial attribute (an evenly spaced subsample): the
+    /// parts of a realistic keyboard, a hundred keys, give ten thousand pairs each.
+    #[serde(default = "default_max_spatial_exemplars")]
+    pub max_spatial_exemplars: usize,
+}
+
+fn default_max_spatial_exemplars() -> usize {
+    500
+}
+
+fn default_unknown_false_rate() -> f64 {
+    0.02
 }
 
 impl Default for LearnOptions {
@@ -53,6 +69,8 @@ impl Default for LearnOptions {
             ground_bandwidth_floor_m: 0.01,
             overlap_bandwidth: 0.05,
             spatial_density_floor: 1e-3,
+            unknown_false_rate: default_unknown_false_rate(),
+            max_spatial_exemplars: default_max_spatial_exemplars(),
         }
     }
 }
@@ -63,7 +81,8 @@ pub fn part_name(object: &str) -> String {
 }
 
 /// Learns a grammar from annotated scenes. With `scene_type`, only scenes of that type
-/// are used; otherwise all must share one.
+/// are used; otherwise all must share one. Objects annotated `unknown` are left out of the
+/// grammar and learned by its null model.
 pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions) -> Result<Grammar, GrammarError> {
     let unannotated: Vec<&str> = scenes.iter().filter(|s| s.truth.is_none()).map(|s| s.id.as_str()).collect();
     if !unannotated.is_empty() {
@@ -78,14 +97,24 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
     if types.len() > 1 {
         return Err(GrammarError::MixedSceneTypes(types.into_iter().collect::<Vec<_>>().join(", ")));
     }
-    let axiom_name = root(scenes[0]).label.clone();
+    // The annotations without their `unknown` objects; a scene left with nothing else
+    // only feeds the null model.
+    let (truths, unknown): (Vec<Option<Node>>, Vec<Vec<Vec<usize>>>) =
+        scenes.iter().map(|s| null::strip_unknown(root(s))).unzip();
+    let annotated: Vec<(&Scene, &Node)> = scenes.iter().zip(&truths).filter_map(|(s, t)| t.as_ref().map(|t| (*s, t))).collect();
+    if annotated.is_empty() {
+        let ids: Vec<&str> = scenes.iter().map(|s| s.id.as_str()).collect();
+        return Err(GrammarError::NoTrainingData(format!("only objects annotated {UNKNOWN:?} in {}", ids.join(", "))));
+    }
+    let axiom_name = annotated[0].1.label.clone();
 
-    let labels = collect_labels(&scenes, &axiom_name)?;
+    let labels = collect_labels(&annotated, &axiom_name)?;
     let by_name: BTreeMap<&str, LabelId> = labels.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect();
 
     // Every training node as a ParseNode, with its scene's samples.
-    let samples: Vec<Vec<LeafSamples>> = scenes.iter().map(|s| sample_scene(s, options.sample_seed)).collect();
-    let trees: Vec<ParseNode> = scenes.iter().map(|s| to_parse_node(root(s), &by_name)).collect();
+    let all_samples: Vec<Vec<LeafSamples>> = scenes.iter().map(|s| sample_scene(s, options.sample_seed)).collect();
+    let samples: Vec<&Vec<LeafSamples>> = all_samples.iter().zip(&truths).filter_map(|(s, t)| t.as_ref().map(|_| s)).collect();
+    let trees: Vec<ParseNode> = annotated.iter().map(|(_, t)| to_parse_node(t, &by_name)).collect();
 
     // Geometry: one diagonal Gaussian per label, floored relative to each feature's spread.
     let mut observations: Vec<Vec<Vec<f64>>> = vec![Vec::new(); labels.len()];
@@ -94,6 +123,34 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
     }
     let floor = std_floor(&observations, options);
     let geometry = observations.iter().map(|o| DiagGaussian::fit(o, &floor)).collect();
+    // The objects of each scene, for the null model.
+    let observed = {
+        let mut trees = trees.iter();
+        let per_scene: Vec<Vec<null::Observed>> = scenes
+            .iter()
+            .zip(&all_samples)
+            .zip(&truths)
+            .zip(&unknown)
+            .map(|(((scene, samples), truth), unknown)| {
+                let area = |leaves: &[usize]| leaves.iter().map(|&l| scene.leaves[l].area_m2).sum();
+                let observe = |label, leaves: &[usize]| null::Observed {
+                    label,
+                    descriptor: shape_descriptor(samples, leaves),
+                    area: area(leaves),
+                };
+                let mut objects: Vec<null::Observed> = unknown.iter().map(|l| observe(None, l)).collect();
+                if truth.is_some() {
+                    walk(trees.next().expect("one tree per annotated scene"), &mut |n| {
+                        if labels[n.label].kind == LabelKind::Object {
+                            objects.push(observe(Some(n.label), &n.leaves));
+                        }
+                    });
+                }
+                objects
+            })
+            .collect();
+        per_scene
+    };
 
     // Rules: union of children labels, derivation and cardinality statistics.
     let mut rhs: Vec<BTreeSet<LabelId>> = vec![BTreeSet::new(); labels.len()];
@@ -160,13 +217,32 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
         .collect();
     let spatial = exemplars
         .into_iter()
-        .map(|((p, x, y), (w, h))| SpatialModel::new(p, x, y, w, h, options.spatial_density_floor))
+        .map(|((p, x, y), (w, h))| {
+            let (w, h) = (evenly_spaced(w, options.max_spatial_exemplars), evenly_spaced(h, options.max_spatial_exemplars));
+            SpatialModel::new(p, x, y, w, h, options.spatial_density_floor)
+        })
         .collect();
     let mut trained_on: Vec<String> = scenes.iter().map(|s| s.id.clone()).collect();
     trained_on.sort();
     let mut grammar = Grammar::assemble(String::new(), 0, labels, rules, geometry, spatial, options.clone(), trained_on);
+    // Architecture is never unknown: the null model is one of furniture and clutter.
+    let architecture = grammar.architecture().map(|(_, labels)| labels).unwrap_or_default();
+    let observed: Vec<Vec<null::Observed>> = observed
+        .into_iter()
+        .map(|o| o.into_iter().filter(|o| o.label.is_none_or(|l| !architecture.contains(&l))).collect())
+        .collect();
+    grammar.null = null::learn_null(&observed, grammar.labels.len(), &floor, options.unknown_false_rate);
     grammar.id = super::file::to_wire(&grammar).id;
     Ok(grammar)
+}
+
+/// At most `max` of `items`, evenly spaced (all of them when there are no more).
+fn evenly_spaced<T>(items: Vec<T>, max: usize) -> Vec<T> {
+    let n = items.len();
+    if n <= max {
+        return items;
+    }
+    items.into_iter().enumerate().filter(|(i, _)| (i * max) % n < max).map(|(_, t)| t).collect()
 }
 
 fn root(scene: &Scene) -> &Node {
@@ -210,13 +286,13 @@ fn std_floor(observations: &[Vec<Vec<f64>>], o: &LearnOptions) -> Vec<f64> {
 }
 
 /// The label set: the axiom first, then groups, objects and parts, each sorted by name.
-fn collect_labels(scenes: &[&Scene], axiom: &str) -> Result<Vec<Label>, GrammarError> {
+fn collect_labels(scenes: &[(&Scene, &Node)], axiom: &str) -> Result<Vec<Label>, GrammarError> {
     let mut groups: BTreeMap<String, String> = BTreeMap::new();
     let mut objects: BTreeMap<String, String> = BTreeMap::new();
     let mut split: BTreeSet<String> = BTreeSet::new();
     let mut edges: BTreeMap<(String, String), String> = BTreeMap::new();
-    for s in scenes {
-        root(s).walk(0, &mut |n, depth| match &n.content {
+    for (s, truth) in scenes {
+        truth.walk(0, &mut |n, depth| match &n.content {
             Content::Children(children) => {
                 if depth > 0 {
                     groups.entry(n.label.clone()).or_insert_with(|| s.id.clone());
@@ -456,6 +532,15 @@ pub(crate) mod tests {
         assert_eq!(&h[0..3], &[0.075; 3]);
         assert!((h[3] - 0.2 * lamp_diag).abs() < 1e-6, "0.2 × the smaller diagonal (stored to the micrometre)");
         assert_eq!(&h[5..7], &[0.05, 0.05]);
+    }
+
+    #[test]
+    fn at_most_max_exemplars_evenly_spaced() {
+        assert_eq!(evenly_spaced((0..10).collect(), 3), vec![0, 4, 7]);
+        assert_eq!(evenly_spaced((0..4).collect(), 8), vec![0, 1, 2, 3]);
+        let kept = evenly_spaced((0..1000).collect::<Vec<usize>>(), 7);
+        assert_eq!(kept.len(), 7);
+        assert!(kept.windows(2).all(|w| (142..=143).contains(&(w[1] - w[0]))), "{kept:?}");
     }
 
     #[test]

@@ -6,11 +6,21 @@ pub mod energy;
 pub mod file;
 pub mod learn;
 pub mod model;
+pub mod null;
 pub mod show;
 
 pub use energy::{ParseNode, Terms};
 pub use learn::{learn, LearnOptions};
-pub use model::{Grammar, LabelId, LabelKind, TermMask};
+pub use model::{Grammar, LabelId, LabelKind, NullModel, TermMask};
+
+/// The label of an object outside the grammar's vocabulary: written by the parser where
+/// the grammar explains a shape worse than its null model, and used by annotators for
+/// objects outside their vocabulary (the learner leaves those out of the grammar and
+/// into the null model; scorers count them as out of vocabulary).
+pub const UNKNOWN: &str = "unknown";
+
+/// The group label that holds the architecture (floors, walls, ceilings, doors, windows).
+pub const STRUCTURE: &str = "structure";
 
 /// Why a grammar could not be learned, loaded or applied.
 #[derive(Debug, thiserror::Error)]

@@ -128,6 +128,23 @@ impl Default for TermMask {
     }
 }
 
+/// The null model of the honest `unknown` (real-scenes issue, item 2): how likely a shape
+/// is as *some* object, whatever its label. An object node whose label explains its shape
+/// worse than this, by more than the threshold, is written `unknown` rather than as the
+/// nearest look-alike.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NullModel {
+    /// One diagonal Gaussian over the shape descriptors of every training object, of every
+    /// label and of the objects annotated `unknown`.
+    pub geometry: DiagGaussian,
+    /// The default threshold τ on `log P_g(label, x) − log P_null(x)` (nats): below it, the
+    /// object is unknown. Chosen on held-out training scenes (`learn.rs`).
+    pub threshold: f64,
+    /// The share of in-vocabulary object area of the held-out training scenes that τ
+    /// leaves unknown (what it was chosen for).
+    pub held_out_false_unknown: f64,
+}
+
 /// A learned grammar, ready to score and parse.
 #[derive(Debug, Clone)]
 pub struct Grammar {
@@ -149,6 +166,8 @@ pub struct Grammar {
     pub trained_on: Vec<String>,
     /// Terms in use; all on unless an ablation turns one off.
     pub terms: TermMask,
+    /// The null model of `unknown`; `None` in grammar files that predate it.
+    pub null: Option<NullModel>,
     by_name: HashMap<String, LabelId>,
 }
 
@@ -178,7 +197,19 @@ impl Grammar {
             }
         }
         let by_name = labels.iter().enumerate().map(|(i, l)| (l.name.clone(), i)).collect();
-        Grammar { id, axiom, labels, rules, geometry, spatial, options, trained_on, terms: TermMask::default(), by_name }
+        Grammar {
+            id,
+            axiom,
+            labels,
+            rules,
+            geometry,
+            spatial,
+            options,
+            trained_on,
+            terms: TermMask::default(),
+            null: None,
+            by_name,
+        }
     }
 
     /// The id of a label name.
@@ -194,6 +225,16 @@ impl Grammar {
     /// The part label of an object, if the grammar has seen it split into parts.
     pub fn part_label(&self, object: LabelId) -> Option<LabelId> {
         self.rules[object].as_ref().and_then(|r| r.rhs.first().copied())
+    }
+
+    /// The `structure` group below the axiom and its object labels (floors, walls, doors,
+    /// windows), if the grammar models architecture.
+    pub fn architecture(&self) -> Option<(LabelId, Vec<LabelId>)> {
+        let s = self.label(super::STRUCTURE).filter(|&s| self.labels[s].kind == LabelKind::Group)?;
+        self.rules[self.axiom].as_ref()?.position(s)?;
+        let parts: Vec<LabelId> =
+            self.rules[s].as_ref()?.rhs.iter().copied().filter(|&l| self.labels[l].kind == LabelKind::Object).collect();
+        (!parts.is_empty()).then_some((s, parts))
     }
 
     /// Labels a single input leaf may take: objects and parts.

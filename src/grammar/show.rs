@@ -23,6 +23,16 @@ pub fn render(g: &Grammar) -> String {
         g.spatial.len(),
         g.spatial.iter().map(|s| s.exemplars.len()).sum::<usize>()
     );
+    let _ = match &g.null {
+        Some(n) => writeln!(
+            out,
+            "unknown: null model of {} objects, threshold {:.2} nats ({:.1} % of held-out in-vocabulary area below it)",
+            n.geometry.count,
+            n.threshold,
+            100.0 * n.held_out_false_unknown
+        ),
+        None => writeln!(out, "unknown: no null model (a grammar from before it): nothing is left unknown"),
+    };
     out
 }
 

@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{read_json, write_json_atomic, InterchangeError};
-use crate::grammar::{Grammar, LabelKind, ParseNode, Terms};
+use crate::grammar::{Grammar, LabelKind, ParseNode, Terms, UNKNOWN};
 use crate::parse::Parse;
 use crate::scene::Scene;
 
@@ -54,6 +54,9 @@ pub struct HNode {
     /// Share of the scene's surface under this node.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub area_share: Option<f64>,
+    /// For a node labeled `unknown`, the label the grammar gave it, whose energy it carries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parsed_as: Option<String>,
 }
 
 /// Energy terms.
@@ -98,7 +101,8 @@ pub struct StatsWire {
 /// Builds the file for a parse of `scene` under `g`.
 pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: Option<BTreeMap<String, f64>>) -> HierarchyFile {
     let total_area = scene.area_m2().max(f64::MIN_POSITIVE);
-    let mut energies = parse.node_energies.iter().copied();
+    let unknown = parse.unknown.iter().copied().chain(std::iter::repeat(false));
+    let mut energies = parse.node_energies.iter().copied().zip(unknown);
     let root = node_to_wire(g, scene, &parse.tree, &mut energies, total_area);
     let s = &parse.stats;
     HierarchyFile {
@@ -119,25 +123,35 @@ pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: 
     }
 }
 
-fn node_to_wire(g: &Grammar, scene: &Scene, n: &ParseNode, energies: &mut impl Iterator<Item = Terms>, total_area: f64) -> HNode {
-    let mut own = energies.next().unwrap_or_default();
+/// A node and those below it; `energies` gives each node's own terms and whether it is
+/// left unknown, in pre-order.
+fn node_to_wire(
+    g: &Grammar,
+    scene: &Scene,
+    n: &ParseNode,
+    energies: &mut impl Iterator<Item = (Terms, bool)>,
+    total_area: f64,
+) -> HNode {
+    let (mut own, unknown) = energies.next().unwrap_or_default();
     let area: f64 = n.leaves.iter().map(|&l| scene.leaves[l].area_m2).sum();
     let over_parts = !n.children.is_empty() && n.children.iter().all(|c| g.labels[c.label].kind == LabelKind::Part);
     let (children, leaves) = if n.children.is_empty() || over_parts {
         // Part children fold into their object; their energies join the object's.
         for _ in &n.children {
-            own += energies.next().unwrap_or_default();
+            own += energies.next().unwrap_or_default().0;
         }
         (None, Some(n.leaves.iter().map(|&l| scene.leaves[l].id.clone()).collect()))
     } else {
         (Some(n.children.iter().map(|c| node_to_wire(g, scene, c, energies, total_area)).collect()), None)
     };
+    let label = g.name(n.label).to_owned();
     HNode {
-        label: g.name(n.label).to_owned(),
+        label: if unknown { UNKNOWN.to_owned() } else { label.clone() },
         children,
         leaves,
         energy: Some(own.into()),
         area_share: Some((area / total_area).clamp(0.0, 1.0)),
+        parsed_as: unknown.then_some(label),
     }
 }
 

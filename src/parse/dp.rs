@@ -36,8 +36,11 @@ pub struct DpOptions {
     /// than this many bytes.
     pub max_memory: Option<usize>,
     /// How sure shape must be (log-likelihood margin, nats) before a leaf is taken out of
-    /// the search as a loose object (`structure.rs`); infinity takes none out.
+    /// the search as architecture or a loose object (`structure.rs`); infinity takes none
+    /// out.
     pub loose_margin: f64,
+    /// Which threshold leaves objects `unknown` after the search (`unknown.rs`).
+    pub unknown: super::UnknownThreshold,
 }
 
 /// The default [`DpOptions::loose_margin`]: chosen on ProcTHOR-1k's train split
@@ -55,6 +58,7 @@ impl Default for DpOptions {
             label_beam: Some(DEFAULT_LABEL_BEAM),
             max_memory: None,
             loose_margin: DEFAULT_LOOSE_MARGIN,
+            unknown: super::UnknownThreshold::Learned,
         }
     }
 }
@@ -349,7 +353,7 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
         peak_state_bytes: states.iter().map(States::bytes).sum(),
         search_energy: states[root as usize].q(g.axiom).map(|f| f.q),
     };
-    Ok(Parse { tree, energy, node_energies, stats })
+    Ok(Parse { tree, energy, node_energies, stats, unknown: Vec::new() })
 }
 
 fn rebuild(states: &[States], leaves: &[Vec<usize>], x: CandId, label: LabelId) -> ParseNode {

@@ -169,6 +169,7 @@ pub fn exact_parse(g: &Grammar, scene: &Scene) -> Result<Parse, ParseError> {
             search_energy: search.best[root][g.axiom].as_ref().map(|b| b.q),
             ..ParseStats::default()
         },
+        unknown: Vec::new(),
     })
 }
 

@@ -6,6 +6,7 @@ pub mod candidates;
 pub mod dp;
 pub mod exact;
 pub mod structure;
+pub mod unknown;
 
 use crate::grammar::{Grammar, ParseNode, Terms};
 use crate::scene::{Node, Scene};
@@ -13,6 +14,7 @@ use crate::scene::{Node, Scene};
 pub use candidates::{CandidateOptions, Candidates};
 pub use dp::{parse_scene, DpOptions};
 pub use structure::parse_with_structure;
+pub use unknown::{labeled_tree, mark_unknown, UnknownThreshold};
 
 /// Why a scene could not be parsed.
 #[derive(Debug, thiserror::Error)]
@@ -69,6 +71,9 @@ pub struct Parse {
     pub node_energies: Vec<Terms>,
     /// Search statistics.
     pub stats: ParseStats,
+    /// Per node in pre-order, whether it is an object left `unknown` ([`unknown`]); empty
+    /// when not decided.
+    pub unknown: Vec<bool>,
 }
 
 /// Search statistics of one parse.
@@ -117,5 +122,11 @@ pub fn missing_true_internal(truth: &Node, candidates: &Candidates) -> f64 {
 pub fn score(grammar: &Grammar, scene: &Scene, tree: ParseNode) -> Parse {
     let samples = crate::descriptor::sample_scene(scene, grammar.options.sample_seed);
     let (energy, node_energies) = grammar.tree_energy(&samples, &tree);
-    Parse { tree, energy, node_energies, stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() } }
+    Parse {
+        tree,
+        energy,
+        node_energies,
+        stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() },
+        unknown: Vec::new(),
+    }
 }

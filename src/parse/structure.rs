@@ -7,7 +7,9 @@
 //! nearest-first candidate growth never proposes the group (a living room's sofa, TV stand
 //! and TV, 5 m apart). So, when the grammar has a `structure` group below its axiom, the
 //! leaves whose best object label by shape alone is one of that group's objects form the
-//! `structure` node; the leaves whose best label is one the grammar only places directly
+//! `structure` node (when that label beats every furniture object and part label by
+//! `DpOptions::loose_margin` nats: a realistic cabinet's panels look like wall pieces);
+//! the leaves whose best label is one the grammar only places directly
 //! below its axiom (no group rule holds it), by a margin of `DpOptions::loose_margin`
 //! nats over every group member's label, become loose objects; the DP parses the rest.
 //! They are joined below the root and the whole tree is scored by the energy function.
@@ -15,16 +17,13 @@
 
 use crate::baseline::{best_object, leaf_log_geometry};
 use crate::grammar::{Grammar, LabelKind, ParseNode};
-use crate::scene::{Content, Node, Scene};
+use crate::scene::Scene;
 
 use super::{parse_scene, score, DpOptions, Parse, ParseError};
 
-/// The group label that holds the architecture.
-pub const STRUCTURE: &str = "structure";
-
 /// Parses `scene`, taking the architecture out first when the grammar models it.
 pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
-    let structure = structure_rule(g);
+    let structure = g.architecture();
     let loose = if options.loose_margin.is_finite() { loose_only(g) } else { Vec::new() };
     if structure.is_none() && loose.is_empty() {
         return parse_scene(g, scene, options);
@@ -39,13 +38,23 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
             _ => false,
         })
         .collect();
-    // Leaves in order, so `kept` is ascending (`restrict` searches it).
+    // Architecture is taken out only when its shape is surely not furniture's: the
+    // panels of a realistic cabinet look like wall pieces.
+    let furniture: Vec<usize> = (0..g.labels.len())
+        .filter(|&l| match g.labels[l].kind {
+            LabelKind::Object => !parts.contains(&l),
+            LabelKind::Part => g.labels[l].part_of.is_some_and(|o| !parts.contains(&o)),
+            _ => false,
+        })
+        .collect();
+    // Leaves in order, so `kept` is ascending.
     let (mut arch, mut loose_nodes, mut kept) = (Vec::new(), Vec::new(), Vec::new());
     for (leaf, row) in leaf_log_geometry(g, scene).iter().enumerate() {
         let (label, lp) = best_object(g, row);
         let node = ParseNode { label, leaves: vec![leaf], children: vec![] };
-        let best_member = members.iter().map(|&l| row[l]).fold(f64::NEG_INFINITY, f64::max);
-        if parts.contains(&label) {
+        let best = |labels: &[usize]| labels.iter().map(|&l| row[l]).fold(f64::NEG_INFINITY, f64::max);
+        let best_member = best(&members);
+        if parts.contains(&label) && lp - best(&furniture) >= options.loose_margin {
             arch.push(node);
         } else if loose.contains(&label) && lp - best_member >= options.loose_margin {
             loose_nodes.push(node);
@@ -56,14 +65,8 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     if (arch.is_empty() && loose_nodes.is_empty()) || kept.is_empty() {
         return parse_scene(g, scene, options);
     }
-    let furniture = Scene {
-        id: scene.id.clone(),
-        source: scene.source.clone(),
-        leaves: kept.iter().map(|&i| scene.leaves[i].clone()).collect(),
-        // The truth over the furniture, for the search's missing-candidates statistic.
-        truth: scene.truth.as_ref().and_then(|t| restrict(t, &kept)),
-    };
-    let sub = parse_scene(g, &furniture, options)?;
+    // With the truth over the furniture, for the search's missing-candidates statistic.
+    let sub = parse_scene(g, &scene.subset(&kept), options)?;
     let mut root = renumber(sub.tree, &kept);
     root.children.extend(loose_nodes);
     if let (Some((structure, _)), false) = (structure, arch.is_empty()) {
@@ -74,30 +77,6 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     let mut parse = score(g, scene, root);
     parse.stats = super::ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
     Ok(parse)
-}
-
-/// The `structure` group below the axiom and its object labels, if the grammar has them.
-fn structure_rule(g: &Grammar) -> Option<(usize, Vec<usize>)> {
-    let s = g.label(STRUCTURE).filter(|&s| g.labels[s].kind == LabelKind::Group)?;
-    g.rules[g.axiom].as_ref()?.position(s)?;
-    let parts: Vec<usize> = g.rules[s].as_ref()?.rhs.iter().copied().filter(|&l| g.labels[l].kind == LabelKind::Object).collect();
-    (!parts.is_empty()).then_some((s, parts))
-}
-
-/// The truth restricted to the leaves `kept` (renumbered to their positions in it), with
-/// nodes left empty dropped; `None` if nothing is left.
-fn restrict(n: &Node, kept: &[usize]) -> Option<Node> {
-    let content = match &n.content {
-        Content::Leaves(leaves) => {
-            let mine: Vec<usize> = leaves.iter().filter_map(|l| kept.binary_search(l).ok()).collect();
-            (!mine.is_empty()).then_some(Content::Leaves(mine))?
-        }
-        Content::Children(children) => {
-            let mine: Vec<Node> = children.iter().filter_map(|c| restrict(c, kept)).collect();
-            (!mine.is_empty()).then_some(Content::Children(mine))?
-        }
-    };
-    Some(Node { label: n.label.clone(), content })
 }
 
 /// Object labels the grammar places only directly below its axiom (no group rule holds

@@ -98,6 +98,27 @@ def test_exporting_the_authored_stage_gives_back_the_hierarchy(showcase, tmp_pat
     assert _rename(truth, names) == _strip(h["root"])
 
 
+def test_an_object_left_unknown_is_written_with_the_grammars_label_beside_it(tmp_path, showcase):
+    h = showcase_hierarchy()
+    ball = h["root"]["children"][1]["children"][1]
+    ball.update(label="unknown", parsed_as="ball")
+    out = tmp_path / "unknown.usda"
+    author_stage(showcase, h, out)
+    stage = Usd.Stage.Open(str(out))
+    prims = [p for p in stage.Traverse() if p.GetAttribute("semantic:label").Get() == "unknown"]
+    assert len(prims) == 1
+    prim = prims[0]
+    assert prim.GetAttribute("semantic:parsedAs").Get() == "ball"
+    assert UsdSemantics.LabelsAPI(prim, "class").GetLabelsAttr().Get() == ["unknown"]
+    others = [p for p in stage.Traverse() if p.GetAttribute("semantic:parsedAs").HasAuthoredValue() and p != prim]
+    assert not others, "only the unknown object names the grammar's label"
+    # Read back as an annotation, it is an object outside the vocabulary, meshes under it.
+    names = _source_paths(stage)
+    truth = export_stage(out)["truth"]
+    del ball["parsed_as"]
+    assert _rename(truth, names) == _strip(h["root"])
+
+
 def test_truth_of_an_annotated_stage_round_trips_through_author(tmp_path):
     from conftest import add_box, new_stage, set_label
 

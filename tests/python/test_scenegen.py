@@ -2,7 +2,9 @@
 follows the annotation guide; generation is deterministic to the byte; leaf counts meet
 the targets; the `hard` look-alike pairs defeat a bounding-box classifier; raw twins
 carry the same world-space leaves; Y-up centimetre and instanced stages hold the same
-geometry; the checked-in fixtures are what the documented command writes.
+geometry; the checked-in fixtures are what the documented command writes; the realistic
+variant (issue "Real scenes", item 6) keeps the convention with clutter as `unknown`,
+architecture under `structure`, objects of many meshes, back-faces and jitter.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "scripts"))
 
 from scenegen import datasets as D  # noqa: E402
-from scenegen import lookalike, variants  # noqa: E402
+from scenegen import lookalike, realistic, variants  # noqa: E402
 from scenegen.__main__ import FIXTURES, main  # noqa: E402
 from scenegen.layouts import count_leaves  # noqa: E402
 from scenegen.rooms import LEAF_TARGETS, SMALL_LEAF_TARGET, generate  # noqa: E402
@@ -81,26 +83,38 @@ def is_object(node: dict) -> bool:
     return node["is_mesh"] or (not node["children"] and node["meshes"] > 0)
 
 
-def check_against_guide(path: Path, scene_type: str) -> int:
+def check_against_guide(path: Path, scene_type: str, *, realistic_variant: bool = False) -> int:
     """Only the guide's labels, only its parent-child pairs, objects as objects and
-    groups as groups, counts within the brackets. Returns the number of objects."""
+    groups as groups, counts within the brackets. Returns the number of objects. A
+    realistic stage may also have one `structure` group of architecture objects and any
+    number of `unknown` objects, both directly below the root."""
     voc = vocabulary(scene_type)
     root = semantic_tree(path)
     assert root["label"] == scene_type, f"{path}: root label {root['label']!r}"
+    extra_groups = {realistic.STRUCTURE: set(realistic.ARCHITECTURE)} if realistic_variant else {}
+    extra_objects = set(realistic.ARCHITECTURE) | {realistic.UNKNOWN} if realistic_variant else set()
     n_objects = 0
     stack = [root]
     while stack:
         node = stack.pop()
         lab = node["label"]
-        assert lab in voc.labels, f"{path}: label {lab!r} is not in the {scene_type} vocabulary"
+        assert lab in voc.labels | set(extra_groups) | extra_objects, \
+            f"{path}: label {lab!r} is not in the {scene_type} vocabulary"
         if is_object(node):
-            assert lab in voc.objects, f"{path}: {node['path']} is an object but {lab!r} is a group label"
+            assert lab in voc.objects | extra_objects, f"{path}: {node['path']} is an object but {lab!r} is a group label"
             assert not node["children"]
             n_objects += 1
             continue
-        assert lab in voc.groups, f"{path}: {node['path']} is a group but {lab!r} is an object label"
+        assert lab in voc.groups | set(extra_groups), f"{path}: {node['path']} is a group but {lab!r} is an object label"
         assert node["meshes"] == 0, f"{path}: group {node['path']} holds meshes directly"
-        allowed = voc.children[lab]
+        if lab in extra_groups:
+            assert all(c["label"] in extra_groups[lab] and is_object(c) for c in node["children"]), node["path"]
+            stack += node["children"]
+            continue
+        allowed = dict(voc.children[lab])
+        if realistic_variant and lab == scene_type:
+            allowed[realistic.STRUCTURE] = (1, 1)
+            allowed[realistic.UNKNOWN] = (0, 10 ** 6)
         counts: dict[str, int] = {}
         for c in node["children"]:
             assert c["label"] in allowed, f"{path}: {c['label']!r} under {lab!r} is not in the guide"
@@ -155,7 +169,8 @@ def test_every_generated_scene_follows_the_guide(quick_datasets, spec):
     manifest = json.loads((quick_datasets / spec.name / "manifest.json").read_text())
     assert len(manifest["scenes"]) == spec.quick_scenes
     for entry in manifest["scenes"]:
-        n_objects = check_against_guide(quick_datasets / spec.name / entry["path"], spec.scene_type)
+        n_objects = check_against_guide(quick_datasets / spec.name / entry["path"], spec.scene_type,
+                                        realistic_variant=spec.variant == "realistic")
         assert n_objects == entry["objects"]
         stage = Usd.Stage.Open(str(quick_datasets / spec.name / entry["path"]))
         assert len(meshes(stage)) == entry["leaves"]
@@ -184,7 +199,8 @@ def test_manifests_match_their_schemas(quick_datasets):
 def test_dataset_sizes_are_the_papers():
     sizes = {s.name: s.scenes for s in D.DATASETS}
     assert sizes == {"bedroom": 77, "classroom": 30, "library": 8, "small-bedroom": 17, "small-library": 8,
-                     "bedroom-overseg": 77, "bedroom-hard": 77, "classroom-hard": 30, "library-hard": 8}
+                     "bedroom-overseg": 77, "bedroom-hard": 77, "classroom-hard": 30, "library-hard": 8,
+                     "bedroom-realistic": 77, "classroom-realistic": 30, "library-realistic": 8, "study-corner": 4}
 
 
 # --- determinism ------------------------------------------------------------------------
@@ -195,7 +211,7 @@ def _all_files(d: Path) -> dict[str, bytes]:
 
 def test_same_seed_gives_identical_bytes_across_processes(tmp_path, quick_datasets):
     """A second run in a fresh interpreter (other hash seed) writes the same bytes."""
-    only = ["bedroom", "bedroom-overseg", "small-library", "classroom-hard"]
+    only = ["bedroom", "bedroom-overseg", "small-library", "classroom-hard", "bedroom-realistic"]
     env = dict(os.environ, PYTHONPATH=str(REPO / "scripts"), PYTHONHASHSEED="12345")
     subprocess.run([sys.executable, "-m", "scenegen", "datasets", "--out", str(tmp_path / "b"), "--quick",
                     "--only", *only], check=True, env=env, capture_output=True)
@@ -267,9 +283,9 @@ def test_standard_pairs_share_designs():
 
 # --- raw twins, units, instancing -------------------------------------------------------
 
-@pytest.mark.parametrize("variant,instanced", [("clean", False), ("overseg", False), ("clean", True)])
+@pytest.mark.parametrize("variant,instanced", [("clean", False), ("overseg", False), ("clean", True), ("realistic", False)])
 def test_raw_twin_has_the_same_world_leaves(tmp_path, variant, instanced):
-    scene = generate("bedroom", 5)
+    scene = D.make_scene("bedroom", 5, variant)
     ann_path, raw_path = tmp_path / "scene.usda", tmp_path / "raw" / "scene.usda"
     D.write_scene_pair(scene, variant, ann_path, raw_path, instanced=instanced)
     ann, raw = Usd.Stage.Open(str(ann_path)), Usd.Stage.Open(str(raw_path))
@@ -376,3 +392,187 @@ def test_wrapper_script_builds_a_dataset(tmp_path):
     assert "small-bedroom: 3 scenes" in r.stdout
     assert (out / "small-bedroom" / "manifest.json").is_file()
     assert sorted(p.name for p in (out / "small-bedroom" / "raw").iterdir()) == [f"scene_00{i}.usda" for i in range(3)]
+
+
+# --- the realistic variant --------------------------------------------------------------
+
+REALISTIC_SPECS = [s for s in D.DATASETS if s.variant == "realistic"]
+MESH_NAME = re.compile(r"^(Mesh_\d{3}|polySurface\d+|pCube\d+|(Box|Cylinder|Cone|GeoSphere)\d{3}"
+                       r"|(Cube|Cylinder|Cone|Sphere)_\d{3}|[a-z0-9_]+_\d{3})$")
+
+
+def _realistic_stages(quick_datasets):
+    for spec in REALISTIC_SPECS:
+        manifest = json.loads((quick_datasets / spec.name / "manifest.json").read_text())
+        assert manifest["variant"] == "realistic"
+        for e in manifest["scenes"]:
+            yield spec, quick_datasets / spec.name / e["path"], Usd.Stage.Open(str(quick_datasets / spec.name / e["path"]))
+
+
+def _object_of(prim: Usd.Prim) -> list[Usd.Prim]:
+    """The labeled object prims (kind component) among a mesh's ancestors."""
+    out, p = [], prim.GetParent()
+    while p and not p.IsPseudoRoot():
+        if _label(p) is not None and Usd.ModelAPI(p).GetKind() == "component":
+            out.append(p)
+        p = p.GetParent()
+    return out
+
+
+def test_realistic_stages_keep_the_annotation_convention(quick_datasets):
+    kinds = set(realistic.CLUTTER_KINDS)
+    for spec, path, st in _realistic_stages(quick_datasets):
+        voc = vocabulary(spec.scene_type)
+        root = st.GetDefaultPrim()
+        n_unknown = n_arch = 0
+        for prim in _prims(st):
+            if prim.IsPseudoRoot():
+                continue
+            label = _label(prim)
+            if prim.IsA(UsdGeom.Mesh):
+                assert label is None, f"{path}: labeled mesh {prim.GetPath()}"
+                objs = _object_of(prim)
+                assert len(objs) == 1, f"{path}: mesh {prim.GetPath()} under {len(objs)} labeled objects"
+                assert MESH_NAME.match(prim.GetName()), f"{path}: mesh name {prim.GetName()}"
+                assert prim.GetAttribute("scenegen:material").Get()
+                assert UsdGeom.Mesh(prim).GetDisplayColorPrimvar().HasAuthoredValue()
+                continue
+            if label is None or Usd.ModelAPI(prim).GetKind() != "component":
+                continue
+            parent = prim.GetParent()
+            assert label in voc.objects | set(realistic.ARCHITECTURE) | {realistic.UNKNOWN}, f"{path}: {label!r}"
+            if label == realistic.UNKNOWN:
+                n_unknown += 1
+                assert parent == root, f"{path}: unknown {prim.GetPath()} is not a child of the root"
+                assert prim.GetAttribute("scenegen:kind").Get() in kinds
+                assert not prim.HasAttribute("scenegen:scale")
+            elif label in realistic.ARCHITECTURE:
+                n_arch += 1
+                assert _label(parent) == realistic.STRUCTURE and parent.GetParent() == root, f"{path}: {prim.GetPath()}"
+            else:
+                assert label != "pillow", "pillows are merged into the bedding (blanket)"
+                s = prim.GetAttribute("scenegen:scale").Get()
+                assert 0.85 <= s <= 1.25, f"{path}: {prim.GetPath()} scale {s}"
+        assert 3 <= n_unknown <= 12, f"{path}: {n_unknown} clutter objects"
+        assert n_arch >= 8, f"{path}: {n_arch} architecture objects"
+        check_against_guide(path, spec.scene_type, realistic_variant=True)
+
+
+def test_realistic_meshes_per_object(quick_datasets):
+    per_object: dict[str, list[int]] = {}
+    for spec, path, st in _realistic_stages(quick_datasets):
+        counts: dict[str, tuple[str, int]] = {}
+        for prim in meshes(st):
+            obj = _object_of(prim)[0]
+            lab, n = counts.get(str(obj.GetPath()), (_label(obj), 0))
+            counts[str(obj.GetPath())] = (lab, n + 1)
+        for lab, n in counts.values():
+            per_object.setdefault(lab, []).append(n)
+        beds = [p for p in _prims(st) if _label(p) == "bed"]
+        for bed in beds:  # frame, mattress and one bedding mesh
+            kids = sorted(_label(c) for c in bed.GetChildren())
+            assert kids == ["bed_frame", "blanket", "mattress"], kids
+            assert counts[str(next(c for c in bed.GetChildren() if _label(c) == "blanket").GetPath())][1] == 1
+        total = len(meshes(st))
+        lo, hi = spec.leaf_target
+        assert lo <= total <= hi, f"{path}: {total} meshes"
+        if spec.layout == "study_corner":
+            n_vocab = sum(1 for lab, _n in counts.values() if lab not in realistic.ARCHITECTURE + (realistic.UNKNOWN,))
+            assert 12 <= n_vocab <= 20, n_vocab
+            keys = [n for lab, n in counts.values() if lab == "keyboard"]
+            assert len(keys) == 1 and 150 <= keys[0] - 1 <= 200, keys
+            books = sum(1 for p in meshes(st) if p.GetAttribute("scenegen:material").Get().startswith("book_cover")
+                        and _label(_object_of(p)[0]) == "bookshelf")
+            assert 170 <= books <= 250, books
+    assert all(40 <= n - 1 <= 110 or n > 150 for n in per_object["keyboard"]), per_object["keyboard"]
+    assert all(n >= 11 for n in per_object["bookshelf"]), "every bookshelf holds at least 10 books"
+    vocab = [n for lab, ns in per_object.items() if lab not in realistic.ARCHITECTURE + (realistic.UNKNOWN,) for n in ns]
+    assert sum(1 <= n <= 4 for n in vocab) / len(vocab) > 0.7, "most objects are 1-4 meshes (one per material)"
+    assert all(1 <= n <= 3 for n in per_object[realistic.UNKNOWN]), "clutter is 1-3 meshes"
+    assert max(max(ns) for ns in per_object.values()) >= 40
+
+
+def _has_back_faces(prim: Usd.Prim) -> bool:
+    m = UsdGeom.Mesh(prim)
+    tris = np.asarray(m.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3)
+    if len(tris) % 2:
+        return False
+    a, b = tris[: len(tris) // 2], tris[len(tris) // 2:]
+    pts = np.asarray(m.GetPointsAttr().Get())
+    return bool(np.allclose(pts[a[:, ::-1]], pts[b]))
+
+
+def test_realistic_back_faces_and_floating_objects(quick_datasets):
+    n = dup = 0
+    for _spec, _path, st in _realistic_stages(quick_datasets):
+        for prim in meshes(st):
+            n += 1
+            dup += _has_back_faces(prim)
+    assert 0.08 <= dup / n <= 0.25, f"{dup} of {n} meshes have duplicated back-faces"
+    floor_labels = {"bed_frame", "closet", "dresser", "cabinet", "trunk", "plant", "floor_lamp", "sofa", "armchair",
+                    "coffee_table", "tv_stand", "desk", "desk_chair", "nightstand"}
+    offsets = []
+
+    def walk(p, z):
+        z += p.translate[2] if p.translate else 0.0
+        if p.kind == "component":
+            if p.label in floor_labels:
+                offsets.append(z)
+            return
+        for c in p.children:
+            walk(c, z)
+
+    for seed in range(6):
+        walk(D.build_stage(D.make_scene("bedroom", seed, "realistic"), "realistic").root, 0.0)
+    off = np.abs(np.asarray(offsets))
+    moved = off > 1e-6
+    assert 0.08 <= moved.mean() <= 0.35, f"{moved.sum()} of {len(off)} floor objects offset"
+    assert np.all((off[moved] >= 0.005 - 1e-6) & (off[moved] <= 0.025 + 1e-6))
+
+
+def test_realistic_is_deterministic_and_the_cli_writes_it(tmp_path):
+    from scenegen.usdwrite import stage_text
+
+    a = stage_text(D.build_stage(D.make_scene("bedroom", 7, "realistic"), "realistic"))
+    b = stage_text(D.build_stage(D.make_scene("bedroom", 7, "realistic"), "realistic"))
+    assert a == b
+    assert main(["scene", "--type", "bedroom", "--seed", "7", "--variant", "realistic", "-o", str(tmp_path / "r.usda")]) == 0
+    assert (tmp_path / "r.usda").read_text() == a
+    assert main(["scene", "--type", "bedroom", "--seed", "7", "--variant", "raw", "--raw-of", "realistic",
+                 "-o", str(tmp_path / "raw.usda")]) == 0
+    assert (tmp_path / "raw_annotated.usda").read_text() == a
+    assert main(["scene", "--type", "bedroom", "--seed", "7", "--variant", "realistic", "--instanced",
+                 "-o", str(tmp_path / "x.usda")]) == 1
+
+
+def test_clutter_is_outside_the_vocabulary():
+    for t in SCENE_TYPES:
+        kinds = realistic.clutter_kinds(t)
+        assert not set(kinds) & vocabulary(t).labels
+        assert ("photo_frame" in kinds) == ("picture" not in vocabulary(t).objects)
+        assert ("clock" in kinds) == ("clock" not in vocabulary(t).objects)
+
+
+def test_realistic_stage_exports_through_the_bridge(tmp_path, quick_datasets):
+    spec = next(s for s in REALISTIC_SPECS if s.name == "bedroom-realistic")
+    stage = quick_datasets / spec.name / "scene_000.usda"
+    env = dict(os.environ, PYTHONPATH=str(REPO / "usd_plugin" / "python"))
+    r = subprocess.run([sys.executable, "-m", "scenegrammar.bridge", "export", str(stage), "-o", str(tmp_path / "a.json"),
+                        "--strict"], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "a.json").read_text())
+    truth = doc["truth"]
+    assert truth["label"] == "bedroom"
+    kids = [c["label"] for c in truth["children"]]
+    assert kids.count("structure") == 1 and kids.count("unknown") >= 3
+    structure = next(c for c in truth["children"] if c["label"] == "structure")
+    assert {c["label"] for c in structure["children"]} <= set(realistic.ARCHITECTURE)
+    assert {"floor", "wall", "ceiling", "door", "window"} <= {c["label"] for c in structure["children"]}
+
+    def leaf_ids(node):
+        if "leaves" in node:
+            return list(node["leaves"])
+        return [x for c in node["children"] for x in leaf_ids(c)]
+
+    assert sorted(leaf_ids(truth)) == sorted(lf["id"] for lf in doc["leaves"])
+    assert len(doc["leaves"]) == len(meshes(Usd.Stage.Open(str(stage))))

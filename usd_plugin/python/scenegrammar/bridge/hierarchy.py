@@ -274,3 +274,6 @@ def validate_node(node: Any, where: str, path: str) -> None:
     share = node.get("area_share")
     if share is not None and not _is_number(share):
         raise BridgeError(path, f"{where}.area_share: must be a finite number")
+    parsed_as = node.get("parsed_as")
+    if parsed_as is not None and not (isinstance(parsed_as, str) and parsed_as):
+        raise BridgeError(path, f"{where}.parsed_as: must be a non-empty string")

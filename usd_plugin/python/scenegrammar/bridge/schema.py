@@ -21,6 +21,7 @@ LABEL_ATTR = "semantic:label"
 ENERGY_ATTR = "semantic:energy"
 AREA_SHARE_ATTR = "semantic:areaShare"
 SOURCE_PATH_ATTR = "semantic:sourcePath"
+PARSED_AS_ATTR = "semantic:parsedAs"
 
 ENV_DIR = "SCENEGRAMMAR_USD_SCHEMA_DIR"
 

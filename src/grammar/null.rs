@@ -1,0 +1,194 @@
+//! The null model behind the honest `unknown` (real-scenes issue, item 2): one broad
+//! shape density over every training object, and the threshold on the log-likelihood
+//! ratio between an object's label and it, chosen on held-out training scenes so that a
+//! known share of in-vocabulary area is wrongly left unknown (`LearnOptions::unknown_false_rate`).
+//! Objects annotated `unknown` are outside the vocabulary: they join the null model, never
+//! the grammar.
+
+use crate::density::DiagGaussian;
+use crate::descriptor::SHAPE_DIMS;
+use crate::scene::{Content, Node};
+
+use super::model::{LabelId, NullModel};
+use super::UNKNOWN;
+
+/// One training object: its label (`None` for an object annotated `unknown`), its shape
+/// descriptor and its surface area.
+#[derive(Debug, Clone)]
+pub struct Observed {
+    /// The object's label, `None` when annotated `unknown`.
+    pub label: Option<LabelId>,
+    /// Its shape descriptor.
+    pub descriptor: [f64; SHAPE_DIMS],
+    /// Its surface area, m².
+    pub area: f64,
+}
+
+/// The annotation without its `unknown` nodes (and the groups they leave empty), and the
+/// leaf sets of the objects annotated `unknown`. `None` when nothing else is left.
+pub fn strip_unknown(n: &Node) -> (Option<Node>, Vec<Vec<usize>>) {
+    let mut unknown = Vec::new();
+    let kept = strip(n, &mut unknown);
+    (kept, unknown)
+}
+
+fn strip(n: &Node, unknown: &mut Vec<Vec<usize>>) -> Option<Node> {
+    if n.label == UNKNOWN {
+        unknown.push(n.leaf_indices());
+        return None;
+    }
+    match &n.content {
+        Content::Leaves(_) => Some(n.clone()),
+        Content::Children(children) => {
+            let kept: Vec<Node> = children.iter().filter_map(|c| strip(c, unknown)).collect();
+            (!kept.is_empty()).then(|| Node { label: n.label.clone(), content: Content::Children(kept) })
+        }
+    }
+}
+
+/// The log-likelihood ratio of the best of the `labels` against the null model: how much
+/// better the grammar explains the shape than "some object" does. The best label, not the
+/// one a parse gave: context may rightly pick a label that fits the shape less well, and
+/// that does not make the object unknown.
+pub fn log_ratio<'a>(labels: impl IntoIterator<Item = &'a DiagGaussian>, null: &DiagGaussian, descriptor: &[f64]) -> f64 {
+    let best = labels.into_iter().map(|l| l.log_pdf(descriptor)).fold(f64::NEG_INFINITY, f64::max);
+    best - null.log_pdf(descriptor)
+}
+
+/// Learns the null model from the objects of each training scene: the density from all of
+/// them, the threshold by cross-validation over scenes (five folds, or in-sample with one
+/// scene): each held-out in-vocabulary object is scored under label densities and a null
+/// density fitted on the other folds, and τ is the area-weighted `false_rate` quantile of
+/// those ratios. `None` without any held-out in-vocabulary object to choose τ on.
+pub fn learn_null(per_scene: &[Vec<Observed>], n_labels: usize, floor: &[f64], false_rate: f64) -> Option<NullModel> {
+    let all: Vec<&Observed> = per_scene.iter().flatten().collect();
+    if all.is_empty() {
+        return None;
+    }
+    let geometry = fit(&all, floor);
+    let folds = per_scene.len().min(5);
+    let mut ratios: Vec<(f64, f64)> = Vec::new();
+    for fold in 0..folds {
+        let held_out = |s: usize| folds > 1 && s % folds == fold;
+        let train: Vec<&Observed> =
+            per_scene.iter().enumerate().filter(|(s, _)| !held_out(*s)).flat_map(|(_, o)| o.iter()).collect();
+        let null = fit(&train, floor);
+        let by_label: Vec<Option<DiagGaussian>> = (0..n_labels)
+            .map(|l| {
+                let o: Vec<&Observed> = train.iter().copied().filter(|o| o.label == Some(l)).collect();
+                (!o.is_empty()).then(|| fit(&o, floor))
+            })
+            .collect();
+        let tested = per_scene.iter().enumerate().filter(|(s, _)| folds == 1 || held_out(*s)).flat_map(|(_, o)| o.iter());
+        for o in tested {
+            // A label the other folds never saw cannot be parsed right anyway.
+            if o.label.is_some_and(|l| by_label[l].is_some()) {
+                ratios.push((log_ratio(by_label.iter().flatten(), &null, &o.descriptor), o.area));
+            }
+        }
+    }
+    let (threshold, held_out_false_unknown) = area_quantile(ratios, false_rate);
+    threshold.is_finite().then_some(NullModel { geometry, threshold, held_out_false_unknown })
+}
+
+fn fit(objects: &[&Observed], floor: &[f64]) -> DiagGaussian {
+    let o: Vec<Vec<f64>> = objects.iter().map(|o| o.descriptor.to_vec()).collect();
+    DiagGaussian::fit(&o, floor)
+}
+
+/// The largest τ among the values such that the area of values strictly below it is at
+/// most `share` of the total, with the share actually below it; −∞ (nothing unknown)
+/// without values.
+pub fn area_quantile(mut values: Vec<(f64, f64)>, share: f64) -> (f64, f64) {
+    values.retain(|(v, a)| v.is_finite() && *a > 0.0);
+    if values.is_empty() {
+        return (f64::NEG_INFINITY, 0.0);
+    }
+    values.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = values.iter().map(|v| v.1).sum();
+    let mut below = 0.0;
+    for (i, &(v, a)) in values.iter().enumerate() {
+        if below + a > share * total {
+            // Values tied with v are not below it either.
+            let strictly: f64 = values[..i].iter().filter(|w| w.0 < v).map(|w| w.1).sum();
+            return (v, strictly / total);
+        }
+        below += a;
+    }
+    (f64::INFINITY, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn obj(label: &str, leaves: &[usize]) -> Node {
+        Node { label: label.into(), content: Content::Leaves(leaves.to_vec()) }
+    }
+
+    fn group(label: &str, children: Vec<Node>) -> Node {
+        Node { label: label.into(), content: Content::Children(children) }
+    }
+
+    #[test]
+    fn unknown_objects_and_the_groups_they_empty_are_stripped() {
+        let truth = group(
+            "room",
+            vec![
+                group("bedside", vec![obj("nightstand", &[0]), obj(UNKNOWN, &[1, 2])]),
+                group("shelf", vec![obj(UNKNOWN, &[3])]),
+                obj("plant", &[4]),
+            ],
+        );
+        let (kept, unknown) = strip_unknown(&truth);
+        assert_eq!(kept, Some(group("room", vec![group("bedside", vec![obj("nightstand", &[0])]), obj("plant", &[4])])));
+        assert_eq!(unknown, vec![vec![1, 2], vec![3]]);
+        let (kept, unknown) = strip_unknown(&group("room", vec![obj(UNKNOWN, &[0])]));
+        assert_eq!((kept, unknown), (None, vec![vec![0]]));
+    }
+
+    #[test]
+    fn the_area_quantile_leaves_at_most_the_share_below_it() {
+        // values 1..=10, areas 1 each: 20 % may lie strictly below τ, so τ = 3 (1 and 2 below)
+        let v: Vec<(f64, f64)> = (1..=10).map(|i| (i as f64, 1.0)).collect();
+        assert_eq!(area_quantile(v.clone(), 0.2), (3.0, 0.2));
+        // a share smaller than the smallest object: nothing below τ = the smallest value
+        assert_eq!(area_quantile(v.clone(), 0.05), (1.0, 0.0));
+        // area weights: value 1 holds 90 % of the area, so 5 % leaves nothing below
+        let w = vec![(1.0, 9.0), (2.0, 0.5), (3.0, 0.5)];
+        assert_eq!(area_quantile(w, 0.05), (1.0, 0.0));
+        assert_eq!(area_quantile(Vec::new(), 0.05), (f64::NEG_INFINITY, 0.0));
+    }
+
+    #[test]
+    fn the_threshold_is_a_held_out_quantile_and_an_outlier_shape_falls_below_it() {
+        // Ten scenes of two labels whose descriptors vary a little around 1.0 and 3.0; the
+        // null model is fitted on both, so the ratio of a typical object is high and that
+        // of a shape between them (2.0) far below the threshold.
+        let floor = vec![0.01; SHAPE_DIMS];
+        let per_scene: Vec<Vec<Observed>> = (0..10)
+            .map(|s| {
+                (0..4)
+                    .map(|i| Observed {
+                        label: Some(if i % 2 == 0 { 0 } else { 1 }),
+                        descriptor: std::array::from_fn(|d| {
+                            (if i % 2 == 0 { 1.0 } else { 3.0 }) + 0.05 * ((s * 7 + i * 3 + d) % 5) as f64
+                        }),
+                        area: 1.0,
+                    })
+                    .collect()
+            })
+            .collect();
+        let null = learn_null(&per_scene, 2, &floor, 0.05).expect("objects");
+        assert!(null.held_out_false_unknown <= 0.05, "{}", null.held_out_false_unknown);
+        let label0 = fit(&per_scene.iter().flatten().filter(|o| o.label == Some(0)).collect::<Vec<_>>(), &floor);
+        let typical = [1.1; SHAPE_DIMS];
+        let odd = [2.0; SHAPE_DIMS];
+        let label1 = fit(&per_scene.iter().flatten().filter(|o| o.label == Some(1)).collect::<Vec<_>>(), &floor);
+        assert!(log_ratio([&label0, &label1], &null.geometry, &typical) >= null.threshold);
+        assert!(log_ratio([&label0, &label1], &null.geometry, &odd) < null.threshold);
+        // The best label counts: typical of label 0, the ratio is label 0's.
+        let ratio0 = label0.log_pdf(&typical) - null.geometry.log_pdf(&typical);
+        assert_eq!(log_ratio([&label0, &label1], &null.geometry, &typical), ratio0);
+    }
+}

@@ -1,0 +1,171 @@
+//! The honest `unknown` (real-scenes issue, item 2): objects annotated `unknown` stay out
+//! of the grammar and feed its null model; a parse leaves an object unknown where its
+//! label explains its shape worse than the null model by more than the threshold; the
+//! energies are the grammar's; scorers count `unknown` as neither right nor wrong.
+
+mod common;
+
+use glam::DVec3;
+use scenegrammar::eval;
+use scenegrammar::grammar::{file, learn, Grammar, LearnOptions, UNKNOWN};
+use scenegrammar::interchange::hierarchy;
+use scenegrammar::mesh::primitives::cuboid;
+use scenegrammar::parse::{labeled_tree, mark_unknown, parse_with_structure, DpOptions, UnknownThreshold};
+use scenegrammar::scene::{Content, Leaf, Node, Scene};
+
+/// Adds a box as an object of `label` directly below the root.
+fn with_object(mut s: Scene, label: &str, min: DVec3, size: DVec3) -> (Scene, usize) {
+    let mesh = cuboid(min, min + size);
+    s.leaves.push(Leaf { id: format!("/room/{label}_{}", s.leaves.len()), area_m2: mesh.area_m2(), mesh });
+    let leaf = s.leaves.len() - 1;
+    if let Some(Node { content: Content::Children(children), .. }) = s.truth.as_mut() {
+        children.push(Node { label: label.into(), content: Content::Leaves(vec![leaf]) });
+    }
+    (s, leaf)
+}
+
+/// A flat, wide slab: nothing in these rooms looks like it.
+fn slab(s: Scene, label: &str) -> (Scene, usize) {
+    with_object(s, label, DVec3::new(4.0, 5.0, 0.0), DVec3::new(2.0, 1.5, 0.03))
+}
+
+fn grammar() -> Grammar {
+    // Rooms of desks, chairs, shelves and plants; every third one holds a slab annotated
+    // `unknown`.
+    let train: Vec<Scene> = (0..15)
+        .map(|i| common::room(1200 + i, 9))
+        .enumerate()
+        .map(|(i, s)| if i % 3 == 0 { slab(s, UNKNOWN).0 } else { s })
+        .collect();
+    learn(&train, None, &LearnOptions::default()).unwrap()
+}
+
+#[test]
+fn objects_annotated_unknown_stay_out_of_the_grammar_and_feed_its_null_model() {
+    let g = grammar();
+    assert!(g.label(UNKNOWN).is_none(), "no grammar label for unknown");
+    let null = g.null.as_ref().expect("a null model");
+    assert!(null.threshold.is_finite());
+    assert!(null.held_out_false_unknown <= 0.02, "{}", null.held_out_false_unknown);
+    let objects: usize = g
+        .geometry
+        .iter()
+        .zip(&g.labels)
+        .filter(|(_, l)| l.kind == scenegrammar::grammar::LabelKind::Object)
+        .map(|(d, _)| d.count)
+        .sum();
+    assert_eq!(null.geometry.count, objects + 5, "every object, and the five slabs");
+    // The null model and the learning option survive the file.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("g.json");
+    file::save(&g, &path).unwrap();
+    let back = file::load(&path).unwrap();
+    assert_eq!(back.null, g.null);
+    assert_eq!(back.options, g.options);
+}
+
+#[test]
+fn an_out_of_vocabulary_object_is_left_unknown_and_the_rest_keeps_its_labels() {
+    let g = grammar();
+    let (mut unknown_area, mut slabs) = (0.0, 0);
+    for seed in 0..6 {
+        let (scene, leaf) = slab(common::room(1500 + seed, 9), UNKNOWN);
+        let hidden = common::hidden(scene.clone());
+        let mut p = parse_with_structure(&g, &hidden, &DpOptions::default()).unwrap();
+        let energy = p.energy;
+        mark_unknown(&g, &hidden, &mut p, UnknownThreshold::Learned);
+        assert_eq!(p.unknown.len(), p.node_energies.len(), "one mark per node");
+        assert_eq!(p.energy, energy, "the energies are the grammar's");
+        let tree = labeled_tree(&g, &p);
+        let mut unknown_leaves = Vec::new();
+        tree.walk(0, &mut |n, _| {
+            if n.label == UNKNOWN {
+                unknown_leaves.extend(n.leaf_indices());
+            }
+        });
+        slabs += usize::from(unknown_leaves.contains(&leaf));
+        let s = eval::score(&scene, scene.truth.as_ref().unwrap(), &tree);
+        assert_eq!(s.unknown.oov, scene.leaves[leaf].area_m2, "seed {seed}: the slab is the out-of-vocabulary area");
+        unknown_area += s.unknown.in_vocabulary_unknown / s.unknown.in_vocabulary;
+        // Off, nothing is unknown.
+        mark_unknown(&g, &hidden, &mut p, UnknownThreshold::Off);
+        assert!(p.unknown.is_empty());
+        assert!(!format!("{:?}", labeled_tree(&g, &p)).contains(UNKNOWN));
+    }
+    assert_eq!(slabs, 6, "every slab left unknown");
+    assert!(unknown_area / 6.0 < 0.03, "in-vocabulary area wrongly unknown: {}", unknown_area / 6.0);
+}
+
+#[test]
+fn the_hierarchy_file_writes_unknown_with_the_label_the_grammar_gave() {
+    let g = grammar();
+    let (scene, _) = slab(common::room(1600, 9), UNKNOWN);
+    let hidden = common::hidden(scene);
+    let mut p = parse_with_structure(&g, &hidden, &DpOptions::default()).unwrap();
+    mark_unknown(&g, &hidden, &mut p, UnknownThreshold::Learned);
+    let h = hierarchy::to_wire(&g, &hidden, &p, "hierarchical", None);
+    let unknown: Vec<&hierarchy::HNode> = h.root.children.iter().flatten().filter(|n| n.label == UNKNOWN).collect();
+    assert!(!unknown.is_empty());
+    for n in unknown {
+        let parsed_as = n.parsed_as.as_deref().expect("the grammar's label");
+        assert!(g.label(parsed_as).is_some(), "{parsed_as}");
+    }
+    // A threshold below every ratio leaves nothing unknown.
+    mark_unknown(&g, &hidden, &mut p, UnknownThreshold::At(-1e9));
+    assert!(p.unknown.iter().all(|u| !u));
+}
+
+#[test]
+fn unknown_is_never_right_or_wrong_in_the_scores() {
+    // truth: desk 0, plant 1, unknown 2; parse: desk 0, unknown 1, plant 2
+    let (scene, _) = slab(common::room(1700, 3), UNKNOWN);
+    let areas: Vec<f64> = scene.leaves.iter().map(|l| l.area_m2).collect();
+    let n = scene.leaves.len();
+    let obj = |label: &str, leaf: usize| Node { label: label.into(), content: Content::Leaves(vec![leaf]) };
+    let truth = Node {
+        label: "room".into(),
+        content: Content::Children((0..n - 1).map(|l| obj("plant", l)).chain([obj(UNKNOWN, n - 1)]).collect()),
+    };
+    let predicted = Node {
+        label: "room".into(),
+        content: Content::Children(
+            (0..n - 2).map(|l| obj("plant", l)).chain([obj(UNKNOWN, n - 2), obj("plant", n - 1)]).collect(),
+        ),
+    };
+    let s = eval::score(&scene, &truth, &predicted);
+    let plant = s.objects["plant"];
+    let in_vocab: f64 = areas[..n - 1].iter().sum();
+    assert!(!s.objects.contains_key(UNKNOWN) && !s.all.contains_key(UNKNOWN));
+    assert!((plant.truth - in_vocab).abs() < 1e-12, "out-of-vocabulary area is no plant's truth");
+    assert!((plant.predicted - (in_vocab - areas[n - 2] + areas[n - 1])).abs() < 1e-12, "the slab called plant costs precision");
+    assert!((plant.correct - (in_vocab - areas[n - 2])).abs() < 1e-12, "the plant left unknown costs recall");
+    assert_eq!(s.unknown.oov_recall(), Some(0.0));
+    assert!((s.unknown.false_unknown().unwrap() - areas[n - 2] / in_vocab).abs() < 1e-12);
+    assert_eq!(s.unknown.precision(), Some(0.0));
+    // unknown instances are neither predicted nor true instances
+    assert_eq!(s.object_instances.truth, n - 1);
+    assert_eq!(s.object_instances.predicted, n - 1);
+}
+
+#[test]
+fn the_out_of_vocabulary_protocol_hides_a_label_from_training_and_scores_it_as_unknown() {
+    use scenegrammar::experiment::{self, Experiment, Protocol};
+    let scenes: Vec<Scene> = (0..8).map(|i| slab(common::room(1800 + i, 9), "slab").0).collect();
+    let e = Experiment {
+        protocol: Protocol::KFold { folds: 4 },
+        methods: vec![scenegrammar::job::Method::Hierarchical],
+        train_fraction: 1.0,
+        terms: Default::default(),
+        learn: LearnOptions::default(),
+        dp: DpOptions::default(),
+        seed: 0,
+        label_map: Default::default(),
+        out_of_vocabulary: vec!["slab".into()],
+    };
+    let s = &experiment::run(&scenes, &e, &|_, _| {})[0].score;
+    assert_eq!(s.scenes, 8);
+    assert!(!s.objects.contains_key("slab"), "the grammar never learned slabs, and no truth carries them");
+    let slabs: f64 = scenes.iter().map(|s| s.leaves.last().unwrap().area_m2).sum();
+    assert!((s.unknown.oov - slabs).abs() < 1e-9, "every slab is out-of-vocabulary area");
+    assert_eq!(s.unknown.oov_recall(), Some(1.0), "and left unknown: nothing in training looks like one");
+}
