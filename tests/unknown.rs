@@ -46,7 +46,7 @@ fn objects_annotated_unknown_stay_out_of_the_grammar_and_feed_its_null_model() {
     assert!(g.label(UNKNOWN).is_none(), "no grammar label for unknown");
     let null = g.null.as_ref().expect("a null model");
     assert!(null.threshold.is_finite());
-    assert!(null.held_out_false_unknown <= 0.02, "{}", null.held_out_false_unknown);
+    assert!(null.held_out_false_unknown <= LearnOptions::default().unknown_false_rate, "{}", null.held_out_false_unknown);
     let objects: usize = g
         .geometry
         .iter()

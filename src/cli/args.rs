@@ -132,7 +132,7 @@ pub struct LearningArgs {
     pub spatial_floor: f64,
     /// Share of in-vocabulary object area of held-out training scenes that the learned
     /// `unknown` threshold may leave unknown.
-    #[arg(long, default_value_t = 0.02, value_parser = parse_share)]
+    #[arg(long, default_value_t = 0.005, value_parser = parse_share)]
     pub unknown_false_rate: f64,
 }
 

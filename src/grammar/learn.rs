@@ -52,8 +52,10 @@ fn default_max_spatial_exemplars() -> usize {
     500
 }
 
+/// 0.5 %: on the generated sets, which have nothing out of vocabulary, 2 % cost up to 1.6
+/// points of object F1 and 0.5 % at most 0.1 (docs/algorithm.md).
 fn default_unknown_false_rate() -> f64 {
-    0.02
+    0.005
 }
 
 impl Default for LearnOptions {
