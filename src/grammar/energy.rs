@@ -243,16 +243,10 @@ impl Grammar {
         build_parse_node(node, &|name| self.label(name), &|object| self.part_label(object))
     }
 
-    /// The labeled tree of a parse, with parts folded back into their objects.
-    pub fn to_scene_node(&self, node: &ParseNode) -> Node {
-        let label = self.name(node.label).to_owned();
-        let is_object_over_parts =
-            !node.children.is_empty() && node.children.iter().all(|c| self.labels[c.label].kind == LabelKind::Part);
-        if node.children.is_empty() || is_object_over_parts {
-            Node { label, content: Content::Leaves(node.leaves.clone()) }
-        } else {
-            Node { label, content: Content::Children(node.children.iter().map(|c| self.to_scene_node(c)).collect()) }
-        }
+    /// Whether a node is an object node: a leaf, or an object over its parts (which fold
+    /// into it in labeled trees and files).
+    pub fn is_object_node(&self, node: &ParseNode) -> bool {
+        node.children.iter().all(|c| self.labels[c.label].kind == LabelKind::Part)
     }
 }
 

@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{read_json, write_json_atomic, InterchangeError};
-use crate::grammar::{Grammar, LabelKind, ParseNode, Terms, UNKNOWN};
+use crate::grammar::{Grammar, ParseNode, Terms, UNKNOWN};
 use crate::parse::Parse;
 use crate::scene::Scene;
 
@@ -134,8 +134,7 @@ fn node_to_wire(
 ) -> HNode {
     let (mut own, unknown) = energies.next().unwrap_or_default();
     let area: f64 = n.leaves.iter().map(|&l| scene.leaves[l].area_m2).sum();
-    let over_parts = !n.children.is_empty() && n.children.iter().all(|c| g.labels[c.label].kind == LabelKind::Part);
-    let (children, leaves) = if n.children.is_empty() || over_parts {
+    let (children, leaves) = if g.is_object_node(n) {
         // Part children fold into their object; their energies join the object's.
         for _ in &n.children {
             own += energies.next().unwrap_or_default().0;

@@ -73,8 +73,7 @@ pub fn labeled_tree(g: &Grammar, parse: &Parse) -> Node {
 fn relabel(g: &Grammar, n: &ParseNode, marks: &mut impl Iterator<Item = bool>) -> Node {
     let unknown = marks.next().unwrap_or(false);
     let label = if unknown { UNKNOWN.to_owned() } else { g.name(n.label).to_owned() };
-    let over_parts = !n.children.is_empty() && n.children.iter().all(|c| g.labels[c.label].kind == LabelKind::Part);
-    if n.children.is_empty() || over_parts {
+    if g.is_object_node(n) {
         // Part children fold into their object, and so do their marks.
         for _ in &n.children {
             marks.next();
