@@ -61,6 +61,47 @@ pub struct Experiment {
     /// data: their objects are removed from the training scenes (neither the grammar nor
     /// its null model sees them) and annotated `unknown` in the test scenes.
     pub out_of_vocabulary: Vec<String>,
+    /// What the parse is given of the test scenes' prim hierarchy.
+    pub input_hierarchy: InputHierarchy,
+}
+
+/// What a parse in an evaluation is given of a test scene's prim hierarchy (its leaf ids).
+/// An annotated stage's hierarchy is its truth, so by default none is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InputHierarchy {
+    /// None: a flattened soup.
+    #[default]
+    Ignore,
+    /// The stage's own: on an annotated stage, one Xform per object and group, the best a
+    /// DCC export can hold.
+    Use,
+    /// A meaningless one: the leaves in random groups of 2-6, those in random groups of
+    /// 2-4, seeded by the experiment's seed and the scene id.
+    Shuffled,
+}
+
+/// `scene` with its leaf ids replaced by paths in a random hierarchy ([`InputHierarchy::Shuffled`]).
+pub fn shuffled_hierarchy(scene: &Scene, seed: u64) -> Scene {
+    use rand::Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(crate::descriptor::samples::stable_hash(seed, &scene.id));
+    let mut order: Vec<usize> = (0..scene.leaves.len()).collect();
+    order.shuffle(&mut rng);
+    let mut out = scene.clone();
+    let (mut at, mut group, mut outer, mut left) = (0, 0, 0, 0);
+    while at < order.len() {
+        if left == 0 {
+            outer += 1;
+            left = rng.random_range(2..=4);
+        }
+        let size = rng.random_range(2..=6).min(order.len() - at);
+        for (k, &leaf) in order[at..at + size].iter().enumerate() {
+            out.leaves[leaf].id = format!("/shuffled/s{outer}/g{group}/m{k}");
+        }
+        at += size;
+        group += 1;
+        left -= 1;
+    }
+    out
 }
 
 /// One method's results over a dataset.
@@ -232,6 +273,14 @@ fn scoring_map(e: &Experiment) -> BTreeMap<String, String> {
 }
 
 fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutcome {
+    let shuffled;
+    let test = if e.input_hierarchy == InputHierarchy::Shuffled {
+        shuffled = shuffled_hierarchy(test, e.seed);
+        &shuffled
+    } else {
+        test
+    };
+    let dp = DpOptions { input_hierarchy: e.input_hierarchy != InputHierarchy::Ignore, ..e.dp };
     let truth = test.truth.as_ref().expect("evaluation scenes are annotated");
     let per_method = e
         .methods
@@ -246,9 +295,9 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
             let mut parse = match m {
                 Method::ShapeOnly => baseline::shape_only(g, test),
                 Method::Exact => exact_parse(g, test).map_err(|err| err.to_string())?,
-                _ => parse_with_structure(g, test, &e.dp).map_err(|err| err.to_string())?,
+                _ => parse_with_structure(g, test, &dp).map_err(|err| err.to_string())?,
             };
-            mark_unknown(g, test, &mut parse, e.dp.unknown);
+            mark_unknown(g, test, &mut parse, dp.unknown);
             let secs = started.elapsed().as_secs_f64();
             let predicted = labeled_tree(g, &parse);
             let true_tree = if m == Method::Flat { baseline::flatten(truth) } else { truth.clone() };

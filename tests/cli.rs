@@ -492,3 +492,39 @@ fn scene_type_and_grammar_together_are_refused() {
     assert!(stderr(&o).contains("'--grammar <GRAMMAR>' cannot be used with '--scene-type <SCENE_TYPE>'"), "{}", stderr(&o));
     assert!(!out.exists());
 }
+
+#[test]
+fn grammar_names_an_embedded_scene_type_auto_or_a_file_on_every_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    for name in ["bedroom", "auto"] {
+        let out = tmp.path().join(format!("{name}.json"));
+        assert_success(&run(&[&"parse", &two_boxes(), &"--grammar", &name, &"-o", &out]), &format!("parse --grammar {name}"));
+    }
+    assert_success(&run(&[&"energy", &"--grammar", &"bedroom", &tiny_bedroom()]), "energy --grammar bedroom");
+    let o = run(&[&"parse", &two_boxes(), &"--grammar", &"kitchen", &"-o", &tmp.path().join("k.json")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no embedded grammar for scene type \"kitchen\""), "{}", stderr(&o));
+    let o = run(&[&"parse", &two_boxes(), &"--grammar", &"missing.json", &"-o", &tmp.path().join("m.json")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("missing.json"), "a file name stays a file: {}", stderr(&o));
+}
+
+#[test]
+#[cfg(unix)]
+fn a_closed_stdout_ends_the_command_quietly_without_a_panic() {
+    use std::io::Read;
+    use std::process::Stdio;
+    // Close the pipe before the command writes to it.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_scenegrammar"))
+        .args(["grammar", "show", "bedroom"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts");
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let status = child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(status.code().is_none_or(|c| c == 0), "ended by SIGPIPE or exit 0, got {status:?}");
+}

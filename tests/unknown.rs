@@ -161,6 +161,7 @@ fn the_out_of_vocabulary_protocol_hides_a_label_from_training_and_scores_it_as_u
         seed: 0,
         label_map: Default::default(),
         out_of_vocabulary: vec!["slab".into()],
+        input_hierarchy: Default::default(),
     };
     let s = &experiment::run(&scenes, &e, &|_, _| {})[0].score;
     assert_eq!(s.scenes, 8);

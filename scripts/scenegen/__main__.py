@@ -2,7 +2,7 @@
 
     python -m scenegen scene --type bedroom --seed 3 [--variant clean|overseg|realistic|raw]
                              [--raw-of clean|overseg|realistic] [--study-corner] [--hard]
-                             [--small] [--y-up-cm] [--instanced] -o out.usda
+                             [--small] [--y-up-cm] [--instanced] [--author-scale LO HI] -o out.usda
     python -m scenegen datasets --out DIR [--seed 0] [--quick] [--jobs N] [--only NAME ...]
     python -m scenegen plan SCENE.usda -o plan.png
     python -m scenegen lookalike [--scenes N]
@@ -26,6 +26,9 @@ from .vocabulary import SCENE_TYPES
 
 def _cmd_scene(a: argparse.Namespace) -> int:
     variant = a.raw_of if a.variant == "raw" else a.variant
+    if a.author_scale:
+        from . import objects
+        objects.SCALE_JITTER = tuple(a.author_scale)
     scene = D.make_scene(a.type, a.seed, variant, hard=a.hard, small=a.small,
                          layout="study_corner" if a.study_corner else "standard")
     frame = Y_UP_CM if a.y_up_cm else Z_UP_M
@@ -105,6 +108,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--small", action="store_true", help="basic objects only, at most 10 leaves")
     s.add_argument("--y-up-cm", action="store_true", help="write a Y-up stage in centimetres")
     s.add_argument("--instanced", action="store_true", help="identical repeats as native instances")
+    s.add_argument("--author-scale", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="realistic variant: the range of the author scale jitter (default 0.85 1.25)")
     s.add_argument("-o", "--output", required=True)
     s.set_defaults(fn=_cmd_scene)
 

@@ -48,9 +48,9 @@ pub enum Command {
     },
     /// Energy of a scene's annotated hierarchy under a grammar, term by term (Eq. 2-9).
     Energy {
-        /// Grammar file.
+        /// A grammar file or an embedded scene type.
         #[arg(long)]
-        grammar: PathBuf,
+        grammar: String,
         /// An annotated stage, a leaves file with a true hierarchy, or a leaves file
         /// followed by a hierarchy file.
         inputs: Vec<PathBuf>,
@@ -136,6 +136,17 @@ pub struct LearningArgs {
     pub unknown_false_rate: f64,
 }
 
+/// `eval --input-hierarchy`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InputHierarchyArg {
+    /// None: each scene as a flattened soup of meshes.
+    Ignore,
+    /// The stage's own.
+    Use,
+    /// Random groupings of the meshes.
+    Shuffled,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Method {
     /// The paper's method: hierarchical grammar, candidate groups and DP.
@@ -165,9 +176,10 @@ pub struct ParseArgs {
     /// Output: a USD stage (.usda, .usdc, .usdz) or a hierarchy file (.json).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Grammar file (default: the embedded grammar of --scene-type).
+    /// A grammar file, an embedded scene type, or `auto` (every embedded grammar, the
+    /// lowest energy wins; the default without --scene-type).
     #[arg(long)]
-    pub grammar: Option<PathBuf>,
+    pub grammar: Option<String>,
     /// Scene type for the embedded grammars; without it, the type whose parse has the
     /// lowest energy.
     #[arg(long, conflicts_with = "grammar")]
@@ -186,6 +198,14 @@ pub struct ParseArgs {
     /// leaf skips the search as architecture or a loose object; `inf` off.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
     pub loose_margin: f64,
+    /// Propose no object-level groupings from parts (touching, contained and repeated
+    /// meshes) beside the paper's candidates: the paper's candidate generator alone.
+    #[arg(long)]
+    pub no_object_proposals: bool,
+    /// Ignore the input's prim hierarchy: by default the meshes below each prim are
+    /// proposed as a group (soft evidence, weighed by the energy like any candidate).
+    #[arg(long)]
+    pub ignore_input_hierarchy: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number.
@@ -298,6 +318,10 @@ pub struct EvalArgs {
     /// leaf skips the search as architecture or a loose object; `inf` off.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
     pub loose_margin: f64,
+    /// Propose no object-level groupings from parts (touching, contained and repeated
+    /// meshes) beside the paper's candidates: the paper's candidate generator alone.
+    #[arg(long)]
+    pub no_object_proposals: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number.
@@ -320,6 +344,11 @@ pub struct EvalArgs {
     /// measure how much of them the parse leaves unknown.
     #[arg(long, value_name = "LABEL")]
     pub out_of_vocabulary: Vec<String>,
+    /// What the parse is given of each scene's prim hierarchy: none (an annotated stage's
+    /// hierarchy is its truth), the stage's own (one Xform per object and group), or a
+    /// random one, to check that a meaningless hierarchy costs nothing.
+    #[arg(long, value_enum, default_value_t = InputHierarchyArg::Ignore)]
+    pub input_hierarchy: InputHierarchyArg,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,

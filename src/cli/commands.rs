@@ -9,18 +9,19 @@ use anyhow::{Context, Result};
 use scenegrammar::baseline;
 use scenegrammar::bridge::{is_usd, Bridge};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
-use scenegrammar::experiment::{self, Experiment, Protocol};
+use scenegrammar::experiment::{self, Experiment, InputHierarchy, Protocol};
 use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
 use scenegrammar::guard::Protected;
 use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::limits::Limits;
+use scenegrammar::parse::objects::ObjectOptions;
 use scenegrammar::parse::{self, CandidateOptions, DpOptions};
 use scenegrammar::scene::Scene;
 
 use super::args::{
-    BenchArgs, Cli, Command, EvalArgs, GrammarCommand, LearningArgs, Method as MethodArg, ParseArgs, ProtocolArg, RenderArgs,
-    Term, TrainArgs,
+    BenchArgs, Cli, Command, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg, ParseArgs,
+    ProtocolArg, RenderArgs, Term, TrainArgs,
 };
 use super::inputs::{check_outputs, expand, load_scenes};
 use super::BadInput;
@@ -138,13 +139,23 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn load_grammar_or_default(name: &str) -> Result<Grammar> {
-    let source = if Path::new(name).exists() { GrammarSource::File(name.into()) } else { GrammarSource::SceneType(name.into()) };
-    Ok(job::load_grammar(&source).map_err(bad_choice)?.remove(0))
+/// What `--grammar NAME` names, on every command: `auto`, an embedded scene type (a bare
+/// word that is not a file here), or a grammar file.
+fn grammar_source(name: &str) -> GrammarSource {
+    let word = name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    match name {
+        "auto" => GrammarSource::Auto,
+        _ if word && !Path::new(name).exists() => GrammarSource::SceneType(name.into()),
+        _ => GrammarSource::File(name.into()),
+    }
 }
 
-fn energy(grammar_path: &Path, inputs: &[std::path::PathBuf], json: bool, bridge: &Bridge) -> Result<ExitCode> {
-    let g = file::load(grammar_path)?;
+fn load_grammar_or_default(name: &str) -> Result<Grammar> {
+    Ok(job::load_grammar(&grammar_source(name)).map_err(bad_choice)?.remove(0))
+}
+
+fn energy(grammar: &str, inputs: &[std::path::PathBuf], json: bool, bridge: &Bridge) -> Result<ExitCode> {
+    let g = load_grammar_or_default(grammar)?;
     let (scene, tree) = match inputs {
         [scene] => {
             let s = load_one(scene, bridge, &[], None)?;
@@ -235,7 +246,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     let job = ParseJob {
         grammar: match (&args.grammar, &args.scene_type) {
-            (Some(path), _) => GrammarSource::File(path.clone()),
+            (Some(name), _) => grammar_source(name),
             (None, Some(t)) => GrammarSource::SceneType(t.clone()),
             (None, None) => GrammarSource::Auto,
         },
@@ -245,6 +256,8 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
             loose_margin: args.loose_margin,
             unknown: args.unknown_threshold,
+            objects: (!args.no_object_proposals).then(ObjectOptions::default),
+            input_hierarchy: !args.ignore_input_hierarchy,
             ..DpOptions::default()
         },
         terms: term_mask(&args.disable_term),
@@ -324,8 +337,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             )
             .into())
         }
-        Some("auto") => Some(job::load_grammar(&GrammarSource::Auto).map_err(bad_choice)?),
-        Some(name) => Some(vec![load_grammar_or_default(name)?]),
+        Some(name) => Some(job::load_grammar(&grammar_source(name)).map_err(bad_choice)?),
     };
     let scene_type = scenes[0].truth.as_ref().map(|t| t.label.clone()).unwrap_or_default();
     let e = Experiment {
@@ -343,6 +355,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
             loose_margin: args.loose_margin,
             unknown: args.unknown_threshold,
+            objects: (!args.no_object_proposals).then(ObjectOptions::default),
             ..DpOptions::default()
         },
         seed: args.seed,
@@ -355,6 +368,11 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             }
         },
         out_of_vocabulary: args.out_of_vocabulary.clone(),
+        input_hierarchy: match args.input_hierarchy {
+            InputHierarchyArg::Ignore => InputHierarchy::Ignore,
+            InputHierarchyArg::Use => InputHierarchy::Use,
+            InputHierarchyArg::Shuffled => InputHierarchy::Shuffled,
+        },
     };
     let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge, &[], None)? };
     let started = Instant::now();

@@ -17,6 +17,14 @@ pub struct BadInput(pub String);
 
 /// Runs the command line and maps errors to exit codes, printing each error once.
 pub fn main() -> ExitCode {
+    // A closed stdout (`scenegrammar grammar show bedroom | head`) ends the process quietly,
+    // as it does every Unix tool, instead of a panic in `println!`. Safe: no thread runs yet,
+    // and no child's stdin is a pipe (workers and bridges get /dev/null), so only our own
+    // output can raise SIGPIPE.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = args::Cli::parse();
     if let Some(threads) = cli.threads {
         // Only fails if a pool already exists, which cannot happen this early.

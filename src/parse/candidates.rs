@@ -19,6 +19,8 @@ use rayon::prelude::*;
 
 use crate::mesh::Aabb;
 
+use super::objects::Merge;
+
 /// Candidate generation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CandidateOptions {
@@ -205,14 +207,17 @@ struct BeamEntry {
     dist_to: Vec<f32>,
 }
 
-/// Proposes the candidate groups of a scene from its leaves' boxes, or stops as soon as
-/// they would hold more than `options.max_bytes`.
-pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Result<Candidates, OverBudget> {
+/// Proposes the candidate groups of a scene from its leaves' boxes and the object
+/// proposals `objects` (`objects.rs`), or stops as soon as they would hold more than
+/// `options.max_bytes`. Each object proposal is a candidate, with its merge as a
+/// partition, and seeds a beam of its own (when `seeds`): the sets grown from a whole
+/// keyboard are the ones its group needs (docs/algorithm.md, "Objects from parts").
+pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) -> Result<Candidates, OverBudget> {
     let n = boxes.len();
     let words = n.div_ceil(64).max(1);
     // The distance matrix and the beams' distance rows come first: check them before
     // allocating.
-    let fixed = n * n * 4 + n * options.beam_at(1) * n * 4;
+    let fixed = n * n * 4 + (n + objects.len()) * options.beam_at(1) * n * 4;
     if options.max_bytes.is_some_and(|max| fixed > max) {
         return Err(OverBudget { bytes: fixed, size: 1 });
     }
@@ -240,7 +245,25 @@ pub fn propose(boxes: &[Aabb], options: &CandidateOptions) -> Result<Candidates,
             vec![BeamEntry { cand: id, cost: 0.0, aabb: boxes[s], dist_to: distance[s * n..(s + 1) * n].to_vec() }]
         })
         .collect();
+    // Object proposals, and the beams they seed by size.
+    let mut seeded: Vec<Vec<BeamEntry>> = (0..=n).map(|_| Vec::new()).collect();
+    let mut ids: Vec<CandId> = (0..n as CandId).collect();
+    for m in objects {
+        let (a, b) = (ids[m.a as usize], ids[m.b as usize]);
+        let set: Vec<u64> = c.set(a).iter().zip(c.set(b)).map(|(x, y)| x | y).collect();
+        let (id, new) = c.insert(set);
+        c.add_partition(id, a, b, options.max_partitions);
+        ids.push(id);
+        if new && m.seeds {
+            let leaves = &c.leaves[id as usize];
+            let aabb = leaves.iter().fold(Aabb::EMPTY, |acc, &l| acc.union(&boxes[l as usize]));
+            let dist_to =
+                (0..n).map(|v| leaves.iter().map(|&l| distance[l as usize * n + v]).fold(f32::INFINITY, f32::min)).collect();
+            seeded[leaves.len()].push(BeamEntry { cand: id, cost: 0.0, aabb, dist_to });
+        }
+    }
     for size in 2..=n {
+        beams.extend(std::mem::take(&mut seeded[size - 1]).into_iter().map(|entry| vec![entry]));
         let grown: Vec<Vec<Proposal>> = beams
             .par_iter()
             .map(|beam| {
@@ -336,7 +359,7 @@ mod tests {
     fn two_clusters_are_both_proposed_with_the_partition_between_them() {
         // leaves 0,1,2 touch each other; 3,4 touch each other, 10 m away
         let boxes = [unit_at(0.0), unit_at(1.0), unit_at(2.0), unit_at(13.0), unit_at(14.0)];
-        let c = propose(&boxes, &CandidateOptions::default()).unwrap();
+        let c = propose(&boxes, &[], &CandidateOptions::default()).unwrap();
         let left = c.find(&[0, 1, 2]).expect("left cluster");
         let right = c.find(&[3, 4]).expect("right cluster");
         let all = c.find(&[0, 1, 2, 3, 4]).expect("the whole scene");
@@ -356,8 +379,37 @@ mod tests {
     fn size_is_bounded_by_c_n_squared() {
         let boxes: Vec<Aabb> = (0..30).map(|i| unit_at((i * 2) as f64 + (i % 3) as f64 * 0.3)).collect();
         let o = CandidateOptions::default();
-        let c = propose(&boxes, &o).unwrap();
+        let c = propose(&boxes, &[], &o).unwrap();
         assert!(c.len() <= o.beam * 30 * 30 + 30);
         assert!(c.find(&(0..30).collect::<Vec<_>>()).is_some());
+    }
+
+    #[test]
+    fn object_proposals_are_candidates_with_their_merge_and_seed_growth() {
+        use crate::parse::objects::{merge_sets, propose_objects, ObjectOptions};
+        let b = |min: [f64; 3], max: [f64; 3]| Aabb { min: DVec3::from(min), max: DVec3::from(max) };
+        // a desk top (0), a keyboard base on it (1) with eight keys (2-9), a monitor (10)
+        let mut boxes = vec![b([0.0, 0.0, 0.70], [1.2, 0.6, 0.73]), b([0.3, 0.1, 0.73], [0.75, 0.25, 0.74])];
+        boxes.extend((0..8).map(|i| {
+            let x = 0.31 + 0.055 * i as f64;
+            b([x, 0.15, 0.74], [x + 0.05, 0.2, 0.75])
+        }));
+        boxes.push(b([0.3, 0.35, 0.73], [0.8, 0.45, 1.1]));
+        let objects = propose_objects(&boxes, &ObjectOptions::default());
+        let sets = merge_sets(boxes.len(), &objects);
+        let keyboard: Vec<u32> = (1..10).collect();
+        assert!(sets.contains(&keyboard), "{sets:?}");
+        let c = propose(&boxes, &objects, &CandidateOptions::default()).unwrap();
+        for set in &sets {
+            let leaves: Vec<usize> = set.iter().map(|&l| l as usize).collect();
+            assert!(c.find(&leaves).is_some(), "proposal {set:?} is a candidate");
+        }
+        // the keyboard's beam grows it by its nearest neighbours, the desk top among them
+        let keyboard_and_top: Vec<usize> = (0..10).collect();
+        let x = c.find(&keyboard_and_top).expect("keyboard and desk top");
+        let k = c.find(&(1..10).collect::<Vec<_>>()).unwrap();
+        let top = c.find(&[0]).unwrap();
+        let p = if k < top { (k, top) } else { (top, k) };
+        assert!(c.partitions[x as usize].contains(&p), "{:?}", c.partitions[x as usize]);
     }
 }

@@ -22,6 +22,7 @@ use crate::mesh::Aabb;
 use crate::scene::Scene;
 
 use super::candidates::{propose, CandId, CandidateOptions, Candidates};
+use super::objects::{hierarchy_merges, propose_objects, ObjectOptions};
 use super::{missing_true_internal, Parse, ParseError, ParseStats};
 
 /// Settings of the DP parser.
@@ -41,6 +42,13 @@ pub struct DpOptions {
     pub loose_margin: f64,
     /// Which threshold leaves objects `unknown` after the search (`unknown.rs`).
     pub unknown: super::UnknownThreshold,
+    /// Object proposals from parts (`objects.rs`) beside the paper's candidates; `None`
+    /// proposes none.
+    pub objects: Option<ObjectOptions>,
+    /// Whether the sets of the input's prim hierarchy (leaf ids that are prim paths) are
+    /// candidates too (`objects.rs`). Off when scoring annotated stages, whose hierarchy is
+    /// the truth.
+    pub input_hierarchy: bool,
 }
 
 /// The default [`DpOptions::loose_margin`]: chosen on ProcTHOR-1k's train split
@@ -59,6 +67,8 @@ impl Default for DpOptions {
             max_memory: None,
             loose_margin: DEFAULT_LOOSE_MARGIN,
             unknown: super::UnknownThreshold::Learned,
+            objects: Some(ObjectOptions::default()),
+            input_hierarchy: true,
         }
     }
 }
@@ -309,7 +319,13 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
         size,
     };
     let candidate_options = CandidateOptions { max_bytes: options.max_memory, ..options.candidates };
-    let cands = propose(&leaf_boxes, &candidate_options).map_err(|e| over(e.bytes, e.size))?;
+    let mut objects = options.objects.map(|o| propose_objects(&leaf_boxes, &o)).unwrap_or_default();
+    if options.input_hierarchy {
+        let ids: Vec<&str> = scene.leaves.iter().map(|l| l.id.as_str()).collect();
+        let first = (ids.len() + objects.len()) as u32;
+        objects.extend(hierarchy_merges(&ids, &leaf_boxes, first, &options.objects.unwrap_or_default()));
+    }
+    let cands = propose(&leaf_boxes, &objects, &candidate_options).map_err(|e| over(e.bytes, e.size))?;
     let leaves_usize: Vec<Vec<usize>> = cands.leaves.iter().map(|l| l.iter().map(|&i| i as usize).collect()).collect();
     let descriptors: Vec<[f64; SHAPE_DIMS]> = leaves_usize.par_iter().map(|l| shape_descriptor(&samples, l)).collect();
     let boxes: Vec<Aabb> = leaves_usize.iter().map(|l| union_box(&samples, l)).collect();

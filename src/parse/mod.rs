@@ -1,10 +1,11 @@
-//! Scene parsing (paper Sec. 5): propose candidate groups ([`candidates`]), then find the
-//! lowest-energy hierarchy over them with the binarized grammar's dynamic programme
+//! Scene parsing (paper Sec. 5): propose candidate groups ([`candidates`], with the
+//! object-level groupings of [`objects`]), then find the lowest-energy hierarchy over them with the binarized grammar's dynamic programme
 //! ([`dp`]); [`exact`] searches every hierarchy of small scenes for comparison.
 
 pub mod candidates;
 pub mod dp;
 pub mod exact;
+pub mod objects;
 pub mod structure;
 pub mod unknown;
 
