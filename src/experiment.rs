@@ -75,8 +75,9 @@ pub enum InputHierarchy {
     /// The stage's own: on an annotated stage, one Xform per object and group, the best a
     /// DCC export can hold.
     Use,
-    /// A meaningless one: the leaves in random groups of 2-6, those in random groups of
-    /// 2-4, seeded by the experiment's seed and the scene id.
+    /// A meaningless one: the meshes in random groups of 2-6, gathered into outer groups of
+    /// 2-4 groups, seeded by the experiment's seed and the scene id. Leaf ids seed the
+    /// point sampling, so the samples are drawn anew too.
     Shuffled,
 }
 

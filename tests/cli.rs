@@ -501,6 +501,8 @@ fn grammar_names_an_embedded_scene_type_auto_or_a_file_on_every_command() {
         assert_success(&run(&[&"parse", &two_boxes(), &"--grammar", &name, &"-o", &out]), &format!("parse --grammar {name}"));
     }
     assert_success(&run(&[&"energy", &"--grammar", &"bedroom", &tiny_bedroom()]), "energy --grammar bedroom");
+    let o = run(&[&"energy", &"--grammar", &"auto", &tiny_bedroom()]);
+    assert_eq!(o.status.code(), Some(2), "energy scores under one grammar: {}", stderr(&o));
     let o = run(&[&"parse", &two_boxes(), &"--grammar", &"kitchen", &"-o", &tmp.path().join("k.json")]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("no embedded grammar for scene type \"kitchen\""), "{}", stderr(&o));

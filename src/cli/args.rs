@@ -198,8 +198,8 @@ pub struct ParseArgs {
     /// leaf skips the search as architecture or a loose object; `inf` off.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
     pub loose_margin: f64,
-    /// Propose no object-level groupings from parts (touching, contained and repeated
-    /// meshes) beside the paper's candidates: the paper's candidate generator alone.
+    /// Propose no object-level groupings from the parts' geometry (touching, contained and
+    /// repeated meshes) beside the paper's candidates.
     #[arg(long)]
     pub no_object_proposals: bool,
     /// Ignore the input's prim hierarchy: by default the meshes below each prim are
@@ -318,8 +318,8 @@ pub struct EvalArgs {
     /// leaf skips the search as architecture or a loose object; `inf` off.
     #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
     pub loose_margin: f64,
-    /// Propose no object-level groupings from parts (touching, contained and repeated
-    /// meshes) beside the paper's candidates: the paper's candidate generator alone.
+    /// Propose no object-level groupings from the parts' geometry (touching, contained and
+    /// repeated meshes) beside the paper's candidates.
     #[arg(long)]
     pub no_object_proposals: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null

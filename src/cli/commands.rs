@@ -150,7 +150,13 @@ fn grammar_source(name: &str) -> GrammarSource {
     }
 }
 
+/// The one grammar `name` names (`auto` names several: refused).
 fn load_grammar_or_default(name: &str) -> Result<Grammar> {
+    if name == "auto" {
+        return Err(
+            BadInput("this command takes one grammar: name a grammar file or an embedded scene type, not auto".into()).into()
+        );
+    }
     Ok(job::load_grammar(&grammar_source(name)).map_err(bad_choice)?.remove(0))
 }
 

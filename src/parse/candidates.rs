@@ -75,7 +75,8 @@ impl Default for CandidateOptions {
 /// Index of a candidate.
 pub type CandId = u32;
 
-/// The candidate groups of one scene, by increasing size.
+/// The candidate groups of one scene: the leaves, the object proposals, then the sets the
+/// beams grow, by increasing size ([`Candidates::by_size`] lists them by size).
 #[derive(Debug, Clone)]
 pub struct Candidates {
     words: usize,
@@ -217,7 +218,8 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
     let words = n.div_ceil(64).max(1);
     // The distance matrix and the beams' distance rows come first: check them before
     // allocating.
-    let fixed = n * n * 4 + (n + objects.len()) * options.beam_at(1) * n * 4;
+    let seeds = objects.iter().filter(|m| m.seeds).count();
+    let fixed = n * n * 4 + (n + seeds) * options.beam_at(1) * n * 4;
     if options.max_bytes.is_some_and(|max| fixed > max) {
         return Err(OverBudget { bytes: fixed, size: 1 });
     }
@@ -248,13 +250,14 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
     // Object proposals, and the beams they seed by size.
     let mut seeded: Vec<Vec<BeamEntry>> = (0..=n).map(|_| Vec::new()).collect();
     let mut ids: Vec<CandId> = (0..n as CandId).collect();
+    let mut seeding = std::collections::HashSet::new();
     for m in objects {
         let (a, b) = (ids[m.a as usize], ids[m.b as usize]);
         let set: Vec<u64> = c.set(a).iter().zip(c.set(b)).map(|(x, y)| x | y).collect();
-        let (id, new) = c.insert(set);
+        let (id, _) = c.insert(set);
         c.add_partition(id, a, b, options.max_partitions);
         ids.push(id);
-        if new && m.seeds {
+        if m.seeds && seeding.insert(id) {
             let leaves = &c.leaves[id as usize];
             let aabb = leaves.iter().fold(Aabb::EMPTY, |acc, &l| acc.union(&boxes[l as usize]));
             let dist_to =

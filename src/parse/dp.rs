@@ -42,8 +42,8 @@ pub struct DpOptions {
     pub loose_margin: f64,
     /// Which threshold leaves objects `unknown` after the search (`unknown.rs`).
     pub unknown: super::UnknownThreshold,
-    /// Object proposals from parts (`objects.rs`) beside the paper's candidates; `None`
-    /// proposes none.
+    /// Object proposals from parts' geometry (`objects.rs`) beside the paper's candidates;
+    /// `None` proposes none (the input hierarchy's sets are `input_hierarchy`'s).
     pub objects: Option<ObjectOptions>,
     /// Whether the sets of the input's prim hierarchy (leaf ids that are prim paths) are
     /// candidates too (`objects.rs`). Off when scoring annotated stages, whose hierarchy is

@@ -76,23 +76,21 @@ pub struct Merge {
 /// duplicate the faces of some copies and not others (back-faces).
 pub fn repeats(a: &Aabb, b: &Aabb, tolerance: f64) -> bool {
     let close = |x: f64, y: f64| (x - y).abs() <= tolerance * x.abs().max(y.abs()) + 1e-6;
-    let sorted = |b: &Aabb| {
-        let e = b.extent();
-        let mut v = [e.x, e.y, e.z];
-        v.sort_by(f64::total_cmp);
-        v
-    };
-    let (ea, eb) = (sorted(a), sorted(b));
-    ea.iter().zip(&eb).all(|(x, y)| close(*x, *y))
+    sorted_sides(a).iter().zip(&sorted_sides(b)).all(|(x, y)| close(*x, *y))
+}
+
+/// A box's sides, shortest first.
+fn sorted_sides(b: &Aabb) -> [f64; 3] {
+    let e = b.extent();
+    let mut v = [e.x, e.y, e.z];
+    v.sort_by(f64::total_cmp);
+    v
 }
 
 /// Two repeats are linked when the gap between them is at most the repeat's middle
 /// extent: keys and books side by side, slats across a frame, not chairs across a room.
 fn repeat_link(a: &Aabb, b: &Aabb, gap: f64, options: &ObjectOptions) -> bool {
-    let e = a.extent();
-    let mut v = [e.x, e.y, e.z];
-    v.sort_by(f64::total_cmp);
-    gap <= v[1].max(options.contact) && repeats(a, b, options.repeat_tolerance)
+    gap <= sorted_sides(a)[1].max(options.contact) && repeats(a, b, options.repeat_tolerance)
 }
 
 /// How much joining two boxes grows the larger, relative to the union's diagonal: 0 when
@@ -224,7 +222,7 @@ pub fn propose_objects(leaves: &[Aabb], options: &ObjectOptions) -> Vec<Merge> {
 
 /// The sets the input's own prim hierarchy proposes: the meshes below each prim with two
 /// or more of them, from leaf ids that are prim paths (`/room/chair_1/seat`; a point
-/// instance `/room/chairs[3]` is below its instancer). Each prim's set is built by joining
+/// instance `/room/chairs[3]`, and what is below it, is below its instancer). Each prim's set is built by joining
 /// its children one at a time, and seeds candidate growth. Set ids continue from `first`.
 ///
 /// Soft evidence: these sets are candidates like any other, so a hierarchy of one Xform per
@@ -237,24 +235,23 @@ pub fn hierarchy_merges(ids: &[&str], boxes: &[Aabb], first: u32, options: &Obje
     let mut leaves_below: BTreeMap<String, Vec<u32>> = BTreeMap::new();
     let mut prims_below: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     for (i, id) in ids.iter().enumerate() {
-        let path = match id.find('[') {
-            Some(at) => id[..at].to_owned() + "/",
-            None => id.to_string(),
-        };
+        // An instance index is a level of its own: `/room/chairs/[3]`.
+        let path = id.replace('[', "/[");
         let parts: Vec<&str> = path.split('/').filter(|p| !p.is_empty()).collect();
-        if parts.len() < 2 && !path.ends_with('/') {
+        if parts.len() < 2 {
             continue;
         }
-        let depth = if path.ends_with('/') { parts.len() } else { parts.len() - 1 };
+        let depth = parts.len() - 1;
         let prefix = |k: usize| format!("/{}", parts[..k].join("/"));
         leaves_below.entry(prefix(depth)).or_default().push(i as u32);
         for k in 1..depth {
             prims_below.entry(prefix(k)).or_default().insert(prefix(k + 1));
         }
     }
-    let mut prims: Vec<String> = leaves_below.keys().chain(prims_below.keys()).cloned().collect();
+    // Deepest first, each prim once.
+    let mut prims: Vec<String> =
+        leaves_below.keys().chain(prims_below.keys()).cloned().collect::<BTreeSet<_>>().into_iter().collect();
     prims.sort_by_key(|p| std::cmp::Reverse(p.matches('/').count()));
-    prims.dedup();
     let mut merges: Vec<Merge> = Vec::new();
     // What each prim hands its parent: its own set, or its children's when not proposed.
     let mut pieces_of: HashMap<String, Vec<(u32, Vec<u32>)>> = HashMap::new();
@@ -444,5 +441,22 @@ mod tests {
         let merges = hierarchy_merges(&paths, &boxes, 5, &ObjectOptions::default());
         let sets = merge_sets(5, &merges);
         assert_eq!(sets, vec![vec![0, 1], vec![2, 3]], "b and c, not a");
+    }
+
+    #[test]
+    fn a_prim_with_meshes_and_child_prims_is_one_set() {
+        // /r/a holds a mesh and a prim; /r/b, as deep as /r/a, sorts between them
+        let paths = ["/r/a/x", "/r/a/c/y", "/r/a/c/z", "/r/b/x", "/r/b/y"];
+        let sets = merge_sets(5, &hierarchy(&paths));
+        assert!(sets.contains(&vec![0, 1, 2]), "{sets:?}");
+        assert!(sets.iter().all(|s| s.len() < 5), "the whole scene is not proposed: {sets:?}");
+        assert!(!sets.contains(&vec![0, 3, 4]), "{sets:?}");
+    }
+
+    #[test]
+    fn the_parts_of_each_point_instance_are_its_own_set() {
+        let paths = ["/r/chairs[0]/seat", "/r/chairs[0]/legs", "/r/chairs[1]/seat", "/r/chairs[1]/legs", "/r/lamp"];
+        let sets = merge_sets(5, &hierarchy(&paths));
+        assert!(sets.contains(&vec![0, 1]) && sets.contains(&vec![2, 3]) && sets.contains(&vec![0, 1, 2, 3]), "{sets:?}");
     }
 }
