@@ -139,7 +139,7 @@ impl Candidates {
         self.leaves.push(leaves);
         self.partitions.push(Vec::new());
         self.index.insert(set, id);
-        self.bytes += CANDIDATE_OVERHEAD + self.words * 16 + size * 12;
+        self.bytes += CANDIDATE_OVERHEAD + self.words * 16 + size * 4;
         (id, true)
     }
 
@@ -158,7 +158,7 @@ impl Candidates {
     }
 
     /// Bytes held: the sets (bit set, index key, leaf list) and partitions, and what the
-    /// DP keeps per candidate beside them (its leaf list, box and shape descriptor).
+    /// DP keeps per candidate beside them (its box and shape descriptor).
     pub fn bytes(&self) -> usize {
         self.bytes
     }

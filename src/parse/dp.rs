@@ -326,9 +326,16 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
         objects.extend(hierarchy_merges(&ids, &leaf_boxes, first, &options.objects.unwrap_or_default()));
     }
     let cands = propose(&leaf_boxes, &objects, &candidate_options).map_err(|e| over(e.bytes, e.size))?;
-    let leaves_usize: Vec<Vec<usize>> = cands.leaves.iter().map(|l| l.iter().map(|&i| i as usize).collect()).collect();
-    let descriptors: Vec<[f64; SHAPE_DIMS]> = leaves_usize.par_iter().map(|l| shape_descriptor(&samples, l)).collect();
-    let boxes: Vec<Aabb> = leaves_usize.iter().map(|l| union_box(&samples, l)).collect();
+    // Each candidate's shape descriptor and box, its leaves widened one candidate at a time:
+    // a copy of every leaf list would hold more than the candidates themselves.
+    let (descriptors, boxes): (Vec<[f64; SHAPE_DIMS]>, Vec<Aabb>) = cands
+        .leaves
+        .par_iter()
+        .map(|l| {
+            let l: Vec<usize> = l.iter().map(|&i| i as usize).collect();
+            (shape_descriptor(&samples, &l), union_box(&samples, &l))
+        })
+        .unzip();
     let n_labels = g.labels.len();
     let mut pos = vec![vec![-1i16; n_labels]; n_labels];
     let mut parents = vec![Vec::new(); n_labels];
@@ -358,7 +365,7 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
     if states[root as usize].q(g.axiom).is_none() {
         return Err(no_parse(format!("no state labels the whole scene {:?}", g.name(g.axiom))));
     }
-    let tree = rebuild(&states, &leaves_usize, root, g.axiom);
+    let tree = rebuild(&states, &cands.leaves, root, g.axiom);
     let (energy, node_energies) = g.tree_energy(&samples, &tree);
     let stats = ParseStats {
         leaves: scene.leaves.len(),
@@ -372,11 +379,11 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
     Ok(Parse { tree, energy, node_energies, stats, unknown: Vec::new() })
 }
 
-fn rebuild(states: &[States], leaves: &[Vec<usize>], x: CandId, label: LabelId) -> ParseNode {
+fn rebuild(states: &[States], leaves: &[Vec<u32>], x: CandId, label: LabelId) -> ParseNode {
     let state = states[x as usize].q(label).expect("back-pointers name kept states");
     ParseNode {
         label,
-        leaves: leaves[x as usize].clone(),
+        leaves: leaves[x as usize].iter().map(|&i| i as usize).collect(),
         children: state.kids.iter().map(|&(c, l)| rebuild(states, leaves, c, l)).collect(),
     }
 }
