@@ -352,10 +352,10 @@ fn parse_to_an_output_with_a_bad_extension_exits_2_and_writes_nothing() {
 #[test]
 fn parse_with_an_unknown_scene_type_exits_2() {
     let tmp = tempfile::tempdir().unwrap();
-    let o = run(&[&"parse", &two_boxes(), &"--scene-type", &"kitchen", &"-o", &tmp.path().join("h.json")]);
+    let o = run(&[&"parse", &two_boxes(), &"--scene-type", &"garage", &"-o", &tmp.path().join("h.json")]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.starts_with("error: ") && err.contains("\"kitchen\"") && err.contains("bedroom"), "{err}");
+    assert!(err.starts_with("error: ") && err.contains("\"garage\"") && err.contains("bedroom"), "{err}");
 }
 
 #[test]
@@ -503,9 +503,9 @@ fn grammar_names_an_embedded_scene_type_auto_or_a_file_on_every_command() {
     assert_success(&run(&[&"energy", &"--grammar", &"bedroom", &tiny_bedroom()]), "energy --grammar bedroom");
     let o = run(&[&"energy", &"--grammar", &"auto", &tiny_bedroom()]);
     assert_eq!(o.status.code(), Some(2), "energy scores under one grammar: {}", stderr(&o));
-    let o = run(&[&"parse", &two_boxes(), &"--grammar", &"kitchen", &"-o", &tmp.path().join("k.json")]);
+    let o = run(&[&"parse", &two_boxes(), &"--grammar", &"garage", &"-o", &tmp.path().join("k.json")]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("no embedded grammar for scene type \"kitchen\""), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no embedded grammar for scene type \"garage\""), "{}", stderr(&o));
     let o = run(&[&"parse", &two_boxes(), &"--grammar", &"missing.json", &"-o", &tmp.path().join("m.json")]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("missing.json"), "a file name stays a file: {}", stderr(&o));

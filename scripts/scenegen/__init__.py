@@ -1,7 +1,7 @@
 """Procedural annotated scene datasets for scenegrammar (issue 4; paper Sec. 6.1).
 
 Modules, in data-flow order:
-    vocabulary  label trees of shared/annotation-guide.md as data, look-alike pairs, colours
+    vocabulary  label trees of docs/vocabulary.md as data, look-alike pairs, colours
     parts       primitive parts (box, cylinder, frustum, ellipsoid) and their splitting
     objects     per-label object builders with design families; the `hard` shared distributions
     layouts     group layouts (the spatial rules inside each functional group)

@@ -57,10 +57,10 @@ def _cmd_plan(a: argparse.Namespace) -> int:
 
 
 def _cmd_lookalike(a: argparse.Namespace) -> int:
-    n = {t: a.scenes or lookalike.CHECK_SCENES[t] for t in SCENE_TYPES}
+    n = {t: a.scenes or lookalike.CHECK_SCENES[t] for t in lookalike.CHECK_SCENES}
     print("| scene type | pair | option | objects per label | 1-NN accuracy | nearest-centroid accuracy |")
     print("|---|---|---|---|---|---|")
-    for t in SCENE_TYPES:
+    for t in n:
         for hard in (False, True):
             for c in lookalike.check(t, n[t], hard=hard):
                 print(f"| {t} | {c.pair[0]} vs {c.pair[1]} | {'hard' if hard else 'standard'} | {c.n_per_label} "

@@ -6,6 +6,8 @@ Scene i of a dataset built with seed S uses scene seed S * 1000 + i, so
 bedroom-overseg scene i is the over-segmented version of bedroom scene i. The realistic
 sets (`*-realistic`, `study-corner`) build their rooms with author scale jitter, so their
 scene i is another room than the clean set's scene i (same seed, same draws, other sizes).
+The project's four scene types (living_room, kitchen, office, bathroom) have a clean, an
+over-segmented and a realistic set each.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ class DatasetSpec:
         if self.variant == "realistic":
             return R.LEAF_LIMITS["study_corner" if self.layout == "study_corner" else self.scene_type]
         if self.variant == "overseg":
-            return V.OVERSEG_LEAF_TARGET
+            return V.OVERSEG_LEAF_TARGETS[self.scene_type]
         return LEAF_TARGETS[self.scene_type]
 
 
@@ -64,6 +66,10 @@ DATASETS: tuple[DatasetSpec, ...] = (
     DatasetSpec("classroom-realistic", "classroom", "realistic", 30, 2),
     DatasetSpec("library-realistic", "library", "realistic", 8, 2),
     DatasetSpec("study-corner", "library", "realistic", 4, 2, layout="study_corner"),
+    # The project's scene types (docs/vocabulary.md), at the classroom's scale.
+    *(DatasetSpec(f"{t}{suffix}", t, variant, 30, 2)
+      for t in ("living_room", "kitchen", "office", "bathroom")
+      for suffix, variant in (("", "clean"), ("-overseg", "overseg"), ("-realistic", "realistic"))),
 )
 
 VARIANTS = ("clean", "overseg", "realistic")

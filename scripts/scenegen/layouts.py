@@ -381,8 +381,13 @@ def meeting_area(rng: random.Random, *, hard: bool, small: bool) -> Node:
         n = 6
     chair_m = build("meeting_chair", rng, hard=hard)
     chair_m = _fit_jittered_chairs(chair_m, table, n)
+    return chairs_around(rng, group("meeting_area", obj(table).at(0, 0, 0, 0)), table, chair_m, n)
+
+
+def chairs_around(rng: random.Random, area: Node, table: ObjectModel, chair_m: ObjectModel, n: int) -> Node:
+    """n chairs facing the table: evenly round a round one, along the sides (and at the
+    ends from seven chairs, or one end for an odd count) of a rectangular one."""
     cd = chair_m.size[1]
-    area = group("meeting_area", obj(table).at(0, 0, 0, 0))
     if table.design == "round":
         r = table.size[0] / 2 + cd / 2 - U(rng, 0.05, 0.12)
         phi0 = U(rng, 0, 360)
@@ -440,4 +445,233 @@ def service_area(rng: random.Random) -> Node:
     if rng.random() < 0.7:
         comp, _ = computer(rng)
         area.children.append(comp.at(U(rng, -0.4, 0.4), 0.1, desk.top_z, 180))
+    return area
+
+
+# --- living room ------------------------------------------------------------------------
+
+def _flip(area: Node) -> Node:
+    """The group turned by 180 degrees in its own frame (its front becomes its back)."""
+    for c in area.children:
+        x, y, z = c.pos
+        c.at(-x, -y, z, c.rot_deg + 180)
+    return area
+
+
+def living_leisure_area(rng: random.Random) -> Node:
+    """Seats round a coffee table with side tables at the sofa's ends; with a TV, half of
+    the groups have the TV unit at the back, so it goes against the wall, the sofa facing
+    it from the room."""
+    while True:
+        sofa = rng.random() < 0.9
+        n_arm = _count(rng, {0: 1, 1: 1.2, 2: 1})
+        table = rng.random() < 0.85
+        tv = rng.random() < 0.65
+        if sofa + n_arm >= 1 and sofa + n_arm + table + tv >= 2:
+            break
+    area = lounge(rng, "leisure_area", sofa=sofa, n_arm=n_arm, table=table, tv=tv)
+    sofa_n = next((c for c in area.children if c.label == "sofa"), None)
+    if sofa_n is not None:
+        n_side = _count(rng, {0: 1, 1: 1.5, 2: 1.5})
+        st = build("side_table", rng) if n_side else None
+        for sx in rng.sample((-1, 1), n_side):
+            x = sx * (sofa_n.obj.size[0] / 2 + U(rng, 0.03, 0.12) + st.size[0] / 2)
+            area.children.append(obj(st).at(x, sofa_n.pos[1] + sofa_n.obj.size[1] / 2 - st.size[1] / 2 - 0.05))
+    if tv and any(c.label == "tv_unit" for c in area.children) and rng.random() < 0.5:
+        _flip(area)
+    return area
+
+
+def dining_area(rng: random.Random, weights: dict[int, float]) -> Node:
+    """A dining table with its chairs round it (ProcTHOR's Chair + DiningTable group)."""
+    n = _count(rng, weights)
+    table = build("dining_table", rng, design="round" if n <= 4 and rng.random() < 0.4 else None)
+    chair_m = _fit_jittered_chairs(build("chair", rng), table, n)
+    return chairs_around(rng, group("dining_area", obj(table).at(0, 0, 0, 0)), table, chair_m, n)
+
+
+def reading_corner(rng: random.Random) -> Node:
+    """One or two armchairs turned towards each other, a side table between them and a
+    floor lamp behind."""
+    arm = build("armchair", rng)
+    n = _count(rng, {1: 2, 2: 1})
+    area = group("reading_area")
+    st = build("side_table", rng) if rng.random() < 0.7 else None
+    gap = (st.size[0] + 0.1) if st else U(rng, 0.2, 0.5)
+    if n == 1:
+        area.children.append(obj(arm).at(0, -arm.size[1] / 2 - 0.1, 0, U(rng, -20, 20)))
+        if st:
+            area.children.append(obj(st).at(arm.size[0] / 2 + 0.2 + st.size[0] / 2, -st.size[1] / 2 - 0.05))
+    else:  # turned in towards each other by 10-25 degrees
+        for sx in (-1, 1):
+            x = sx * (gap / 2 + arm.size[0] / 2 + 0.2)
+            area.children.append(obj(arm).at(x, -arm.size[1] / 2 - 0.15, 0, -sx * U(rng, 10, 25)))
+        if st:
+            area.children.append(obj(st).at(0, -st.size[1] / 2 - 0.05))
+    if rng.random() < 0.7:
+        fl = build("floor_lamp", rng)
+        x = -(arm.size[0] / 2 + 0.25 + fl.size[0] / 2) if n == 1 else -(gap / 2 + arm.size[0] + 0.4 + fl.size[0] / 2)
+        area.children.append(obj(fl).at(x, -fl.size[1] / 2 - 0.05))
+    return area
+
+
+def storage_row(rng: random.Random, counts: dict[str, dict[int, float]], gap=(0.02, 0.2)) -> Node:
+    """A storage_area: at least one piece, drawn per label, matching pieces mostly
+    repeated, side by side against a wall."""
+    labels: list[str] = []
+    while not labels:
+        labels = [lab for lab, w in counts.items() for _ in range(_count(rng, w))]
+    rng.shuffle(labels)
+    cache: dict[str, ObjectModel] = {}
+    models = []
+    for lab in labels:
+        if lab not in cache or rng.random() < 0.3:
+            cache[lab] = build(lab, rng)
+        models.append(cache[lab])
+    return row_of(rng, "storage_area", models, gap=gap)
+
+
+# --- kitchen ----------------------------------------------------------------------------
+
+def _counter_run(rng: random.Random, label: str, models: list[ObjectModel]) -> Node:
+    """Units side by side with no gaps, backs on the wall (y = 0)."""
+    return row_of(rng, label, models, gap=(0.0, 0.0))
+
+
+def _wall_units(rng: random.Random, run: Node, over: list[Node], p: float) -> None:
+    """Wall cabinets over some of the counters of a run, as wide as the counter below,
+    their bottoms 50-60 cm over the worktop."""
+    z = None
+    for n in over:
+        if rng.random() < p:
+            wc = build("wall_cabinet", rng, width=float(n.obj.size[0]) / n.obj.scale)
+            if z is None:
+                z = n.obj.top_z + U(rng, 0.5, 0.6)
+            run.children.append(obj(wc).at(n.pos[0], -wc.bounds[1][1], z))
+
+
+def cooking_area(rng: random.Random) -> Node:
+    """Counters either side of the stove, the hood over the stove, wall cabinets over
+    the counters, maybe a microwave on one of them."""
+    left, right = _count(rng, {0: 1, 1: 2, 2: 1}), _count(rng, {0: 1, 1: 2, 2: 1})
+    if left + right == 0:
+        right = 1
+    base = build("counter_top", rng)
+    models = [base if rng.random() < 0.6 else build("counter_top", rng) for _ in range(left + right)]
+    stove = build("stove", rng)
+    area = _counter_run(rng, "cooking_area", models[:left] + [stove] + models[left:])
+    counters = [c for c in area.children if c.label == "counter_top"]
+    st = next(c for c in area.children if c.label == "stove")
+    if rng.random() < 0.8:
+        hood = build("range_hood", rng, width=max(0.6, float(stove.size[0]) / stove.scale))
+        area.children.append(obj(hood).at(st.pos[0], -hood.bounds[1][1], stove.top_z + U(rng, 0.65, 0.75)))
+    _wall_units(rng, area, counters, 0.7)
+    if rng.random() < 0.5:
+        c = max(counters, key=lambda n: float(n.obj.size[0]))
+        mw = build("microwave", rng)
+        if mw.size[0] < c.obj.size[0] - 0.04:
+            area.children.append(obj(mw).at(c.pos[0], -0.03 - mw.bounds[1][1], c.obj.top_z, U(rng, -4, 4)))
+    return area
+
+
+def sink_area(rng: random.Random) -> Node:
+    """The sink in the top of a counter, the dishwasher beside it, more counters, wall
+    cabinets over some of them (not over the sink)."""
+    sink_base = build("counter_top", rng, width=rng.choice((0.6, 0.8, 0.9)), design="doors")
+    dish = build("dishwasher", rng) if rng.random() < 0.65 else None
+    extra = _count(rng, {0: 1, 1: 2, 2: 1})
+    other = build("counter_top", rng) if extra else None
+    models = [sink_base] + ([dish] if dish else [])
+    for _ in range(extra):
+        if rng.random() < 0.5:
+            models.append(other)
+        else:
+            models.insert(0, other)
+    area = _counter_run(rng, "sink_area", models)
+    base_n = next(c for c in area.children if c.obj is sink_base)
+    sink = build("sink", rng, basin="kitchen", max_width=float(sink_base.size[0]) / sink_base.scale)
+    area.children.append(obj(sink).at(base_n.pos[0], base_n.pos[1] - 0.01, sink_base.top_z))
+    _wall_units(rng, area, [c for c in area.children if c.label == "counter_top" and c is not base_n], 0.5)
+    return area
+
+
+def breakfast_bar(rng: random.Random) -> Node:
+    """One or two counter units with stools along their front."""
+    unit = build("counter_top", rng)
+    n_units = _count(rng, {1: 2, 2: 1})
+    area = _counter_run(rng, "breakfast_bar", [unit] * n_units)
+    stool = build("stool", rng)
+    w = unit.size[0] * n_units
+    n = max(2, min(4, int(w // (stool.size[0] + 0.2))))
+    for i in range(n):
+        x = (i - (n - 1) / 2) * (w / n)
+        area.children.append(obj(stool).at(x + U(rng, -0.03, 0.03), -unit.size[1] - stool.size[1] / 2 - U(rng, 0.05, 0.15),
+                                           0, 180 + U(rng, -20, 20)))
+    return area
+
+
+# --- office -----------------------------------------------------------------------------
+
+def workstation(rng: random.Random, desk_width: float, chair_model: ObjectModel | None) -> Node:
+    """A desk against the wall (or back to back with another) with its chair, mostly a
+    computer, sometimes a lamp."""
+    desk = build("desk", rng, width=desk_width + U(rng, -0.02, 0.02), depth=U(rng, 0.65, 0.85))
+    return desk_with_chair(rng, "workstation", desk, "desk_chair", "desk_lamp" if rng.random() < 0.35 else None,
+                           1, rng.random() < 0.85, hard=False, chair_model=chair_model)
+
+
+def office_meeting_area(rng: random.Random) -> Node:
+    """A compact meeting table (desk-sized: the desk's look-alike) with three to six
+    chairs along its sides and one end."""
+    n = _count(rng, {3: 1, 4: 2, 5: 1, 6: 1.5})
+    per_side = math.ceil((n - (1 if n % 2 else 0)) / 2)
+    table = build("meeting_table", rng, design=rng.choice(("four_leg", "trestle", "panel")),
+                  length=U(rng, max(1.2, 0.62 * per_side), 2.0), depth=U(rng, 0.75, 1.0))
+    chair_m = _fit_jittered_chairs(build("meeting_chair", rng), table, n)
+    return chairs_around(rng, group("meeting_area", obj(table).at(0, 0, 0, 0)), table, chair_m, n)
+
+
+# --- bathroom ---------------------------------------------------------------------------
+
+def vanity_area(rng: random.Random) -> Node:
+    """The vanity against the wall, one sink in its top (two on a wide one), the mirror
+    over it."""
+    vanity = build("vanity", rng)
+    area = group("vanity_area", obj(vanity).at(0, -vanity.bounds[1][1]))
+    n = 2 if vanity.size[0] > 1.15 and rng.random() < 0.6 else 1
+    sink = build("sink", rng, basin="bathroom", max_width=float(vanity.size[0]) / vanity.scale / n * 0.6)
+    for i in range(n):
+        x = 0.0 if n == 1 else (i - 0.5) * vanity.size[0] / 2
+        area.children.append(obj(sink).at(x, -vanity.size[1] / 2 + 0.02, vanity.top_z))
+    if rng.random() < 0.85:
+        mirror = build("mirror", rng, width=float(vanity.size[0]) * U(rng, 0.6, 0.95))
+        area.children.append(obj(mirror).at(0, -mirror.bounds[1][1], vanity.top_z + U(rng, 0.25, 0.4)))
+    return area
+
+
+def bathing_area(rng: random.Random) -> Node:
+    """A bathtub along the wall, maybe with a shower curtain along its front, or a
+    corner shower (rarely both)."""
+    area = group("bathing_area")
+    tub = rng.random() < 0.65
+    if tub:
+        bt = build("bathtub", rng)
+        area.children.append(obj(bt).at(0, -bt.bounds[1][1]))
+        if rng.random() < 0.5:
+            sc = build("shower_curtain", rng, width=float(bt.size[0]))
+            area.children.append(obj(sc).at(0, -bt.size[1] - sc.bounds[0][1] + 0.02, bt.top_z))
+    if not tub or rng.random() < 0.15:
+        sh = build("shower", rng)
+        x = 0.0 if not tub else own_bounds(area)[1][0] + 0.05 + sh.size[0] / 2
+        area.children.append(obj(sh).at(x, -sh.bounds[1][1]))
+    return area
+
+
+def toilet_area(rng: random.Random) -> Node:
+    toilet = build("toilet", rng)
+    area = group("toilet_area", obj(toilet).at(0, -toilet.bounds[1][1]))
+    if rng.random() < 0.8:
+        tp = build("toilet_paper_hanger", rng)
+        x = rng.choice((-1, 1)) * (toilet.size[0] / 2 + U(rng, 0.15, 0.3))
+        area.children.append(obj(tp).at(x, -tp.bounds[1][1], U(rng, 0.6, 0.75)))
     return area

@@ -85,5 +85,6 @@ def check(scene_type: str, n_scenes: int, *, hard: bool, repeats: int = 5) -> li
 
 
 # Scenes per scene type for the check: enough objects per label (~70-150) that chance
-# accuracy is 0.5 with a spread well under 0.1.
+# accuracy is 0.5 with a spread well under 0.1. The scene types with a `hard` option
+# (vocabulary.HARD_PAIRS).
 CHECK_SCENES = {"bedroom": 150, "classroom": 100, "library": 50}

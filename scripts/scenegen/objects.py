@@ -412,9 +412,13 @@ def build(label: str, rng: Rng, *, hard: bool = False, **kw) -> ObjectModel:
 SCALE_JITTER = (0.85, 1.25)
 # Not furniture: fitted to the room or its walls (the curtain to its window, the board to
 # its wall), left at their real sizes.
-JITTER_EXEMPT = frozenset({"rug", "curtain", "picture", "clock", "whiteboard", "projector_screen"})
+JITTER_EXEMPT = frozenset({"rug", "curtain", "picture", "clock", "whiteboard", "projector_screen", "shower_curtain"})
 # Built to fit the bed frame: one factor for the whole bed (the factor of its frame).
 BED_PARTS = frozenset({"mattress", "pillow", "blanket"})
+# Fitted units that one installer lines up (a kitchen's base and wall units and the
+# appliances and sinks between them, a vanity and its basins): one factor for all of them,
+# the first one's, so a run of counters keeps one height. A shower curtain is fitted to its bathtub: factor 1.
+FITTED = frozenset({"counter_top", "dishwasher", "stove", "sink", "wall_cabinet", "range_hood", "vanity"})
 
 
 class ScaleJitter:
@@ -425,13 +429,18 @@ class ScaleJitter:
     def __init__(self, tag: str) -> None:
         self.rng = random.Random(f"scenegen/1:scale:{tag}")
         self.bed = 1.0
+        self.fitted: float | None = None
 
     def factor(self, label: str) -> float:
         if label in JITTER_EXEMPT:
             return 1.0
         if label in BED_PARTS:
             return self.bed
+        if label in FITTED and self.fitted is not None:
+            return self.fitted
         s = round(self.rng.uniform(*SCALE_JITTER), 4)
+        if label in FITTED:
+            self.fitted = s
         if label == "bed_frame":
             self.bed = s
         return s
@@ -546,9 +555,10 @@ def _b_trunk(rng: Rng, **_):
     return ObjectModel("trunk", "chest", parts, top_z=h)
 
 
-def _b_desk(rng: Rng, **_):
+def _b_desk(rng: Rng, **kw):
     design = pick(rng, {"four_leg": 1, "panel": 1, "pedestal": 1.5})
-    return table("desk", rng, design, U(rng, 1.0, 1.5), U(rng, 0.55, 0.75), U(rng, 0.72, 0.78))
+    w = kw.get("width") or U(rng, 1.0, 1.5)
+    return table("desk", rng, design, w, kw.get("depth") or U(rng, 0.55, 0.75), U(rng, 0.72, 0.78))
 
 
 def _b_desk_chair(rng: Rng, **_):
@@ -623,6 +633,8 @@ def _b_tv(rng: Rng, **_):
 
 
 def _b_rug(rng: Rng, **kw):
+    if kw.get("bath_mat"):
+        kw = {"width": U(rng, 0.5, 0.9), "depth": U(rng, 0.4, 0.6)}
     w = kw.get("width") or U(rng, 1.2, 3.0)
     d = kw.get("depth") or U(rng, 0.8, 2.0)
     if rng.random() < 0.25:
@@ -797,7 +809,8 @@ def _b_meeting_table(rng: Rng, **kw):
     if design == "round":
         w = U(rng, 1.1, 1.6)
         return table("meeting_table", rng, "round", w, w, U(rng, 0.72, 0.76))
-    return table("meeting_table", rng, design, U(rng, 1.6, 3.0), U(rng, 0.9, 1.3), U(rng, 0.72, 0.76))
+    w = kw.get("length") or U(rng, 1.6, 3.0)
+    return table("meeting_table", rng, design, w, kw.get("depth") or U(rng, 0.9, 1.3), U(rng, 0.72, 0.76))
 
 
 def _b_service_desk(rng: Rng, **_):
@@ -817,6 +830,425 @@ def _b_service_chair(rng: Rng, **_):
     return ObjectModel("service_chair", "drafting", m.parts, top_z=m.top_z)
 
 
+# --- living rooms ------------------------------------------------------------------------
+
+def _b_side_table(rng: Rng, **_):
+    """A small table beside a seat: coffee-table designs at nightstand sizes, or a small
+    case (look-alike of the coffee table and the cabinet)."""
+    design = pick(rng, {"four_leg": 1.5, "round": 1, "drawers": 0.8, "open": 0.7})
+    w, d, h = U(rng, 0.4, 0.65), U(rng, 0.35, 0.55), U(rng, 0.45, 0.65)
+    if design in ("drawers", "open"):
+        return case("side_table", rng, design, w, d, h)
+    return table("side_table", rng, design, w, d, h)
+
+
+def _b_dining_table(rng: Rng, **kw):
+    design = kw.get("design") or pick(rng, {"four_leg": 2, "trestle": 1, "round": 1})
+    if design == "round":
+        w = U(rng, 0.9, 1.3)
+        return table("dining_table", rng, "round", w, w, U(rng, 0.73, 0.77))
+    return table("dining_table", rng, design, U(rng, 1.2, 2.0), U(rng, 0.8, 1.0), U(rng, 0.73, 0.77))
+
+
+def _b_chair(rng: Rng, **_):
+    """A dining chair (ProcTHOR's Chair)."""
+    design = pick(rng, {"four_leg": 2, "four_leg_arms": 0.5, "sled": 0.7})
+    return chair("chair", rng, design, chair_dims(rng, seat_w=(0.42, 0.5), seat_d=(0.42, 0.5), seat_h=(0.44, 0.48),
+                                                  back_h=(0.4, 0.55)))
+
+
+def _b_shelving_unit(rng: Rng, **_):
+    """An open rack: four posts and shelves, no back and no books (the bookshelf's
+    look-alike by size)."""
+    w, d, h = U(rng, 0.6, 1.2), U(rng, 0.3, 0.45), U(rng, 0.8, 1.9)
+    pt = U(rng, 0.025, 0.04)
+    parts = leg_set("post", (-w / 2 + pt / 2, w / 2 - pt / 2), (-d / 2 + pt / 2, d / 2 - pt / 2), h, pt, rng.random() < 0.5)
+    n = max(2, int(round(h / U(rng, 0.35, 0.45))))
+    st = U(rng, 0.015, 0.03)
+    for i in range(n + 1):
+        z = 0.08 + (h - 0.08 - st) * i / n
+        parts.append(box_from(f"shelf_{i + 1}", (-w / 2, -d / 2, z), (w / 2, d / 2, z + st)))
+    return ObjectModel("shelving_unit", "rack", parts, top_z=h)
+
+
+# --- kitchens ---------------------------------------------------------------------------
+
+def _b_counter_top(rng: Rng, **kw):
+    """A base unit under its piece of worktop (ProcTHOR's CounterTop): doors or drawers
+    over a toe kick, 60 cm deep, 86-92 cm high (the dishwasher's look-alike)."""
+    w = kw.get("width") or rng.choice((0.4, 0.45, 0.6, 0.6, 0.8, 0.9))
+    design = kw.get("design") or pick(rng, {"doors": 2, "drawers": 1})
+    d, h = U(rng, 0.58, 0.64), U(rng, 0.86, 0.92)
+    top_t = U(rng, 0.03, 0.04)
+    kick = U(rng, 0.08, 0.12)
+    body_h = h - top_t - kick
+    parts = [box_from("plinth", (-w / 2 + 0.005, -d / 2 + 0.05, 0), (w / 2 - 0.005, d / 2, kick)),
+             box_from("body", (-w / 2, -d / 2 + 0.02, kick), (w / 2, d / 2, h - top_t)),
+             box_from("top", (-w / 2, -d / 2 - 0.02, h - top_t), (w / 2, d / 2, h))]
+    if design == "doors":
+        n = 1 if w < 0.6 else 2
+        dw = w / n
+        for i in range(n):
+            x0 = -w / 2 + i * dw
+            parts.append(box_from(f"door_{i + 1}", (x0 + 0.003, -d / 2, kick + 0.005), (x0 + dw - 0.003, -d / 2 + 0.02, h - top_t - 0.005)))
+            hx = x0 + dw - 0.04 if i % 2 == 0 or n == 1 else x0 + 0.04
+            parts.append(box(f"handle_{i + 1}", (0.012, 0.025, 0.14), (hx, -d / 2 - 0.012, h - top_t - 0.12)))
+    else:
+        rows = rng.choice((3, 4))
+        dh = body_h / rows
+        for r in range(rows):
+            z0 = kick + r * dh
+            parts.append(box_from(f"drawer_{r + 1}", (-w / 2 + 0.003, -d / 2, z0 + 0.003), (w / 2 - 0.003, -d / 2 + 0.02, z0 + dh - 0.003)))
+            parts.append(box(f"pull_{r + 1}", (min(0.3, w * 0.5), 0.02, 0.012), (0, -d / 2 - 0.01, z0 + dh * 0.75)))
+    return ObjectModel("counter_top", design, parts, top_z=h)
+
+
+def _b_dishwasher(rng: Rng, **_):
+    """A built-in dishwasher under its piece of worktop: the counter's footprint and
+    height, one full-height door with a bar handle and a control strip."""
+    w, d, h = rng.choice((0.45, 0.6, 0.6)), U(rng, 0.58, 0.64), U(rng, 0.86, 0.92)
+    top_t, kick = U(rng, 0.03, 0.04), U(rng, 0.08, 0.12)
+    parts = [box_from("plinth", (-w / 2 + 0.005, -d / 2 + 0.05, 0), (w / 2 - 0.005, d / 2, kick)),
+             box_from("body", (-w / 2, -d / 2 + 0.02, kick), (w / 2, d / 2, h - top_t)),
+             box_from("top", (-w / 2, -d / 2 - 0.02, h - top_t), (w / 2, d / 2, h)),
+             box_from("door_1", (-w / 2 + 0.003, -d / 2, kick + 0.005), (w / 2 - 0.003, -d / 2 + 0.02, h - top_t - 0.1)),
+             box_from("panel", (-w / 2 + 0.003, -d / 2, h - top_t - 0.095), (w / 2 - 0.003, -d / 2 + 0.02, h - top_t - 0.005)),
+             box("handle_1", (w * U(rng, 0.5, 0.8), 0.03, 0.02), (0, -d / 2 - 0.015, h - top_t - 0.13))]
+    return ObjectModel("dishwasher", "built_in", parts, top_z=h)
+
+
+def _b_stove(rng: Rng, **_):
+    """A free-standing range: oven body with door, window and bar handle, a cooktop with
+    four to six burners, knobs on the front or on a backguard."""
+    w = rng.choice((0.5, 0.6, 0.6, 0.76, 0.9))
+    d, h = U(rng, 0.6, 0.66), U(rng, 0.88, 0.93)
+    top_t = U(rng, 0.02, 0.035)
+    parts = [box_from("body", (-w / 2, -d / 2 + 0.02, 0.03), (w / 2, d / 2, h - top_t)),
+             box_from("plinth", (-w / 2 + 0.01, -d / 2 + 0.04, 0), (w / 2 - 0.01, d / 2 - 0.02, 0.03)),
+             box_from("cooktop", (-w / 2, -d / 2, h - top_t), (w / 2, d / 2, h)),
+             box_from("door_1", (-w / 2 + 0.01, -d / 2, 0.1), (w / 2 - 0.01, -d / 2 + 0.02, h - 0.2)),
+             box_from("window", (-w / 2 + 0.08, -d / 2 - 0.004, 0.25), (w / 2 - 0.08, -d / 2, h - 0.32)),
+             box("handle_1", (w * 0.75, 0.03, 0.022), (0, -d / 2 - 0.02, h - 0.24))]
+    n_burn = 6 if w >= 0.76 and rng.random() < 0.6 else 4
+    cols = n_burn // 2
+    for i in range(n_burn):
+        c, r = divmod(i, 2)
+        x = (c - (cols - 1) / 2) * (w / cols)
+        y = (r - 0.5) * d * 0.45
+        parts.append(cyl(f"burner_{i + 1}", U(rng, 0.045, 0.1), 0.012, (x, y, h + 0.006), sections=12))
+    backguard = rng.random() < 0.5
+    if backguard:
+        parts.append(box_from("backguard", (-w / 2, d / 2 - 0.06, h), (w / 2, d / 2, h + U(rng, 0.08, 0.15))))
+    for i in range(n_burn):
+        x = (i - (n_burn - 1) / 2) * (w * 0.8 / n_burn)
+        if backguard:
+            parts.append(cyl(f"knob_{i + 1}", 0.018, 0.02, (x, d / 2 - 0.07, h + 0.05), tilt_x_deg=90, sections=8))
+        else:
+            parts.append(cyl(f"knob_{i + 1}", 0.018, 0.02, (x, -d / 2 - 0.01, h - 0.1), tilt_x_deg=90, sections=8))
+    return ObjectModel("stove", "range", parts, top_z=h)
+
+
+def _b_range_hood(rng: Rng, **kw):
+    """Wall-mounted (origin at its bottom, back at +y): a canopy with a chimney, or a
+    slim under-cabinet hood (the wall cabinet's look-alike)."""
+    w = kw.get("width") or U(rng, 0.6, 0.9)
+    d = U(rng, 0.45, 0.52)
+    if rng.random() < 0.6:
+        ch = U(rng, 0.4, 0.7)
+        cw = U(rng, 0.25, 0.32)
+        parts = [box_from("canopy", (-w / 2, -d / 2, 0), (w / 2, d / 2, U(rng, 0.06, 0.1))),
+                 frustum("funnel", w * 0.42, cw * 0.6, 0.2, (0, 0.02, 0.18), sections=4),
+                 box_from("chimney", (-cw / 2, d / 2 - 0.25, 0.25), (cw / 2, d / 2, 0.25 + ch))]
+        design = "chimney"
+    else:
+        parts = [box_from("body", (-w / 2, -d / 2 + 0.15, 0), (w / 2, d / 2, U(rng, 0.3, 0.45))),
+                 box_from("visor", (-w / 2, -d / 2, 0), (w / 2, -d / 2 + 0.15, 0.04))]
+        design = "slim"
+    parts.append(box_from("filter", (-w / 2 + 0.03, -d / 2 + 0.03, -0.005), (w / 2 - 0.03, d / 2 - 0.03, 0.0)))
+    return ObjectModel("range_hood", design, parts)
+
+
+def _b_wall_cabinet(rng: Rng, **kw):
+    """A wall unit over the counters (origin at its bottom, back at +y)."""
+    w = kw.get("width") or rng.choice((0.4, 0.6, 0.8))
+    return case("wall_cabinet", rng, "doors", w, U(rng, 0.3, 0.36), U(rng, 0.55, 0.78))
+
+
+def _b_microwave(rng: Rng, **_):
+    w, d, h = U(rng, 0.44, 0.55), U(rng, 0.33, 0.42), U(rng, 0.25, 0.32)
+    pw = w * U(rng, 0.22, 0.28)
+    parts = [box_from("body", (-w / 2, -d / 2 + 0.02, 0.01), (w / 2, d / 2, h)),
+             box_from("door_1", (-w / 2, -d / 2, 0.015), (w / 2 - pw, -d / 2 + 0.02, h - 0.005)),
+             box_from("window", (-w / 2 + 0.04, -d / 2 - 0.003, 0.05), (w / 2 - pw - 0.06, -d / 2, h - 0.05)),
+             box_from("panel", (w / 2 - pw, -d / 2, 0.015), (w / 2, -d / 2 + 0.02, h - 0.005)),
+             box("handle_1", (0.02, 0.025, h * 0.6), (w / 2 - pw - 0.03, -d / 2 - 0.012, h / 2))]
+    parts += leg_set("foot", (-w / 2 + 0.04, w / 2 - 0.04), (-d / 2 + 0.05, d / 2 - 0.05), 0.01, 0.02, True)
+    return ObjectModel("microwave", "countertop", parts, top_z=h)
+
+
+def _b_fridge(rng: Rng, **_):
+    """A fridge-freezer: freezer at the top or the bottom, or side by side when wide."""
+    w, d, h = U(rng, 0.6, 0.92), U(rng, 0.62, 0.75), U(rng, 1.7, 1.95)
+    design = pick(rng, {"top_freezer": 1, "bottom_freezer": 1.5, "side_by_side": 0.8 if w > 0.8 else 0.0})
+    parts = [box_from("body", (-w / 2, -d / 2 + 0.05, 0.06), (w / 2, d / 2, h)),
+             box_from("grille", (-w / 2 + 0.02, -d / 2 + 0.06, 0), (w / 2 - 0.02, d / 2 - 0.02, 0.06))]
+    if design == "side_by_side":
+        doors = [(-w / 2, 0.0, 0.06, h), (0.0, w / 2, 0.06, h)]
+    else:
+        split = 0.06 + (h - 0.06) * (U(rng, 0.3, 0.4) if design == "bottom_freezer" else U(rng, 0.68, 0.75))
+        doors = [(-w / 2, w / 2, 0.06, split), (-w / 2, w / 2, split, h)]
+    hx = w / 2 - 0.06 if rng.random() < 0.5 else -w / 2 + 0.06
+    for i, (x0, x1, z0, z1) in enumerate(doors):
+        parts.append(box_from(f"door_{i + 1}", (x0 + 0.004, -d / 2, z0 + 0.004), (x1 - 0.004, -d / 2 + 0.05, z1 - 0.004)))
+        x = (x1 - 0.05 if i == 0 else x0 + 0.05) if design == "side_by_side" else hx
+        ln = min(0.5, (z1 - z0) * 0.6)
+        zc = z1 - ln / 2 - 0.08 if z0 < 0.5 and design != "side_by_side" else (z0 + z1) / 2
+        parts.append(box(f"handle_{i + 1}", (0.025, 0.035, ln), (x, -d / 2 - 0.02, zc)))
+    return ObjectModel("fridge", design, parts, top_z=h)
+
+
+def _b_sink(rng: Rng, *, basin: str = "kitchen", max_width: float = 1.0, **_):
+    """A sink set into (or on) the top it stands on, with its tap; origin on that top, the
+    bowl below it (drop-in) or above it (a bathroom's vessel basin)."""
+    if basin == "kitchen":
+        design = "double" if max_width >= 0.8 and rng.random() < 0.35 else "single"
+        w = min(U(rng, 0.5, 0.62) if design == "single" else U(rng, 0.76, 0.86), max_width - 0.06)
+        d = U(rng, 0.45, 0.52)
+        depth = U(rng, 0.16, 0.22)
+    else:
+        design = pick(rng, {"drop_in": 1.5, "vessel": 1})
+        w = min(U(rng, 0.42, 0.6), max_width)
+        d = U(rng, 0.34, 0.42)
+        depth = U(rng, 0.12, 0.17)
+    parts: list[Part] = []
+    if design == "vessel":
+        r = min(w, d * 1.6) / 2 * 0.8
+        parts.append(ellipsoid("bowl", (r, r * 0.8, depth * 0.6), (0, -0.03, depth * 0.45)))
+        parts.append(cyl("drain", 0.025, 0.01, (0, -0.03, 0.005), sections=10))
+    else:
+        parts.append(box_from("rim", (-w / 2, -d / 2, 0), (w / 2, d / 2, 0.012)))
+        bowls = 2 if design == "double" else 1
+        bw = (w - 0.06 - 0.03 * (bowls - 1)) / bowls
+        for i in range(bowls):
+            x0 = -w / 2 + 0.03 + i * (bw + 0.03)
+            parts.append(box_from(f"bowl_{i + 1}", (x0, -d / 2 + 0.04, -depth), (x0 + bw, d / 2 - 0.08, 0.0)))
+    tap_h = U(rng, 0.18, 0.32) if basin == "kitchen" or design == "vessel" else U(rng, 0.1, 0.18)
+    ty = d / 2 - 0.04
+    reach = U(rng, 0.12, 0.2)
+    parts += [cyl("tap_base", 0.025, 0.02, (0, ty, 0.01), sections=10),
+              cyl("tap_column", 0.014, tap_h, (0, ty, 0.02 + tap_h / 2), sections=8),
+              box("tap_spout", (0.022, reach, 0.022), (0, ty - reach / 2, 0.02 + tap_h)),
+              box("tap_lever", (0.014, 0.06, 0.012), (0.03, ty + 0.01, 0.02 + tap_h * 0.7), tilt_x_deg=20)]
+    return ObjectModel("sink", design, parts)
+
+
+def _b_stool(rng: Rng, **_):
+    """A counter stool: four legs with foot rails, or a pedestal; now and then a low back
+    (the chair's look-alike)."""
+    sh = U(rng, 0.6, 0.7)
+    r = U(rng, 0.16, 0.2)
+    seat_t = U(rng, 0.03, 0.05)
+    if rng.random() < 0.5:
+        parts = [cyl("foot", r * U(rng, 1.0, 1.2), 0.03, (0, 0, 0.015), sections=14),
+                 cyl("column", 0.03, sh - seat_t - 0.03, (0, 0, 0.03 + (sh - seat_t - 0.03) / 2), sections=8),
+                 cyl("footrest", r * 0.9, 0.015, (0, 0, sh * 0.4), sections=14)]
+        design = "pedestal"
+    else:
+        lt = U(rng, 0.025, 0.035)
+        k = r * 0.75
+        parts = leg_set("leg", (-k, k), (-k, k), sh - seat_t, lt, rng.random() < 0.5)
+        parts += [box("footrest_f", (2 * k, lt, lt), (0, -k, sh * 0.35)), box("footrest_b", (2 * k, lt, lt), (0, k, sh * 0.35))]
+        design = "four_leg"
+    parts.append(cyl("seat", r, seat_t, (0, 0, sh - seat_t / 2), sections=16))
+    if rng.random() < 0.35:
+        parts.append(box("back", (r * 1.6, 0.03, U(rng, 0.15, 0.25)), (0, r * 0.9, sh + 0.14), tilt_x_deg=-8))
+    return ObjectModel("stool", design, parts, top_z=sh)
+
+
+# --- offices ----------------------------------------------------------------------------
+
+def _b_filing_cabinet(rng: Rng, **_):
+    """Two to four deep file drawers (the cabinet's and the printer's look-alike)."""
+    rows = rng.choice((2, 3, 4))
+    h = {2: U(rng, 0.68, 0.74), 3: U(rng, 0.98, 1.05), 4: U(rng, 1.28, 1.36)}[rows]
+    return case("filing_cabinet", rng, "drawers", U(rng, 0.38, 0.5), U(rng, 0.5, 0.65), h, rows=rows)
+
+
+def _b_printer(rng: Rng, **_):
+    """A floor-standing office printer: paper drawers in a base, the print engine, an
+    output tray, a scanner lid and a tilted control panel."""
+    w, d = U(rng, 0.5, 0.65), U(rng, 0.5, 0.65)
+    base_h = U(rng, 0.3, 0.55)
+    h = base_h + U(rng, 0.45, 0.6)
+    parts = [box_from("base", (-w / 2, -d / 2 + 0.02, 0.04), (w / 2, d / 2, base_h))]
+    parts += leg_set("caster", (-w / 2 + 0.04, w / 2 - 0.04), (-d / 2 + 0.06, d / 2 - 0.04), 0.04, 0.04, True)
+    n = rng.choice((1, 2, 3))
+    dh = (base_h - 0.05) / n
+    for i in range(n):
+        parts.append(box_from(f"drawer_{i + 1}", (-w / 2 + 0.01, -d / 2, 0.05 + i * dh + 0.004), (w / 2 - 0.01, -d / 2 + 0.02, 0.05 + (i + 1) * dh - 0.004)))
+    parts += [box_from("engine", (-w / 2, -d / 2 + 0.02, base_h), (w / 2, d / 2, h - 0.08)),
+              box_from("tray", (-w * 0.3, -d / 2 + 0.05, h - 0.2), (w * 0.3, d / 2 - 0.1, h - 0.17)),
+              box_from("lid", (-w / 2, -d / 2 + 0.02, h - 0.08), (w / 2, d / 2, h)),
+              box("panel", (w * 0.4, 0.12, 0.03), (w * 0.2, -d / 2 - 0.04, h - 0.06), tilt_x_deg=25)]
+    return ObjectModel("printer", "floor", parts, top_z=h)
+
+
+# --- bathrooms --------------------------------------------------------------------------
+
+def _b_vanity(rng: Rng, **_):
+    """The sink's base unit (the cabinet's look-alike: the same case designs, counter
+    height)."""
+    design = pick(rng, {"doors": 2, "drawers": 1, "legged": 0.5})
+    return case("vanity", rng, design, U(rng, 0.6, 1.3), U(rng, 0.45, 0.55), U(rng, 0.8, 0.88))
+
+
+def _b_mirror(rng: Rng, **kw):
+    """Wall-mounted (origin at its bottom, back at +y): framed, round or a bare glass."""
+    w = min(kw.get("width") or U(rng, 0.5, 1.0), 1.2)
+    h = U(rng, 0.6, 0.95)
+    design = pick(rng, {"framed": 1, "round": 0.6, "bare": 0.8})
+    if design == "round":
+        r = min(w, h) / 2
+        parts = [cyl("glass", r * 0.92, 0.006, (0, 0.01, r), tilt_x_deg=90, sections=24),
+                 cyl("rim", r, 0.02, (0, 0.015, r), tilt_x_deg=90, sections=24)]
+    elif design == "framed":
+        f = U(rng, 0.02, 0.05)
+        parts = [box_from("glass", (-w / 2 + f, 0.008, f), (w / 2 - f, 0.014, h - f)),
+                 box_from("frame_top", (-w / 2, 0, h - f), (w / 2, 0.025, h)),
+                 box_from("frame_bottom", (-w / 2, 0, 0), (w / 2, 0.025, f)),
+                 box_from("frame_l", (-w / 2, 0, f), (-w / 2 + f, 0.025, h - f)),
+                 box_from("frame_r", (w / 2 - f, 0, f), (w / 2, 0.025, h - f))]
+    else:
+        parts = [box_from("glass", (-w / 2, 0.0, 0), (w / 2, 0.006, h)),
+                 box_from("backing", (-w / 2 + 0.03, 0.006, 0.03), (w / 2 - 0.03, 0.02, h - 0.03))]
+    return ObjectModel("mirror", design, parts)
+
+
+def _b_bathtub(rng: Rng, **_):
+    """A bathtub as its walls round a hollow basin: built in behind an apron, or
+    free-standing on four feet; the tap at one end."""
+    w, d = U(rng, 1.5, 1.8), U(rng, 0.7, 0.8)
+    design = pick(rng, {"built_in": 2, "freestanding": 1})
+    z0 = U(rng, 0.08, 0.14) if design == "freestanding" else 0.0
+    h = U(rng, 0.5, 0.6)
+    t = U(rng, 0.05, 0.09)
+    parts = [box_from("bottom", (-w / 2 + t, -d / 2 + t, z0), (w / 2 - t, d / 2 - t, z0 + 0.05)),
+             box_from("wall_front", (-w / 2, -d / 2, z0), (w / 2, -d / 2 + t, h)),
+             box_from("wall_back", (-w / 2, d / 2 - t, z0), (w / 2, d / 2, h)),
+             box_from("wall_l", (-w / 2, -d / 2 + t, z0), (-w / 2 + t, d / 2 - t, h)),
+             box_from("wall_r", (w / 2 - t, -d / 2 + t, z0), (w / 2, d / 2 - t, h))]
+    if design == "freestanding":
+        parts += [ellipsoid(f"foot_{i + 1}", (0.04, 0.04, z0 / 2), (x, y, z0 / 2))
+                  for i, (x, y) in enumerate((x, y) for x in (-w / 2 + 0.15, w / 2 - 0.15) for y in (-d / 2 + 0.12, d / 2 - 0.12))]
+    else:
+        parts.append(box_from("apron", (-w / 2, -d / 2 - 0.02, 0), (w / 2, -d / 2, h)))
+    end = rng.choice((-1, 1))
+    parts += [cyl("tap_column", 0.016, 0.12, (end * (w / 2 - t / 2), d / 2 - t / 2 - 0.05, h + 0.06), sections=8),
+              box("tap_spout", (0.14, 0.025, 0.025), (end * (w / 2 - t / 2 - 0.07), d / 2 - t / 2 - 0.05, h + 0.12)),
+              cyl("drain", 0.03, 0.006, (end * (w / 2 - t - 0.12), 0, z0 + 0.053), sections=10)]
+    return ObjectModel("bathtub", design, parts, top_z=h)
+
+
+def _b_shower(rng: Rng, **_):
+    """A corner shower: a tray, glass panels at the front and one side, a door handle,
+    the shower head on its arm and the mixer on the back wall."""
+    w, d = U(rng, 0.8, 1.0), U(rng, 0.8, 1.0)
+    th = U(rng, 0.04, 0.12)
+    gh = U(rng, 1.85, 2.0)
+    side = rng.choice((-1, 1))
+    parts = [box_from("tray", (-w / 2, -d / 2, 0), (w / 2, d / 2, th)),
+             box_from("glass_front", (-w / 2, -d / 2, th), (w / 2, -d / 2 + 0.008, th + gh)),
+             box_from("glass_side", (side * w / 2 - (0.008 if side > 0 else 0.0), -d / 2 + 0.008, th),
+                      (side * w / 2 + (0.0 if side > 0 else 0.008), d / 2, th + gh)),
+             box("handle", (0.02, 0.04, 0.3), (-side * w * 0.2, -d / 2 - 0.02, th + 1.0)),
+             cyl("head", U(rng, 0.08, 0.13), 0.015, (0, d / 2 - 0.3, th + gh - 0.05), sections=14),
+             box("arm", (0.02, 0.3, 0.02), (0, d / 2 - 0.15, th + gh - 0.03)),
+             box("mixer", (0.16, 0.05, 0.08), (0, d / 2 - 0.025, th + 1.05))]
+    return ObjectModel("shower", "corner", parts, top_z=th)
+
+
+def _b_shower_curtain(rng: Rng, *, width: float, **_):
+    """Hung along a bathtub's front (origin on the rim, back at +y): a rod over the tub's
+    length and the curtain drawn to one end in folds."""
+    h = U(rng, 1.5, 1.7)
+    parts = [cyl("rod", 0.012, width, (0, 0.01, h), tilt_x_deg=90, yaw_deg=90, sections=8)]
+    drawn = width * U(rng, 0.25, 0.6)
+    folds = rng.choice((3, 4, 5))
+    fw = drawn / folds
+    x0 = -width / 2 if rng.random() < 0.5 else width / 2 - drawn
+    for f in range(folds):
+        y = 0.01 + (0.025 if f % 2 else -0.01)
+        parts.append(box_from(f"panel_{f + 1}", (x0 + f * fw, y - 0.005, U(rng, -0.3, -0.1)), (x0 + (f + 1) * fw, y + 0.005, h - 0.02)))
+    return ObjectModel("shower_curtain", "drawn", parts)
+
+
+def _b_toilet(rng: Rng, **_):
+    """A close-coupled toilet (pedestal, bowl, seat and lid, cistern with its button) or
+    a wall-hung one (bowl off the floor, the cistern in the wall behind a flush plate)."""
+    w, dp = U(rng, 0.35, 0.4), U(rng, 0.62, 0.72)
+    seat_h = U(rng, 0.39, 0.43)
+    design = pick(rng, {"close_coupled": 2, "wall_hung": 1})
+    by = -dp / 2 + dp * 0.42
+    parts = [ellipsoid("bowl", (w / 2, dp * 0.32, 0.12), (0, by, seat_h - 0.1)),
+             ellipsoid("seat", (w / 2 + 0.01, dp * 0.33, 0.02), (0, by, seat_h)),
+             box("lid", (w * 0.9, 0.04, 0.4), (0, dp / 2 - 0.18, seat_h + 0.2), tilt_x_deg=-10)]
+    if design == "close_coupled":
+        th = U(rng, 0.32, 0.42)
+        parts += [frustum("pedestal", w * 0.3, w * 0.4, seat_h - 0.12, (0, by + 0.05, (seat_h - 0.12) / 2), sections=12),
+                  box_from("cistern", (-w / 2 - 0.02, dp / 2 - 0.18, seat_h - 0.05), (w / 2 + 0.02, dp / 2, seat_h - 0.05 + th)),
+                  cyl("button", 0.025, 0.015, (0, dp / 2 - 0.09, seat_h - 0.05 + th + 0.0075), sections=10)]
+    else:
+        parts += [box_from("bracket", (-w * 0.3, by, seat_h - 0.25), (w * 0.3, dp / 2, seat_h - 0.05)),
+                  box_from("flush_plate", (-0.12, dp / 2 - 0.01, seat_h + 0.55), (0.12, dp / 2, seat_h + 0.71))]
+    return ObjectModel("toilet", design, parts, top_z=seat_h)
+
+
+def _b_toilet_paper_hanger(rng: Rng, **_):
+    """Wall-mounted (origin at its bottom, back at +y): a plate, the arm and a roll."""
+    rr = U(rng, 0.05, 0.06)
+    parts = [box_from("plate", (-0.03, -0.012, 0), (0.03, 0.0, 0.06)),
+             cyl("arm", 0.008, 0.14, (0, -0.012 - rr, 0.03 + rr * 0.3), tilt_x_deg=90, yaw_deg=90, sections=8),
+             cyl("roll", rr, U(rng, 0.095, 0.11), (0.07, -0.012 - rr, 0.03 + rr * 0.3), tilt_x_deg=90, yaw_deg=90, sections=14)]
+    return ObjectModel("toilet_paper_hanger", "arm", parts)
+
+
+def _b_towel_holder(rng: Rng, **_):
+    """Wall-mounted (origin at its bottom, back at +y): a bar on two posts, or two bars,
+    mostly with a towel over it."""
+    w = U(rng, 0.4, 0.7)
+    bars = 2 if rng.random() < 0.3 else 1
+    zt = U(rng, 0.35, 0.6)
+    parts: list[Part] = []
+    for b in range(bars):
+        y, z = -0.06 - 0.08 * b, zt - 0.04 * b
+        parts.append(cyl(f"bar_{b + 1}", 0.01, w, (0, y, z), tilt_x_deg=90, yaw_deg=90, sections=8))
+    for i, x in enumerate((-w / 2, w / 2)):
+        parts.append(box_from(f"post_{i + 1}", (x - 0.012, -0.06 - 0.08 * (bars - 1) - 0.01, zt - 0.03 - 0.04 * (bars - 1)),
+                              (x + 0.012, 0.0, zt + 0.015)))
+    if rng.random() < 0.75:
+        tw = w * U(rng, 0.6, 0.9)
+        drop = min(zt - 0.02, U(rng, 0.3, 0.55))
+        y = -0.06
+        parts += [box_from("towel_front", (-tw / 2, y - 0.025, zt - drop), (tw / 2, y - 0.012, zt + 0.012)),
+                  box_from("towel_back", (-tw / 2, y + 0.012, zt - drop * U(rng, 0.7, 1.0)), (tw / 2, y + 0.025, zt + 0.012))]
+    return ObjectModel("towel_holder", "bar", parts)
+
+
+def _b_laundry_hamper(rng: Rng, **_):
+    """A round or square basket with a lid (the trash can's look-alike)."""
+    h = U(rng, 0.5, 0.7)
+    if rng.random() < 0.5:
+        r = U(rng, 0.18, 0.25)
+        parts = [frustum("basket", r * 0.9, r, h - 0.04, (0, 0, (h - 0.04) / 2), sections=14),
+                 cyl("lid", r * 1.03, 0.04, (0, 0, h - 0.02), sections=14)]
+        return ObjectModel("laundry_hamper", "round", parts)
+    w, d = U(rng, 0.35, 0.5), U(rng, 0.3, 0.4)
+    parts = [box_from("basket", (-w / 2, -d / 2, 0), (w / 2, d / 2, h - 0.04)),
+             box_from("lid", (-w / 2 - 0.01, -d / 2 - 0.01, h - 0.04), (w / 2 + 0.01, d / 2 + 0.01, h)),
+             box("handle", (0.1, 0.02, 0.02), (0, 0, h + 0.01))]
+    return ObjectModel("laundry_hamper", "square", parts)
+
+
 _BUILDERS: dict[str, Builder] = {
     "nightstand": _b_nightstand, "cabinet": _b_cabinet, "table_lamp": _b_table_lamp,
     "desk_lamp": _b_desk_lamp, "floor_lamp": _b_floor_lamp, "mattress": _b_mattress,
@@ -833,5 +1265,14 @@ _BUILDERS: dict[str, Builder] = {
     "study_chair": _b_study_chair, "meeting_chair": _b_meeting_chair,
     "meeting_table": _b_meeting_table, "service_desk": _b_service_desk,
     "service_chair": _b_service_chair,
+    "side_table": _b_side_table, "dining_table": _b_dining_table, "chair": _b_chair,
+    "shelving_unit": _b_shelving_unit, "counter_top": _b_counter_top, "dishwasher": _b_dishwasher,
+    "stove": _b_stove, "range_hood": _b_range_hood, "wall_cabinet": _b_wall_cabinet,
+    "microwave": _b_microwave, "fridge": _b_fridge, "sink": _b_sink, "stool": _b_stool,
+    "filing_cabinet": _b_filing_cabinet, "printer": _b_printer, "vanity": _b_vanity,
+    "mirror": _b_mirror, "bathtub": _b_bathtub, "shower": _b_shower,
+    "shower_curtain": _b_shower_curtain, "toilet": _b_toilet,
+    "toilet_paper_hanger": _b_toilet_paper_hanger, "towel_holder": _b_towel_holder,
+    "laundry_hamper": _b_laundry_hamper,
     "bed_frame": lambda rng, *, mattress_w, mattress_l, **_: _bed_frame(rng, mattress_w, mattress_l),
 }

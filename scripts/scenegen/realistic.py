@@ -24,7 +24,8 @@ What it models, and the choices it makes:
   books, speakers, wall mirrors, chandeliers and pendant lights, boxes, bottles, bowls,
   laptops, globes, candles, mugs; standing photo frames only where `picture` is not in the
   scene type's vocabulary, clocks only where `clock` is not, waste bins only where
-  `trash_can` is not), 1-3 meshes each, on furniture tops, on the floor, on walls or
+  `trash_can` is not, wall mirrors only where `mirror` is not; soap bottles, towels, pots,
+  kettles and cutting boards only in the rooms of CLUTTER_ROOMS), 1-3 meshes each, on furniture tops, on the floor, on walls or
   hanging from the ceiling. Each is a direct child of the room root labeled `unknown`,
   with `scenegen:kind` holding what it is. Some are shaped to be confused with vocabulary
   objects (a floor vase with branches vs a plant, a floor speaker or a storage box vs a
@@ -96,12 +97,15 @@ CLUTTER_COUNT = (3, 12)
 # LEAF_LIMITS is what a stage is guaranteed to have (the datasets' `leaf_target`), for the
 # rare room too bare to reach the aim (a bedroom of a bed, two nightstands and a dresser).
 LEAF_TARGETS = {"bedroom": (120, 350), "classroom": (150, 700), "library": (300, 1600),
-                "study_corner": (600, 750)}
+                "study_corner": (600, 750), "living_room": (120, 400), "kitchen": (100, 300),
+                "office": (150, 700), "bathroom": (60, 200)}
 LEAF_LIMITS = {"bedroom": (90, 350), "classroom": (150, 700), "library": (300, 1600),
-               "study_corner": (550, 800)}
+               "study_corner": (550, 800), "living_room": (90, 400), "kitchen": (80, 300),
+               "office": (120, 700), "bathroom": (45, 200)}
 ATTEMPTS = 16
 
-WALL_MOUNTED = frozenset({"picture", "clock", "curtain", "whiteboard", "projector_screen"})
+WALL_MOUNTED = frozenset({"picture", "clock", "curtain", "whiteboard", "projector_screen", "mirror", "towel_holder",
+                          "toilet_paper_hanger", "range_hood", "wall_cabinet", "shower_curtain"})
 
 
 # --- materials ----------------------------------------------------------------------------
@@ -148,6 +152,10 @@ MATERIAL_RGB: dict[str, tuple[float, float, float]] = {
     "fabric_shade_grey": (0.6, 0.6, 0.6), "fabric_grille_black": (0.1, 0.1, 0.1), "cardboard": (0.7, 0.55, 0.38),
     "globe_print": (0.3, 0.5, 0.7), "wax_white": (0.96, 0.94, 0.88), "fruit_red": (0.75, 0.15, 0.12),
     "fruit_yellow": (0.9, 0.8, 0.2), "photo_print": (0.5, 0.55, 0.45), "crystal": (0.9, 0.95, 1.0),
+    "stone_granite": (0.3, 0.3, 0.32), "enamel_black": (0.07, 0.07, 0.08), "porcelain_white": (0.97, 0.97, 0.96),
+    "acrylic_white": (0.95, 0.95, 0.94), "fabric_towel_white": (0.95, 0.95, 0.93), "fabric_towel_blue": (0.45, 0.6, 0.78),
+    "fabric_towel_grey": (0.62, 0.63, 0.65), "plastic_shower_white": (0.93, 0.95, 0.96), "paper_roll": (0.98, 0.97, 0.95),
+    "wicker": (0.72, 0.6, 0.42), "steel_stainless": (0.74, 0.75, 0.76), "liquid_blue": (0.35, 0.55, 0.85),
 }
 for _i, _c in enumerate(COVERS):
     MATERIAL_RGB[_c] = colorsys.hsv_to_rgb((_i * 0.137) % 1.0, 0.55, 0.45 + 0.05 * (_i % 5))
@@ -162,7 +170,12 @@ def material_color(name: str) -> tuple[float, float, float]:
 
 Roles = Callable[[str], "str | None"]
 
-CHAIRS = frozenset({"desk_chair", "student_chair", "teacher_chair", "study_chair", "meeting_chair", "service_chair"})
+CHAIRS = frozenset({"desk_chair", "student_chair", "teacher_chair", "study_chair", "meeting_chair", "service_chair",
+                    "chair", "stool"})
+# Kitchen and bathroom units whose fronts are painted or lacquered boards, not wood.
+UNIT_FRONTS = ("paint_white", "lacquer_white", "paint_grey", "paint_navy", "laminate_white", "laminate_grey")
+WORKTOPS = ("stone_marble", "laminate_white", "laminate_grey", "wood_oak", "stone_granite")
+APPLIANCE = ("metal_brushed", "paint_white", "metal_black")
 TABLE_DESIGNS = frozenset({"four_leg", "panel", "pedestal", "trestle", "tray", "round", "shelf"})
 SHELF_DESIGNS = frozenset({"open_shelf", "shelf_back"})
 CASE_DESIGNS = frozenset({"drawers", "doors", "legged", "open", "sliding"})
@@ -228,6 +241,25 @@ def _roles(m: ObjectModel, rng: random.Random) -> Roles:
                 return front
             return tray if n == "tray" else support
         return table
+    if lab in ("counter_top", "dishwasher", "stove", "fridge", "microwave", "range_hood"):
+        return _appliance_roles(m, rng)
+    if lab in ("sink", "toilet", "bathtub", "shower", "shower_curtain", "towel_holder", "toilet_paper_hanger", "mirror"):
+        return _bathroom_roles(m, rng)
+    if lab == "shelving_unit":
+        posts = ch(METALS[:3] + WOODS)
+        shelf = posts if rng.random() < 0.5 else ch(WOODS + ("glass_clear", "paint_white"))
+        return lambda n: shelf if n.startswith("shelf") else posts
+    if lab == "filing_cabinet":
+        body = ch(("metal_painted_grey", "paint_white", "metal_black", "metal_painted_blue"))
+        return lambda n: ("metal_chrome" if n.startswith("pull") else body)
+    if lab == "printer":
+        body = ch(("plastic_white", "plastic_grey", "plastic_black"))
+        trim = ch(("plastic_grey", "plastic_black"))
+        return lambda n: trim if n in ("tray", "panel") or n.startswith("caster") else body
+    if lab == "laundry_hamper":
+        basket = ch(("wicker", "plastic_white", "fabric_grey", "fabric_linen"))
+        lid = basket if rng.random() < 0.6 else ch(("wood_oak", "plastic_white"))
+        return lambda n: basket if n == "basket" else lid
     if lab == "locker":
         body = ch(("metal_painted_grey", "metal_painted_blue", "metal_painted_green"))
         door = body if rng.random() < 0.6 else ch(("metal_painted_grey", "metal_painted_blue", "paint_white"))
@@ -315,6 +347,69 @@ def _roles(m: ObjectModel, rng: random.Random) -> Roles:
         return lambda n: bin_m if n == "bin" else rim
     single = ch(WOODS + PAINTS + ("plastic_grey",))
     return lambda n: single
+
+
+def _appliance_roles(m: ObjectModel, rng: random.Random) -> Roles:
+    """Kitchen units and appliances: a worktop, painted fronts over a carcass, metal or
+    enamel bodies, black cooktops and knobs, glass windows, metal handles."""
+    ch = rng.choice
+    lab = m.label
+    top = ch(WORKTOPS)
+    body = ch(APPLIANCE)
+    carcass = ch(("melamine_white", "laminate_grey") + WOODS[:2])
+    front = ch(UNIT_FRONTS + WOODS[:3])
+    hw = ch(("metal_brushed", "metal_chrome", "metal_black"))
+    plastic = ch(("plastic_black", "plastic_grey"))
+
+    def roles(n: str) -> str:
+        if n == "top":
+            return top
+        if n.startswith(("handle", "pull")):
+            return hw
+        if n in ("cooktop", "panel", "filter") or n.startswith(("burner", "knob")):
+            return "enamel_black" if n.startswith("burner") or n == "cooktop" else plastic
+        if n == "window":
+            return "glass_screen"
+        if lab in ("counter_top", "dishwasher") and n in ("body", "plinth"):
+            return carcass
+        if lab == "counter_top":
+            return front
+        return body
+    return roles
+
+
+def _bathroom_roles(m: ObjectModel, rng: random.Random) -> Roles:
+    """Sanitary ware in porcelain (acrylic tubs), chrome taps and fittings, glass, towels
+    and curtains in fabric."""
+    ch = rng.choice
+    lab = m.label
+    ware = "acrylic_white" if lab in ("bathtub", "shower") else ch(("porcelain_white", "porcelain_white", "ceramic_white",
+                                                                    "stone_marble"))
+    metal = ch(("metal_chrome", "metal_brushed", "metal_black", "metal_brass"))
+    towel = ch(("fabric_towel_white", "fabric_towel_blue", "fabric_towel_grey"))
+    frame = ch(WOODS + ("metal_black", "paint_white", "metal_chrome"))
+    cloth = ch(("plastic_shower_white", "fabric_curtain_grey", "fabric_curtain_blue", "fabric_linen"))
+    seat = ware if rng.random() < 0.7 else "plastic_white"
+    apron = ware if rng.random() < 0.7 else ch(WOODS + ("paint_white",))
+
+    def roles(n: str) -> str:
+        if n.startswith(("tap", "drain", "button", "flush", "arm", "head", "mixer", "handle", "rod", "bar", "post",
+                         "plate", "foot")):
+            return metal
+        if n.startswith("glass"):
+            return "mirror" if lab == "mirror" else "glass_clear"
+        if n.startswith("towel"):
+            return towel
+        if n == "roll":
+            return "paper_roll"
+        if n.startswith("panel"):
+            return cloth
+        if lab == "mirror":
+            return frame if n != "backing" else "hardboard_white"
+        if n in ("seat", "lid") and lab == "toilet":
+            return seat
+        return apron if n == "apron" else ware
+    return roles
 
 
 def by_material(parts: list[Part], roles: Roles, separate: Callable[[str], bool] = lambda n: False
@@ -747,6 +842,45 @@ def _c_pendant(rng, mode, max_drop: float = 0.6):
     return meshes
 
 
+def _c_soap_bottle(rng, mode):
+    r, h = U(rng, 0.03, 0.045), U(rng, 0.14, 0.22)
+    return [(rng.choice(("plastic_white", "glass_clear", "liquid_blue", "ceramic_white")),
+             [cyl("body", r, h * 0.8, (0, 0, h * 0.4), sections=12)]),
+            (rng.choice(("plastic_black", "metal_chrome", "plastic_white")),
+             [cyl("pump", r * 0.3, h * 0.2, (0, 0, h * 0.9), sections=8), box("nozzle", (0.01, 0.04, 0.01), (0, -0.02, h * 0.97))])]
+
+
+def _c_towel(rng, mode):
+    """A folded towel, or a small stack of them."""
+    w, d = U(rng, 0.25, 0.4), U(rng, 0.2, 0.3)
+    n = rng.randint(1, 3)
+    t = U(rng, 0.03, 0.06)
+    return [(rng.choice(("fabric_towel_white", "fabric_towel_blue", "fabric_towel_grey")),
+             [box("towel", (w, d, t), (U(rng, -0.01, 0.01), U(rng, -0.01, 0.01), t * (i + 0.5))) for i in range(n)])]
+
+
+def _c_pot(rng, mode):
+    r, h = U(rng, 0.09, 0.14), U(rng, 0.08, 0.16)
+    metal = rng.choice(("steel_stainless", "enamel_black", "ceramic_blue"))
+    return [(metal, [cyl("pot", r, h, (0, 0, h / 2), sections=16)]),
+            (rng.choice(("plastic_black", "steel_stainless")),
+             [box("handle", (0.025, 0.16, 0.02), (0, -r - 0.08, h * 0.8)), cyl("knob", 0.02, 0.02, (0, 0, h + 0.02), sections=8)])]
+
+
+def _c_kettle(rng, mode):
+    r, h = U(rng, 0.07, 0.1), U(rng, 0.18, 0.25)
+    body = rng.choice(("steel_stainless", "plastic_white", "enamel_black"))
+    return [(body, [frustum("body", r, r * 0.75, h, (0, 0, h / 2), sections=14),
+                    box("spout", (0.03, 0.1, 0.03), (0, -r - 0.03, h * 0.65), tilt_x_deg=-35)]),
+            (rng.choice(("plastic_black", "plastic_grey")),
+             [box("handle", (0.03, r * 1.2, 0.03), (0, 0.01, h + 0.03)), cyl("base", r * 1.1, 0.02, (0, 0, 0.01), sections=14)])]
+
+
+def _c_cutting_board(rng, mode):
+    w, d = U(rng, 0.3, 0.45), U(rng, 0.2, 0.3)
+    return [(rng.choice(("wood_oak", "wood_walnut", "plastic_white")), [box("board", (w, d, U(rng, 0.015, 0.03)), (0, 0, 0.01))])]
+
+
 # kind: (builder, placement modes, weight, the vocabulary labels it would be, per room max)
 CLUTTER_KINDS: dict[str, tuple[Callable, tuple[str, ...], float, tuple[str, ...], int]] = {
     "vase": (_c_vase, ("surface", "surface", "floor"), 2.0, (), 4),
@@ -756,7 +890,7 @@ CLUTTER_KINDS: dict[str, tuple[Callable, tuple[str, ...], float, tuple[str, ...]
     "bowl": (_c_bowl, ("surface",), 1.0, (), 2),
     "speaker": (_c_speaker, ("floor", "surface"), 1.2, (), 2),
     "clock": (_c_clock, ("wall", "surface"), 1.0, ("clock",), 1),
-    "wall_mirror": (_c_wall_mirror, ("wall",), 0.9, (), 1),
+    "wall_mirror": (_c_wall_mirror, ("wall",), 0.9, ("mirror",), 1),
     "chandelier": (_c_chandelier, ("ceiling",), 0.6, (), 1),
     "pendant_light": (_c_pendant, ("ceiling",), 0.9, (), 3),
     "photo_frame": (_c_photo_frame, ("surface",), 1.3, ("picture",), 3),
@@ -765,19 +899,33 @@ CLUTTER_KINDS: dict[str, tuple[Callable, tuple[str, ...], float, tuple[str, ...]
     "globe": (_c_globe, ("surface",), 0.5, (), 1),
     "candle": (_c_candle, ("surface",), 0.8, (), 2),
     "mug": (_c_mug, ("surface",), 0.8, (), 2),
+    "soap_bottle": (_c_soap_bottle, ("surface",), 1.5, (), 3),
+    "towel": (_c_towel, ("surface", "floor"), 1.0, (), 2),
+    "pot": (_c_pot, ("surface",), 1.3, (), 2),
+    "kettle": (_c_kettle, ("surface",), 1.0, (), 1),
+    "cutting_board": (_c_cutting_board, ("surface",), 0.8, (), 1),
+}
+# Kinds that belong to some scene types only (the others draw from the kinds above as
+# they always have).
+CLUTTER_ROOMS: dict[str, tuple[str, ...]] = {
+    "soap_bottle": ("bathroom", "kitchen"), "towel": ("bathroom",), "pot": ("kitchen",), "kettle": ("kitchen",),
+    "cutting_board": ("kitchen",),
 }
 
 # Furniture whose top carries clutter, with the fraction of its footprint that is usable.
 SURFACES = {"desk": 0.9, "coffee_table": 0.9, "nightstand": 0.85, "dresser": 0.9, "cabinet": 0.85, "tv_stand": 0.9,
             "study_desk": 0.9, "teacher_desk": 0.9, "meeting_table": 0.9, "short_bookshelf": 0.85, "bookshelf": 0.85,
-            "closet": 0.85, "locker": 0.8, "student_desk": 0.8}
+            "closet": 0.85, "locker": 0.8, "student_desk": 0.8,
+            "side_table": 0.85, "dining_table": 0.9, "shelving_unit": 0.85, "counter_top": 0.85, "dishwasher": 0.85,
+            "vanity": 0.85, "filing_cabinet": 0.85, "fridge": 0.8, "laundry_hamper": 0.7}
 
 
 # Kinds that go on high tops (closets, lockers, bookshelves) and kinds that go on desks
 # and tables only; the other surface kinds go on any surface below 1.5 m.
 HIGH_SURFACE_KINDS = frozenset({"box", "vase", "book_stack", "speaker", "globe"})
 TABLE_ONLY_KINDS = frozenset({"laptop", "mug"})
-TABLES = frozenset({"desk", "study_desk", "teacher_desk", "meeting_table", "coffee_table", "student_desk"})
+TABLES = frozenset({"desk", "study_desk", "teacher_desk", "meeting_table", "coffee_table", "student_desk",
+                    "dining_table", "counter_top"})
 
 
 def surface_allows(kind: str, supporter: "Placed") -> bool:
@@ -792,7 +940,8 @@ def surface_allows(kind: str, supporter: "Placed") -> bool:
 def clutter_kinds(scene_type: str) -> list[str]:
     """The clutter kinds that are outside the vocabulary of the scene type."""
     labels = vocabulary(scene_type).objects
-    return [k for k, v in CLUTTER_KINDS.items() if not set(v[3]) & labels]
+    return [k for k, v in CLUTTER_KINDS.items()
+            if not set(v[3]) & labels and scene_type in CLUTTER_ROOMS.get(k, (scene_type,))]
 
 
 # --- the scene as placed -------------------------------------------------------------------
@@ -1256,7 +1405,8 @@ class _Builder:
                         break
 
         top = max(float(p.aabb[1][2]) for p in placed)
-        base_h = {"bedroom": (2.5, 2.9), "classroom": (2.8, 3.3), "library": (2.8, 3.6)}[scene.scene_type]
+        base_h = {"bedroom": (2.5, 2.9), "classroom": (2.8, 3.3), "library": (2.8, 3.6), "living_room": (2.5, 3.0),
+                  "kitchen": (2.4, 2.8), "office": (2.6, 3.2), "bathroom": (2.3, 2.7)}[scene.scene_type]
         h = round(max(U(rng, *base_h), top + U(rng, 0.12, 0.3)), 3)
         space = Space(w, d, h)
         for p in placed:

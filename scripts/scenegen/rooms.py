@@ -19,7 +19,8 @@ from .layouts import Node, group, obj, own_bounds, rotated_bounds
 from .objects import U, build, scale_jitter
 
 # Leaf-count targets of the clean variant (issue 4).
-LEAF_TARGETS = {"bedroom": (15, 60), "classroom": (40, 150), "library": (40, 200)}
+LEAF_TARGETS = {"bedroom": (15, 60), "classroom": (40, 150), "library": (40, 200),
+                "living_room": (12, 45), "kitchen": (12, 45), "office": (15, 60), "bathroom": (8, 30)}
 SMALL_LEAF_TARGET = (4, 10)
 
 WALL_ROT = {"N": 0.0, "E": -90.0, "S": 180.0, "W": 90.0}
@@ -150,14 +151,16 @@ def _turn_room(root: Node, w: float, d: float, quarter_turns: int) -> tuple[floa
     return (d, w) if quarter_turns % 2 else (w, d)
 
 
-def _misc(rng: random.Random, room: Room, labels_counts: list[tuple[str, int]]) -> list[Node]:
-    """Loose objects under the scene root; those that do not fit are left out."""
+def _misc(rng: random.Random, room: Room, labels_counts: list[tuple[str, int]],
+          hints: dict[str, dict] | None = None) -> list[Node]:
+    """Loose objects under the scene root; those that do not fit are left out. `hints`
+    are keyword hints to the builders, per label (bath mats as rugs)."""
     out: list[Node] = []
     for label, n in labels_counts:
         model = None
         for _ in range(n):
             if model is None or rng.random() < 0.5:
-                model = build(label, rng)
+                model = build(label, rng, **(hints or {}).get(label, {}))
             node = obj(model)
             ok = False
             if label == "rug":
@@ -168,6 +171,10 @@ def _misc(rng: random.Random, room: Room, labels_counts: list[tuple[str, int]]) 
                 ok = room.on_wall(node, z=U(rng, 2.0, 2.3), gap=0.005)
             elif label == "curtain":
                 ok = room.on_wall(node, gap=0.01, margin=0.05)
+            elif label == "whiteboard":
+                ok = room.on_wall(node, z=U(rng, 0.85, 0.95), gap=0.005, margin=0.1)
+            elif label == "towel_holder":
+                ok = room.on_wall(node, z=U(rng, 0.6, 0.85), gap=0.005, margin=0.1)
             elif label in ("plant", "floor_lamp"):
                 ok = room.corner(node) or room.on_wall(node, gap=0.1, margin=0.1)
             else:
@@ -307,7 +314,146 @@ def _library(rng: random.Random, hard: bool, small: bool) -> tuple[Node, float, 
     return root, w, d
 
 
-ASSEMBLERS = {"bedroom": _bedroom, "classroom": _classroom, "library": _library}
+def _living_room(rng: random.Random, hard: bool, small: bool) -> tuple[Node, float, float]:
+    leisure = L.living_leisure_area(rng)
+    dining = L.dining_area(rng, {2: 1, 4: 2, 6: 1}) if rng.random() < 0.5 else None
+    reading = L.reading_corner(rng) if rng.random() < 0.4 else None
+    storages = [L.storage_row(rng, {"bookshelf": {0: 1.5, 1: 1, 2: 0.5}, "shelving_unit": {0: 2, 1: 1},
+                                    "cabinet": {0: 1.5, 1: 1, 2: 0.3}})
+                for _ in range(_c(rng, {0: 0.5, 1: 2, 2: 0.7}))]
+    groups = [leisure] + [g for g in (dining, reading) if g is not None] + storages
+    w, d = _room_size(rng, groups, (1.6, 2.2), 3.2)
+    for _attempt in range(20):
+        room = Room(w, d, rng)
+        ok = room.on_wall(leisure, margin=0.3, center=True) or room.free(leisure, quarter=True, margin=0.4)
+        for s in storages:
+            ok = ok and room.on_wall(s, margin=0.25)
+        if reading is not None:
+            ok = ok and room.on_wall(reading, margin=0.3)
+        if dining is not None:
+            ok = ok and room.free(dining, margin=0.4)
+        if ok:
+            break
+        w, d = round(w * 1.07, 2), round(d * 1.07, 2)
+    else:
+        raise RuntimeError("living_room: could not place the groups")
+    misc = _misc(rng, room, [
+        ("curtain", _c(rng, {0: 0.5, 1: 2, 2: 2})), ("picture", _c(rng, {0: 0.5, 1: 1.5, 2: 2, 3: 1, 4: 0.5})),
+        ("plant", _c(rng, {0: 0.5, 1: 2, 2: 1.5, 3: 1, 4: 0.3})), ("floor_lamp", _c(rng, {0: 1, 1: 1, 2: 0.3})),
+        ("rug", _c(rng, {0: 0.5, 1: 2, 2: 0.7}))])
+    root = group("living_room", *groups, *_order(misc, ("rug", "plant", "curtain", "floor_lamp", "picture")))
+    return root, w, d
+
+
+def _kitchen(rng: random.Random, hard: bool, small: bool) -> tuple[Node, float, float]:
+    cooking = L.cooking_area(rng)
+    sink = L.sink_area(rng)
+    r = rng.random()  # a dining table, a breakfast bar, or (now and then) both
+    dining = L.dining_area(rng, {2: 2, 3: 1, 4: 2, 6: 0.5}) if r < 0.55 else None
+    bar = L.breakfast_bar(rng) if r >= 0.45 else None
+    fridge = obj(build("fridge", rng))
+    groups = [cooking, sink] + [g for g in (dining, bar) if g is not None]
+    w, d = _room_size(rng, groups + [fridge], (1.5, 2.0), 2.6)
+    for _attempt in range(20):
+        room = Room(w, d, rng)
+        ok = room.on_wall(cooking, margin=0.1) and room.on_wall(sink, margin=0.1) and room.on_wall(fridge, margin=0.05)
+        if bar is not None:
+            ok = ok and (room.free(bar, quarter=True, margin=0.5) or room.on_wall(bar, margin=0.5))
+        if dining is not None:
+            ok = ok and room.free(dining, margin=0.4)
+        if ok:
+            break
+        w, d = round(w * 1.07, 2), round(d * 1.07, 2)
+    else:
+        raise RuntimeError("kitchen: could not place the groups")
+    misc = _misc(rng, room, [("shelving_unit", _c(rng, {0: 2, 1: 1})), ("trash_can", _c(rng, {0: 0.5, 1: 2, 2: 0.5})),
+                             ("plant", _c(rng, {0: 1.5, 1: 1, 2: 0.5}))])
+    root = group("kitchen", *groups, fridge, *_order(misc, ("shelving_unit", "trash_can", "plant")))
+    return root, w, d
+
+
+def _back_to_back(room: Room, a: Node, b: Node, gap: float = 0.06, tries: int = 60) -> bool:
+    """Two wall-type groups free-standing back to back (two workstations sharing one
+    desk line): b turned by 180 degrees, `gap` behind a; placed only if both fit."""
+    for _ in range(tries):
+        r = room.rng.choice((0.0, 90.0, 180.0, 270.0))
+        ba = rotated_bounds(own_bounds(a), (0, 0, 0), r)
+        lo_x, hi_x = -room.w / 2 - ba[0][0], room.w / 2 - ba[1][0]
+        lo_y, hi_y = -room.d / 2 - ba[0][1], room.d / 2 - ba[1][1]
+        if hi_x < lo_x or hi_y < lo_y:
+            continue
+        x, y = U(room.rng, lo_x, hi_x), U(room.rng, lo_y, hi_y)
+        t = math.radians(r)
+        bx, by = x - gap * math.sin(t), y + gap * math.cos(t)
+        if (room.fits(rotated_bounds(own_bounds(a), (x, y, 0.0), r), "floor", 0.5)
+                and room.fits(rotated_bounds(own_bounds(b), (bx, by, 0.0), r + 180), "floor", 0.5)):
+            return room.put(a, x, y, 0.0, r, margin=0.5) and room.put(b, bx, by, 0.0, r + 180, margin=0.0)
+    return False
+
+
+def _office(rng: random.Random, hard: bool, small: bool) -> tuple[Node, float, float]:
+    n_ws = rng.randint(2, 6)
+    desk_w = U(rng, 1.2, 1.8)  # one desk model size per office, as bought
+    chair = build("desk_chair", rng) if rng.random() < 0.8 else None
+    stations = [L.workstation(rng, desk_w, chair) for _ in range(n_ws)]
+    meeting = L.office_meeting_area(rng) if rng.random() < 0.5 else None
+    storages = [L.storage_row(rng, {"filing_cabinet": {0: 1, 1: 1, 2: 1, 3: 0.5}, "bookshelf": {0: 1.5, 1: 1, 2: 0.5},
+                                    "cabinet": {0: 1.5, 1: 1}})
+                for _ in range(_c(rng, {1: 2, 2: 1}))]
+    groups = stations + ([meeting] if meeting is not None else []) + storages
+    w, d = _room_size(rng, groups, (1.5, 2.0), 3.5)
+    for _attempt in range(25):
+        room = Room(w, d, rng)
+        ok = True
+        for s in storages:
+            ok = ok and room.on_wall(s, margin=0.3)
+        if meeting is not None:
+            ok = ok and room.free(meeting, margin=0.4)
+        i = 0
+        while ok and i < len(stations):
+            if i + 1 < len(stations) and rng.random() < 0.5:
+                ok = _back_to_back(room, stations[i], stations[i + 1])
+                i += 2
+            else:
+                ok = room.on_wall(stations[i], margin=0.35)
+                i += 1
+        if ok:
+            break
+        w, d = round(w * 1.06, 2), round(d * 1.06, 2)
+    else:
+        raise RuntimeError("office: could not place the groups")
+    misc = _misc(rng, room, [("whiteboard", _c(rng, {0: 1, 1: 1})), ("printer", _c(rng, {0: 1, 1: 1.5})),
+                             ("plant", _c(rng, {0: 1, 1: 1.5, 2: 1, 3: 0.5, 4: 0.3})),
+                             ("trash_can", _c(rng, {0: 0.5, 1: 1.5, 2: 1, 3: 0.5})), ("clock", _c(rng, {0: 1, 1: 1}))])
+    root = group("office", *groups, *_order(misc, ("whiteboard", "printer", "plant", "trash_can", "clock")))
+    return root, w, d
+
+
+def _bathroom(rng: random.Random, hard: bool, small: bool) -> tuple[Node, float, float]:
+    vanity = L.vanity_area(rng)
+    bathing = L.bathing_area(rng)
+    toilet = L.toilet_area(rng)
+    groups = [vanity, bathing, toilet]
+    w, d = _room_size(rng, groups, (1.4, 1.9), 1.8)
+    for _attempt in range(25):
+        room = Room(w, d, rng)
+        ok = room.on_wall(bathing, margin=0.1) and room.on_wall(vanity, margin=0.2) and room.on_wall(toilet, margin=0.2)
+        if ok:
+            break
+        w, d = round(w * 1.07, 2), round(d * 1.07, 2)
+    else:
+        raise RuntimeError("bathroom: could not place the groups")
+    misc = _misc(rng, room, [("cabinet", _c(rng, {0: 1.5, 1: 1, 2: 0.3})), ("towel_holder", _c(rng, {0: 0.3, 1: 2, 2: 1.5, 3: 0.5})),
+                             ("laundry_hamper", _c(rng, {0: 1.5, 1: 1})), ("trash_can", _c(rng, {0: 0.5, 1: 1})),
+                             ("rug", _c(rng, {0: 0.5, 1: 2, 2: 0.5})), ("plant", _c(rng, {0: 2, 1: 1}))],
+                 hints={"rug": {"bath_mat": True}})
+    order = ("cabinet", "towel_holder", "laundry_hamper", "trash_can", "rug", "plant")
+    root = group("bathroom", *groups, *_order(misc, order))
+    return root, w, d
+
+
+ASSEMBLERS = {"bedroom": _bedroom, "classroom": _classroom, "library": _library, "living_room": _living_room,
+              "kitchen": _kitchen, "office": _office, "bathroom": _bathroom}
 
 
 def scene_rng(scene_type: str, seed: int, hard: bool, small: bool) -> random.Random:

@@ -23,7 +23,11 @@ from .rooms import Scene
 from .vocabulary import label_color
 
 RAW_GREY = (0.6, 0.6, 0.6)
-OVERSEG_LEAF_TARGET = (60, 250)  # bedrooms, issue 4
+# Leaf counts of the over-segmented sets (bedrooms: issue 4): more parts are split until
+# a room reaches the lower bound. Classrooms and libraries have no over-segmented set and
+# are split as drawn.
+OVERSEG_LEAF_TARGETS = {"bedroom": (60, 250), "living_room": (80, 320), "kitchen": (80, 320), "office": (100, 450),
+                        "bathroom": (40, 160)}
 
 
 @dataclass(eq=False)
@@ -126,7 +130,7 @@ def annotated(scene: Scene, variant: str, *, seed_tag: str = "") -> Stage:
     if variant not in ("clean", "overseg"):
         raise ValueError(f"unknown annotated variant {variant!r}")
     rng = random.Random(f"scenegen/1:variant:{variant}:{seed_tag}")
-    segs = oversegment(scene, rng, OVERSEG_LEAF_TARGET if scene.scene_type == "bedroom" else None) if variant == "overseg" else {}
+    segs = oversegment(scene, rng, OVERSEG_LEAF_TARGETS.get(scene.scene_type)) if variant == "overseg" else {}
     namer = _Namer()
 
     def convert(node: Node) -> Prim:

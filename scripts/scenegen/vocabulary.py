@@ -1,4 +1,6 @@
-"""The label vocabulary and group structure of shared/annotation-guide.md, as data.
+"""The label vocabulary and group structure of docs/vocabulary.md (the shared
+annotation guide's bedroom, classroom and library, and the project's living room,
+kitchen, office and bathroom), as data.
 
 The generator builds scenes only from these trees, and the tests check every generated
 scene against them (only these labels, only these parent-child pairs, counts within the
@@ -38,7 +40,7 @@ def o(label: str, lo: int, hi: int, *lookalikes: str) -> Rule:
     return Rule(label, lo, hi, None, tuple(lookalikes))
 
 
-SCENE_TYPES = ("bedroom", "classroom", "library")
+SCENE_TYPES = ("bedroom", "classroom", "library", "living_room", "kitchen", "office", "bathroom")
 
 TREES: dict[str, Rule] = {
     "bedroom": g(
@@ -125,11 +127,104 @@ TREES: dict[str, Rule] = {
         o("plant", 0, 4),
         o("rug", 0, 2),
         o("trash_can", 0, 2)),
+    # The four types below are the project's (docs/vocabulary.md), not the shared guide's.
+    # Their labels are the guide's where the object is the same and ProcTHOR's objectType
+    # (in snake_case, as scripts/procthor_to_usd.py writes it) where ProcTHOR names it.
+    "living_room": g(
+        "living_room", 1, 1,
+        g("leisure_area", 1, 1,
+          o("sofa", 0, 2),
+          o("armchair", 0, 2, "chair"),
+          o("coffee_table", 0, 1, "side_table"),
+          o("side_table", 0, 2, "coffee_table", "cabinet"),
+          g("tv_unit", 0, 1,
+            o("tv_stand", 1, 1, "cabinet"),
+            o("tv", 1, 1))),
+        g("dining_area", 0, 1,
+          o("dining_table", 1, 1, "coffee_table"),
+          o("chair", 2, 6, "armchair")),
+        g("reading_area", 0, 1,
+          o("armchair", 1, 2),
+          o("floor_lamp", 0, 1),
+          o("side_table", 0, 1)),
+        g("storage_area", 0, 2,
+          o("bookshelf", 0, 3),
+          o("shelving_unit", 0, 2, "bookshelf"),
+          o("cabinet", 0, 2, "side_table", "tv_stand")),
+        o("rug", 0, 2),
+        o("plant", 0, 4),
+        o("picture", 0, 4),
+        o("curtain", 0, 2),
+        o("floor_lamp", 0, 2)),
+    "kitchen": g(
+        "kitchen", 1, 1,
+        g("cooking_area", 1, 1,
+          o("stove", 1, 1, "dishwasher"),
+          o("counter_top", 1, 4, "dishwasher", "sink"),
+          o("range_hood", 0, 1, "wall_cabinet"),
+          o("wall_cabinet", 0, 4),
+          o("microwave", 0, 1)),
+        g("sink_area", 1, 1,
+          o("sink", 1, 1),
+          o("counter_top", 1, 3),
+          o("dishwasher", 0, 1, "counter_top"),
+          o("wall_cabinet", 0, 3)),
+        g("dining_area", 0, 1,
+          o("dining_table", 1, 1),
+          o("chair", 2, 6, "stool")),
+        g("breakfast_bar", 0, 1,
+          o("counter_top", 1, 2),
+          o("stool", 2, 4, "chair")),
+        o("fridge", 1, 1),
+        o("shelving_unit", 0, 1),
+        o("trash_can", 0, 2),
+        o("plant", 0, 2)),
+    "office": g(
+        "office", 1, 1,
+        g("workstation", 2, 8,
+          o("desk", 1, 1, "meeting_table"),
+          o("desk_chair", 1, 1, "meeting_chair"),
+          o("desk_lamp", 0, 1),
+          g("computer", 0, 1,
+            o("monitor", 1, 1),
+            o("keyboard", 1, 1))),
+        g("meeting_area", 0, 1,
+          o("meeting_table", 1, 1, "desk"),
+          o("meeting_chair", 3, 8, "desk_chair")),
+        g("storage_area", 1, 2,
+          o("filing_cabinet", 0, 4, "cabinet", "printer"),
+          o("bookshelf", 0, 3),
+          o("cabinet", 0, 2, "filing_cabinet")),
+        o("printer", 0, 1, "filing_cabinet"),
+        o("whiteboard", 0, 1),
+        o("plant", 0, 4),
+        o("trash_can", 0, 3),
+        o("clock", 0, 1)),
+    "bathroom": g(
+        "bathroom", 1, 1,
+        g("vanity_area", 1, 1,
+          o("vanity", 1, 1, "cabinet"),
+          o("sink", 1, 2),
+          o("mirror", 0, 1)),
+        g("bathing_area", 1, 1,
+          o("bathtub", 0, 1),
+          o("shower", 0, 1),
+          o("shower_curtain", 0, 1)),
+        g("toilet_area", 1, 1,
+          o("toilet", 1, 1),
+          o("toilet_paper_hanger", 0, 1)),
+        o("cabinet", 0, 2, "vanity"),
+        o("towel_holder", 0, 3),
+        o("laundry_hamper", 0, 1, "trash_can"),
+        o("trash_can", 0, 1),
+        o("rug", 0, 2),
+        o("plant", 0, 1)),
 }
 
 # The look-alike pairs that the `hard` option draws from one and the same distribution
 # of designs and sizes, per scene type. The first four are the issue's; the classroom
-# pairs are the guide's ⚠ pairs that exist in classrooms.
+# pairs are the guide's ⚠ pairs that exist in classrooms. The project's four types have
+# no `hard` option: their ⚠ pairs share design families and overlap in size.
 HARD_PAIRS: dict[str, tuple[tuple[str, str], ...]] = {
     "bedroom": (("table_lamp", "desk_lamp"), ("nightstand", "cabinet")),
     "classroom": (("teacher_desk", "student_desk"), ("teacher_chair", "student_chair")),

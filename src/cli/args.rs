@@ -79,7 +79,8 @@ pub enum Command {
 pub enum GrammarCommand {
     /// The rules with their probabilities, like the paper's Figure 4a.
     Show {
-        /// Grammar file, or the name of an embedded default (bedroom, classroom, library).
+        /// Grammar file, or the name of an embedded default (bedroom, classroom, library,
+        /// living_room, kitchen, office, bathroom).
         grammar: String,
     },
 }
@@ -202,6 +203,10 @@ pub struct ParseArgs {
     /// repeated meshes) beside the paper's candidates.
     #[arg(long)]
     pub no_object_proposals: bool,
+    /// Keep the DP's parse as it is: by default a local search on the same energy moves
+    /// meshes and objects between objects and groups while that lowers it.
+    #[arg(long)]
+    pub no_refine: bool,
     /// Ignore the input's prim hierarchy: by default the meshes below each prim are
     /// proposed as a group (soft evidence, weighed by the energy like any candidate).
     #[arg(long)]
@@ -322,6 +327,10 @@ pub struct EvalArgs {
     /// repeated meshes) beside the paper's candidates.
     #[arg(long)]
     pub no_object_proposals: bool,
+    /// Keep the DP's parse as it is: by default a local search on the same energy moves
+    /// meshes and objects between objects and groups while that lowers it.
+    #[arg(long)]
+    pub no_refine: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number.

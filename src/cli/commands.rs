@@ -16,7 +16,7 @@ use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::limits::Limits;
 use scenegrammar::parse::objects::ObjectOptions;
-use scenegrammar::parse::{self, CandidateOptions, DpOptions};
+use scenegrammar::parse::{self, CandidateOptions, DpOptions, RefineOptions};
 use scenegrammar::scene::Scene;
 
 use super::args::{
@@ -263,6 +263,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             loose_margin: args.loose_margin,
             unknown: args.unknown_threshold,
             objects: (!args.no_object_proposals).then(ObjectOptions::default),
+            refine: (!args.no_refine).then(RefineOptions::default),
             input_hierarchy: !args.ignore_input_hierarchy,
             ..DpOptions::default()
         },
@@ -362,6 +363,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             loose_margin: args.loose_margin,
             unknown: args.unknown_threshold,
             objects: (!args.no_object_proposals).then(ObjectOptions::default),
+            refine: (!args.no_refine).then(RefineOptions::default),
             ..DpOptions::default()
         },
         seed: args.seed,

@@ -49,6 +49,9 @@ pub struct DpOptions {
     /// candidates too (`objects.rs`). Off when scoring annotated stages, whose hierarchy is
     /// the truth.
     pub input_hierarchy: bool,
+    /// Local search after the DP (`refine.rs`, by `parse_with_structure`); `None` keeps the
+    /// DP's parse.
+    pub refine: Option<super::RefineOptions>,
 }
 
 /// The default [`DpOptions::loose_margin`]: chosen on ProcTHOR-1k's train split
@@ -69,6 +72,7 @@ impl Default for DpOptions {
             unknown: super::UnknownThreshold::Learned,
             objects: Some(ObjectOptions::default()),
             input_hierarchy: true,
+            refine: Some(super::RefineOptions::default()),
         }
     }
 }

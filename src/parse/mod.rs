@@ -6,6 +6,7 @@ pub mod candidates;
 pub mod dp;
 pub mod exact;
 pub mod objects;
+pub mod refine;
 pub mod structure;
 pub mod unknown;
 
@@ -14,6 +15,7 @@ use crate::scene::{Node, Scene};
 
 pub use candidates::{CandidateOptions, Candidates};
 pub use dp::{parse_scene, DpOptions};
+pub use refine::RefineOptions;
 pub use structure::parse_with_structure;
 pub use unknown::{labeled_tree, mark_unknown, UnknownThreshold};
 

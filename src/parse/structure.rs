@@ -19,10 +19,28 @@ use crate::baseline::{best_object, leaf_log_geometry};
 use crate::grammar::{Grammar, LabelKind, ParseNode};
 use crate::scene::Scene;
 
-use super::{parse_scene, score, DpOptions, Parse, ParseError};
+use crate::descriptor::sample_scene;
+use crate::mesh::Aabb;
 
-/// Parses `scene`, taking the architecture out first when the grammar models it.
+use super::objects::{merge_sets, propose_objects};
+use super::refine::refine;
+use super::{parse_scene, score, DpOptions, Parse, ParseError, ParseStats};
+
+/// Parses `scene`, taking the architecture out first when the grammar models it, then
+/// refines the DP's parse by local search (`refine.rs`) unless told not to.
 pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
+    let parse = structured(g, scene, options)?;
+    let Some(refine_options) = options.refine else { return Ok(parse) };
+    let samples = sample_scene(scene, g.options.sample_seed);
+    let boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
+    let pieces = merge_sets(boxes.len(), &propose_objects(&boxes, &options.objects.unwrap_or_default()));
+    let tree = refine(g, &samples, &parse.tree, &pieces, &refine_options, options.unknown.under(g));
+    let mut refined = score(g, scene, tree);
+    refined.stats = ParseStats { search_energy: None, ..parse.stats };
+    Ok(refined)
+}
+
+fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
     let structure = g.architecture();
     let loose = if options.loose_margin.is_finite() { loose_only(g) } else { Vec::new() };
     if structure.is_none() && loose.is_empty() {
@@ -75,7 +93,7 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     }
     root.leaves = (0..scene.leaves.len()).collect();
     let mut parse = score(g, scene, root);
-    parse.stats = super::ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
+    parse.stats = ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
     Ok(parse)
 }
 

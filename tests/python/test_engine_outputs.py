@@ -160,7 +160,7 @@ def test_grammar_id_is_the_hash_of_its_content(grammar_file):
     assert hashlib.sha256(serde_compact(g).encode()).hexdigest()[:16] == json.loads(text)["id"]
 
 
-@pytest.mark.parametrize("name", ["bedroom", "classroom", "library"])
+@pytest.mark.parametrize("name", ["bedroom", "classroom", "library", "living_room", "kitchen", "office", "bathroom"])
 def test_embedded_grammars_match_grammar_schema(name):
     g = json.loads((REPO / "grammars" / f"{name}.json").read_text())
     assert_valid(validator("grammar.schema.json"), g, f"grammars/{name}.json")

@@ -32,7 +32,9 @@ from scenegen.usdwrite import Y_UP_CM, Z_UP_M, write_stage  # noqa: E402
 from scenegen.vocabulary import SCENE_TYPES, TREES, parse_guide, vocabulary  # noqa: E402
 
 FIXTURE_DIR = REPO / "tests" / "fixtures" / "scenes"
-GUIDE_CANDIDATES = [REPO.parent / "shared" / "annotation-guide.md"]
+VOCABULARY_DOC = REPO / "docs" / "vocabulary.md"
+SHARED_GUIDE = REPO.parent / "shared" / "annotation-guide.md"
+NEW_TYPES = ("living_room", "kitchen", "office", "bathroom")
 
 
 # --- reading stages back ----------------------------------------------------------------
@@ -152,14 +154,21 @@ def quick_datasets(tmp_path_factory) -> Path:
 
 # --- the vocabulary ---------------------------------------------------------------------
 
-def test_vocabulary_matches_annotation_guide():
-    guide = next((p for p in GUIDE_CANDIDATES if p.is_file()), None)
-    if guide is None:
-        pytest.skip("shared/annotation-guide.md not found beside the repository")
-    parsed = parse_guide(guide.read_text(encoding="utf-8"))
-    assert set(parsed) == set(TREES)
+def test_vocabulary_matches_docs_vocabulary():
+    parsed = parse_guide(VOCABULARY_DOC.read_text(encoding="utf-8"))
+    assert set(parsed) == set(TREES) == set(SCENE_TYPES)
     for scene_type in TREES:
-        assert parsed[scene_type] == TREES[scene_type], f"vocabulary.py differs from the guide for {scene_type}"
+        assert parsed[scene_type] == TREES[scene_type], f"vocabulary.py differs from docs/vocabulary.md for {scene_type}"
+
+
+def test_vocabulary_keeps_the_shared_guides_trees():
+    """docs/vocabulary.md extends the shared guide: its trees are there unchanged."""
+    if not SHARED_GUIDE.is_file():
+        pytest.skip("shared/annotation-guide.md not found beside the repository")
+    parsed = parse_guide(SHARED_GUIDE.read_text(encoding="utf-8"))
+    assert {"bedroom", "classroom", "library"} <= set(parsed)
+    for scene_type, tree in parsed.items():
+        assert tree == TREES[scene_type], f"vocabulary.py differs from the shared guide for {scene_type}"
 
 
 # --- conformance ------------------------------------------------------------------------
@@ -200,7 +209,8 @@ def test_dataset_sizes_are_the_papers():
     sizes = {s.name: s.scenes for s in D.DATASETS}
     assert sizes == {"bedroom": 77, "classroom": 30, "library": 8, "small-bedroom": 17, "small-library": 8,
                      "bedroom-overseg": 77, "bedroom-hard": 77, "classroom-hard": 30, "library-hard": 8,
-                     "bedroom-realistic": 77, "classroom-realistic": 30, "library-realistic": 8, "study-corner": 4}
+                     "bedroom-realistic": 77, "classroom-realistic": 30, "library-realistic": 8, "study-corner": 4,
+                     **{f"{t}{suffix}": 30 for t in NEW_TYPES for suffix in ("", "-overseg", "-realistic")}}
 
 
 # --- determinism ------------------------------------------------------------------------
@@ -211,7 +221,8 @@ def _all_files(d: Path) -> dict[str, bytes]:
 
 def test_same_seed_gives_identical_bytes_across_processes(tmp_path, quick_datasets):
     """A second run in a fresh interpreter (other hash seed) writes the same bytes."""
-    only = ["bedroom", "bedroom-overseg", "small-library", "classroom-hard", "bedroom-realistic"]
+    only = ["bedroom", "bedroom-overseg", "small-library", "classroom-hard", "bedroom-realistic", "kitchen-overseg",
+            "bathroom-realistic"]
     env = dict(os.environ, PYTHONPATH=str(REPO / "scripts"), PYTHONHASHSEED="12345")
     subprocess.run([sys.executable, "-m", "scenegen", "datasets", "--out", str(tmp_path / "b"), "--quick",
                     "--only", *only], check=True, env=env, capture_output=True)
@@ -245,10 +256,11 @@ def test_small_scenes_have_at_most_ten_leaves(scene_type):
         assert SMALL_LEAF_TARGET[0] <= n <= 10
 
 
-def test_overseg_bedrooms_meet_target_and_keep_the_layout():
-    lo, hi = variants.OVERSEG_LEAF_TARGET
+@pytest.mark.parametrize("scene_type", list(variants.OVERSEG_LEAF_TARGETS))
+def test_overseg_rooms_meet_target_and_keep_the_layout(scene_type):
+    lo, hi = variants.OVERSEG_LEAF_TARGETS[scene_type]
     for seed in range(6):
-        scene = generate("bedroom", seed)
+        scene = generate(scene_type, seed)
         clean = variants.annotated(scene, "clean", seed_tag=str(seed))
         over = variants.annotated(scene, "overseg", seed_tag=str(seed))
         n = len(variants.leaves(over))
@@ -260,7 +272,7 @@ def test_overseg_bedrooms_meet_target_and_keep_the_layout():
 
 # --- the hard option --------------------------------------------------------------------
 
-@pytest.mark.parametrize("scene_type", SCENE_TYPES)
+@pytest.mark.parametrize("scene_type", list(lookalike.CHECK_SCENES))
 def test_hard_pairs_defeat_a_bbox_size_classifier(scene_type):
     for c in lookalike.check(scene_type, lookalike.CHECK_SCENES[scene_type], hard=True):
         assert c.n_per_label >= 60, c
@@ -551,6 +563,42 @@ def test_clutter_is_outside_the_vocabulary():
         assert not set(kinds) & vocabulary(t).labels
         assert ("photo_frame" in kinds) == ("picture" not in vocabulary(t).objects)
         assert ("clock" in kinds) == ("clock" not in vocabulary(t).objects)
+        assert ("wall_mirror" in kinds) == ("mirror" not in vocabulary(t).objects)
+        for kind, rooms in realistic.CLUTTER_ROOMS.items():
+            assert (kind in kinds) == (t in rooms), (t, kind)
+
+
+def _world_objects(scene) -> list[tuple[str, np.ndarray, object]]:
+    """(label, world bounds, model) of every object of a generated scene."""
+    return [(p.node.label, p.aabb, p.node.obj) for p in realistic.placements(scene)]
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+def test_fitted_units_stand_where_they_belong(jitter):
+    """Sinks stand in the tops of counters and vanities, hoods hang over stoves, wall
+    cabinets over counters, shower curtains along bathtubs; with author scale jitter a
+    kitchen's fitted units share one factor."""
+    for seed in range(3):
+        for scene_type in ("kitchen", "bathroom"):
+            objs = _world_objects(generate(scene_type, seed, jitter=jitter))
+
+            def below(b, labels):
+                """Objects of `labels` under the middle of box b, starting lower than b."""
+                cx, cy = (b[0][0] + b[1][0]) / 2, (b[0][1] + b[1][1]) / 2
+                return [o for lab, o, _m in objs if lab in labels and o[0][0] <= cx <= o[1][0]
+                        and o[0][1] <= cy <= o[1][1] and o[0][2] < b[0][2]]
+
+            for lab, b, m in objs:
+                if lab == "sink":
+                    origin_z = b[0][2] - m.bounds[0][2]
+                    assert any(abs(o[1][2] - origin_z) < 1e-3 for o in below(b, {"counter_top", "vanity"})), (scene_type, seed)
+                elif lab in ("range_hood", "wall_cabinet"):
+                    assert below(b, {"stove"} if lab == "range_hood" else {"counter_top"}), (scene_type, seed, lab)
+                elif lab == "shower_curtain":
+                    assert below(b, {"bathtub"}), (scene_type, seed)
+            if jitter and scene_type == "kitchen":
+                scales = {m.scale for lab, _b, m in objs if lab in ("counter_top", "stove", "dishwasher", "sink", "wall_cabinet")}
+                assert len(scales) == 1 and 0.85 <= scales.pop() <= 1.25
 
 
 def test_realistic_stage_exports_through_the_bridge(tmp_path, quick_datasets):

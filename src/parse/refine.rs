@@ -1,0 +1,522 @@
+//! Local search after the DP (beyond the paper). The DP keeps a few states per candidate
+//! and one child set per partial state, and on realistic rooms that pruning, not the
+//! model, loses the objects: on held-out bedrooms the truth scores hundreds of nats below
+//! the DP's parse (`docs/algorithm.md`, "Refinement"). So the DP's parse is the start of
+//! a descent on the same energy, E(H) of Eq. 9, over moves that the DP's pruning cannot
+//! undo: a leaf, a proposed piece (`objects.rs`) or a whole object moved into a
+//! neighbouring object, split out as an object of its own, or moved to another group or
+//! a new one, the objects it changes relabeled or not. A move is kept only when it lowers
+//! the energy, so the result is never worse than the DP's (with `unknown` off: with it,
+//! an object's geometry is capped by the null model's), and it is always a valid parse.
+//!
+//! Energies are recomputed only for the nodes a move changes (the objects, and their
+//! ancestors up to the lowest common one), and of their layout terms only the pairs of
+//! the members that changed.
+
+use crate::density::DiagGaussian;
+use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
+use crate::grammar::energy::{t_weight, union_box};
+use crate::grammar::{Grammar, LabelId, LabelKind, ParseNode};
+use crate::mesh::Aabb;
+
+use super::candidates::box_distance;
+
+/// Settings of the refinement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefineOptions {
+    /// Objects within this box distance (m) of a piece are where it may move.
+    pub reach: f64,
+    /// Groups within this box distance (m) of a piece may take it as a new object.
+    pub group_reach: f64,
+    /// At most this many passes over every piece.
+    pub max_sweeps: usize,
+}
+
+impl Default for RefineOptions {
+    fn default() -> Self {
+        RefineOptions { reach: 0.05, group_reach: 1.0, max_sweeps: 8 }
+    }
+}
+
+/// Moves that lower the energy by less than this are not taken (rounding).
+const MIN_GAIN: f64 = 1e-6;
+const ROOT: usize = 0;
+const NONE: usize = usize::MAX;
+
+/// The DP's `tree` after descent: every move that lowers its energy, pieces being single
+/// leaves, the sets of `pieces` (object proposals) and whole objects. With an `unknown`
+/// threshold (nats), an object's geometry energy is capped by the null model's
+/// (see `Search::outlier_capped`).
+pub fn refine(
+    g: &Grammar,
+    samples: &[LeafSamples],
+    tree: &ParseNode,
+    pieces: &[Vec<u32>],
+    options: &RefineOptions,
+    unknown: Option<f64>,
+) -> ParseNode {
+    let mut s = Search::new(g, samples, tree, unknown);
+    for _ in 0..options.max_sweeps {
+        let mut improved = false;
+        for leaf in 0..samples.len() {
+            let a = s.owner[leaf];
+            if a != NONE && s.slots[a].alive && s.slots[a].leaves.len() > 1 {
+                improved |= s.move_best(&[leaf], options);
+            }
+        }
+        for piece in pieces {
+            let leaves: Vec<usize> = piece.iter().map(|&l| l as usize).collect();
+            let a = s.owner[leaves[0]];
+            if a != NONE && leaves.iter().all(|&l| s.owner[l] == a) && s.slots[a].leaves.len() > leaves.len() {
+                improved |= s.move_best(&leaves, options);
+            }
+        }
+        for a in s.movable_objects() {
+            if s.slots[a].alive {
+                let leaves = s.slots[a].leaves.clone();
+                improved |= s.move_best(&leaves, options);
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    s.tree(ROOT)
+}
+
+/// A node of the tree under search. Objects hold their leaves (their parts are implicit,
+/// one per leaf); other nodes hold children.
+#[derive(Debug, Clone)]
+struct Slot {
+    label: LabelId,
+    parent: usize,
+    children: Vec<usize>,
+    leaves: Vec<usize>,
+    object: bool,
+    alive: bool,
+}
+
+/// Where a piece goes.
+#[derive(Debug, Clone, Copy)]
+enum Target {
+    /// Into this object.
+    Object(usize),
+    /// Into a new object below this group, or below a new group of the given label below
+    /// it (a second `bedside` for a nightstand the DP put in the wrong one).
+    NewBelow(usize, Option<LabelId>),
+}
+
+/// A member of a node in its layout term: a child slot (or, of an object, a leaf), its
+/// right-hand position and its box.
+type Member = (usize, usize, Aabb);
+
+/// A node's energy and what it was computed from, so the next evaluation can update the
+/// layout term for the members that changed.
+#[derive(Debug, Clone, Default)]
+struct Committed {
+    energy: f64,
+    label: LabelId,
+    /// Sorted by id.
+    members: Vec<Member>,
+    pair_sum: f64,
+    /// Whether `pair_sum` holds the layout term (not a label ranking without it).
+    valid: bool,
+}
+
+struct Search<'a> {
+    g: &'a Grammar,
+    samples: &'a [LeafSamples],
+    slots: Vec<Slot>,
+    committed: Vec<Committed>,
+    /// The object holding each leaf.
+    owner: Vec<usize>,
+    leaf_descriptors: Vec<[f64; SHAPE_DIMS]>,
+    /// The null model and the `unknown` threshold, when objects may be left unknown.
+    unknown: Option<(&'a DiagGaussian, f64)>,
+    architecture: Vec<LabelId>,
+    /// The object labels that are not architecture, as `unknown.rs` weighs them.
+    furniture: Vec<LabelId>,
+}
+
+impl<'a> Search<'a> {
+    fn new(g: &'a Grammar, samples: &'a [LeafSamples], tree: &ParseNode, unknown: Option<f64>) -> Search<'a> {
+        let leaf_descriptors = (0..samples.len()).map(|l| shape_descriptor(samples, &[l])).collect();
+        let mut s = Search {
+            g,
+            samples,
+            slots: Vec::new(),
+            committed: Vec::new(),
+            owner: vec![NONE; samples.len()],
+            leaf_descriptors,
+            unknown: g.null.as_ref().zip(unknown).map(|(n, tau)| (&n.geometry, tau)),
+            architecture: Vec::new(),
+            furniture: Vec::new(),
+        };
+        s.architecture = g.architecture().map(|(_, labels)| labels).unwrap_or_default();
+        s.furniture =
+            (0..g.labels.len()).filter(|l| g.labels[*l].kind == LabelKind::Object && !s.architecture.contains(l)).collect();
+        s.add(tree, NONE);
+        s.committed = (0..s.slots.len()).map(|i| s.evaluate(i)).collect();
+        s
+    }
+
+    fn add(&mut self, n: &ParseNode, parent: usize) -> usize {
+        let id = self.slots.len();
+        let object = self.g.labels[n.label].kind == LabelKind::Object && self.g.is_object_node(n);
+        self.slots.push(Slot { label: n.label, parent, children: Vec::new(), leaves: n.leaves.clone(), object, alive: true });
+        if object {
+            for &l in &n.leaves {
+                self.owner[l] = id;
+            }
+        } else {
+            for c in &n.children {
+                let c = self.add(c, id);
+                self.slots[id].children.push(c);
+            }
+        }
+        id
+    }
+
+    fn tree(&self, i: usize) -> ParseNode {
+        let s = &self.slots[i];
+        let children = if !s.object {
+            s.children.iter().map(|&c| self.tree(c)).collect()
+        } else if s.leaves.len() > 1 {
+            let part = self.g.part_label(s.label).expect("objects of several leaves have a part label");
+            s.leaves.iter().map(|&l| ParseNode { label: part, leaves: vec![l], children: vec![] }).collect()
+        } else {
+            Vec::new()
+        };
+        ParseNode { label: s.label, leaves: s.leaves.clone(), children }
+    }
+
+    /// The objects outside the structure group, in slot order.
+    fn movable_objects(&self) -> Vec<usize> {
+        let mut objects: Vec<usize> = self.owner.iter().copied().filter(|&o| o != NONE).collect();
+        objects.sort_unstable();
+        objects.dedup();
+        objects
+    }
+
+    fn bbox(&self, leaves: &[usize]) -> Aabb {
+        union_box(self.samples, leaves)
+    }
+
+    /// The node's own energy, E(x) (an object's with its parts'), from what it was last
+    /// committed with: the layout term is updated for the members that changed, not redone
+    /// (an object's parts, a group's children). Infinite where the grammar does not allow
+    /// the node (a child label its rule lacks, an object of several leaves never split).
+    fn evaluate(&self, i: usize) -> Committed {
+        self.evaluate_with(i, true)
+    }
+
+    /// [`Search::evaluate`] with or without the layout term (a cheap first ranking of labels).
+    fn evaluate_with(&self, i: usize, spatial: bool) -> Committed {
+        let g = self.g;
+        let slot = &self.slots[i];
+        let invalid = Committed { energy: f64::INFINITY, ..Committed::default() };
+        let descriptor = shape_descriptor(self.samples, &slot.leaves);
+        if slot.object && slot.leaves.len() == 1 {
+            let t = g.leaf_energy(slot.label, &descriptor);
+            let geometry = self.outlier_capped(slot.label, &descriptor, t.geometry, 1.0);
+            return Committed { energy: t.production + geometry, ..Committed::default() };
+        }
+        let mut members: Vec<Member> = Vec::new();
+        let mut counts: Vec<usize>;
+        let mut own = 0.0;
+        if slot.object {
+            let Some(part) = g.part_label(slot.label) else { return invalid };
+            members.extend(slot.leaves.iter().map(|&l| (l, 0, self.samples[l].aabb)));
+            own = slot.leaves.iter().map(|&l| g.leaf_energy(part, &self.leaf_descriptors[l]).total()).sum();
+            counts = vec![members.len()];
+        } else {
+            let Some(rule) = g.rules[slot.label].as_ref() else { return invalid };
+            counts = vec![0; rule.rhs.len()];
+            for &c in &slot.children {
+                let Some(p) = rule.position(self.slots[c].label) else { return invalid };
+                counts[p] += 1;
+                members.push((c, p, self.bbox(&self.slots[c].leaves)));
+            }
+            members.sort_unstable_by_key(|m| m.0);
+        }
+        let pair_sum = if spatial && g.terms.spatial { self.pair_sum(i, &members) } else { 0.0 };
+        let t = g.internal_energy(slot.label, &descriptor, members.len(), &counts, pair_sum);
+        let geometry = if slot.object {
+            self.outlier_capped(slot.label, &descriptor, t.geometry, t_weight(members.len()))
+        } else {
+            t.geometry
+        };
+        let energy = own + t.production + geometry + t.spatial;
+        Committed { energy, label: slot.label, members, pair_sum, valid: spatial }
+    }
+
+    /// An object's geometry energy, at most what the null model gives its shape less the
+    /// `unknown` threshold when no furniture label explains the shape better than that
+    /// (when it will be marked unknown): such a shape is left an object of its own rather
+    /// than merged into a neighbour whose geometry it spoils less than a wrong label
+    /// costs. A shape some label explains keeps its full cost, so a wrong label is not
+    /// made cheap.
+    fn outlier_capped(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS], geometry: f64, t: f64) -> f64 {
+        match self.unknown {
+            Some((null, tau)) if self.g.terms.geometry && !self.architecture.contains(&label) => {
+                let null_log = null.log_pdf(descriptor);
+                let cap = -t * (null_log + tau);
+                // The labels are searched only where the cap binds: most objects fit theirs.
+                if geometry <= cap {
+                    return geometry;
+                }
+                let best =
+                    self.furniture.iter().map(|&l| self.g.geometry[l].log_pdf(descriptor)).fold(f64::NEG_INFINITY, f64::max);
+                if best - null_log < tau {
+                    cap
+                } else {
+                    geometry
+                }
+            }
+            _ => geometry,
+        }
+    }
+
+    /// Σ over ordered member pairs of `log P_s` below node `i`: the committed sum with the
+    /// pairs of changed members taken out and put back, or all pairs when the label changed.
+    fn pair_sum(&self, i: usize, members: &[Member]) -> f64 {
+        let label = self.slots[i].label;
+        let both = |x: &Member, y: &Member| {
+            self.g.log_spatial(label, x.1, y.1, &x.2, &y.2) + self.g.log_spatial(label, y.1, x.1, &y.2, &x.2)
+        };
+        let within = |set: &[&Member]| -> f64 {
+            (0..set.len()).flat_map(|a| (a + 1..set.len()).map(move |b| (a, b))).map(|(a, b)| both(set[a], set[b])).sum()
+        };
+        let across =
+            |xs: &[&Member], ys: &[&Member]| -> f64 { xs.iter().map(|x| ys.iter().map(|y| both(x, y)).sum::<f64>()).sum() };
+        let old = self.committed.get(i).filter(|c| c.valid && c.label == label);
+        let Some(old) = old else {
+            return within(&members.iter().collect::<Vec<_>>());
+        };
+        let same = |m: &Member, set: &[Member]| set.binary_search_by_key(&m.0, |x| x.0).is_ok_and(|k| set[k] == *m);
+        let gone: Vec<&Member> = old.members.iter().filter(|m| !same(m, members)).collect();
+        let added: Vec<&Member> = members.iter().filter(|m| !same(m, &old.members)).collect();
+        if gone.is_empty() && added.is_empty() {
+            return old.pair_sum;
+        }
+        let stable: Vec<&Member> = members.iter().filter(|m| same(m, &old.members)).collect();
+        old.pair_sum - across(&gone, &stable) - within(&gone) + across(&added, &stable) + within(&added)
+    }
+
+    /// A new slot, with nothing committed.
+    fn push(&mut self, slot: Slot) -> usize {
+        self.slots.push(slot);
+        self.committed.push(Committed::default());
+        self.slots.len() - 1
+    }
+
+    /// Group labels allowed below a node of label `label`.
+    fn group_labels(&self, label: LabelId) -> Vec<LabelId> {
+        self.g.rules[label]
+            .as_ref()
+            .map(|r| r.rhs.iter().copied().filter(|&l| self.g.labels[l].kind == LabelKind::Group).collect())
+            .unwrap_or_default()
+    }
+
+    /// Object labels allowed below `group`.
+    fn object_labels(&self, group: usize) -> Vec<LabelId> {
+        self.g.rules[self.slots[group].label]
+            .as_ref()
+            .map(|r| r.rhs.iter().copied().filter(|&l| self.g.labels[l].kind == LabelKind::Object).collect())
+            .unwrap_or_default()
+    }
+
+    /// `labels` ranked by the energy they give object `i` on its own, without its layout
+    /// term (which would be redone in full for each label).
+    fn ranked_labels(&mut self, i: usize, labels: &[LabelId]) -> Vec<LabelId> {
+        let original = self.slots[i].label;
+        let mut ranked: Vec<(f64, LabelId)> = labels
+            .iter()
+            .map(|&l| {
+                self.slots[i].label = l;
+                (self.evaluate_with(i, false).energy, l)
+            })
+            .filter(|(e, _)| e.is_finite())
+            .collect();
+        self.slots[i].label = original;
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        ranked.into_iter().map(|(_, l)| l).collect()
+    }
+
+    /// Moves `piece` (leaves of one object) where the energy falls most, if anywhere.
+    fn move_best(&mut self, piece: &[usize], options: &RefineOptions) -> bool {
+        let a = self.owner[piece[0]];
+        let whole = piece.len() == self.slots[a].leaves.len();
+        let piece_box = self.bbox(piece);
+        let mut targets = Vec::new();
+        for b in self.movable_objects() {
+            if b != a && box_distance(&piece_box, &self.bbox(&self.slots[b].leaves)) <= options.reach {
+                targets.push(Target::Object(b));
+            }
+        }
+        // Groups near the piece, its own parent and the root, as homes of a new object.
+        let own_parent = self.slots[a].parent;
+        for (i, slot) in self.slots.iter().enumerate() {
+            if !slot.alive || slot.object || (whole && i == own_parent) {
+                continue;
+            }
+            let near = i == ROOT || i == own_parent || box_distance(&piece_box, &self.bbox(&slot.leaves)) <= options.group_reach;
+            if !near {
+                continue;
+            }
+            if !self.object_labels(i).is_empty() {
+                targets.push(Target::NewBelow(i, None));
+            }
+            for h in self.group_labels(slot.label) {
+                if !self.g.rules[h].as_ref().is_some_and(|r| r.rhs.iter().all(|&l| self.g.labels[l].kind != LabelKind::Object)) {
+                    targets.push(Target::NewBelow(i, Some(h)));
+                }
+            }
+        }
+        let mut best: Option<(f64, Target, bool)> = None;
+        for t in targets {
+            for relabel in [false, true] {
+                if let Some(gain) = self.try_move(piece, t, relabel, false) {
+                    if gain > MIN_GAIN && best.is_none_or(|(g, _, _)| gain > g) {
+                        best = Some((gain, t, relabel));
+                    }
+                }
+            }
+        }
+        match best {
+            Some((_, t, relabel)) => {
+                self.try_move(piece, t, relabel, true);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The energy gained by moving `piece` from its object to `target` (relabeling the
+    /// objects changed to their best labels of their own with `relabel`); the move is kept
+    /// with `keep`, else undone. `None` when the move is not a valid parse.
+    fn try_move(&mut self, piece: &[usize], target: Target, relabel: bool, keep: bool) -> Option<f64> {
+        let a = self.owner[piece[0]];
+        let saved_len = self.slots.len();
+        let b = match target {
+            Target::Object(b) => b,
+            Target::NewBelow(group, via) => {
+                let parent = match via {
+                    None => group,
+                    Some(h) => self.push(Slot {
+                        label: h,
+                        parent: group,
+                        children: Vec::new(),
+                        leaves: Vec::new(),
+                        object: false,
+                        alive: true,
+                    }),
+                };
+                let labels = self.object_labels(parent);
+                let id = self.push(Slot {
+                    label: labels[0],
+                    parent,
+                    children: Vec::new(),
+                    leaves: piece.to_vec(),
+                    object: true,
+                    alive: true,
+                });
+                let Some(&label) = self.ranked_labels(id, &labels).first() else {
+                    self.slots.truncate(saved_len);
+                    self.committed.truncate(saved_len);
+                    return None;
+                };
+                self.slots[id].label = label;
+                self.slots[id].leaves.clear();
+                if via.is_some() {
+                    self.slots[parent].children.push(id);
+                }
+                id
+            }
+        };
+        // Snapshot what changes: both objects, both chains of ancestors.
+        let chain = |s: &Self, mut i: usize| {
+            let mut up = Vec::new();
+            while i != NONE {
+                up.push(i);
+                i = s.slots[i].parent;
+            }
+            up
+        };
+        let (up_a, up_b) = (chain(self, a), chain(self, b));
+        // Above the lowest common ancestor, leaves and boxes stay as they are.
+        let lca = *up_a.iter().find(|i| up_b.contains(i)).expect("one root");
+        let below_lca = |up: &[usize]| up.iter().position(|&i| i == lca).expect("on the chain");
+        let (na, nb) = (below_lca(&up_a), below_lca(&up_b));
+        let mut touched: Vec<usize> = up_a[..=na].to_vec();
+        touched.extend_from_slice(&up_b[..nb]);
+        let saved: Vec<(usize, Slot)> = touched.iter().filter(|&&i| i < saved_len).map(|&i| (i, self.slots[i].clone())).collect();
+        let before: f64 = saved.iter().map(|(i, _)| self.committed[*i].energy).sum();
+
+        // Apply.
+        if b >= saved_len {
+            // The first new slot hangs below an existing group.
+            let group = self.slots[saved_len].parent;
+            self.slots[group].children.push(saved_len);
+        }
+        for &i in &up_a[..na] {
+            remove_sorted(&mut self.slots[i].leaves, piece);
+        }
+        for &i in &up_b[..nb] {
+            insert_sorted(&mut self.slots[i].leaves, piece);
+        }
+        // Nodes left empty leave their parents.
+        for &i in &up_a[..na] {
+            if !self.slots[i].leaves.is_empty() {
+                break;
+            }
+            self.slots[i].alive = false;
+            let p = self.slots[i].parent;
+            self.slots[p].children.retain(|&c| c != i);
+        }
+        let mut relabeled = false;
+        if relabel {
+            for o in [a, b] {
+                if self.slots[o].alive {
+                    let labels = self.object_labels(self.slots[o].parent);
+                    if let Some(&l) = self.ranked_labels(o, &labels).first() {
+                        relabeled |= l != self.slots[o].label;
+                        self.slots[o].label = l;
+                    }
+                }
+            }
+        }
+        // Relabeling to the labels they have is the move without relabeling.
+        let skip = relabel && !relabeled;
+        let evaluated: Vec<Committed> = if skip {
+            Vec::new()
+        } else {
+            touched.iter().map(|&i| if self.slots[i].alive { self.evaluate(i) } else { Committed::default() }).collect()
+        };
+        let gain = if skip { f64::NAN } else { before - evaluated.iter().map(|c| c.energy).sum::<f64>() };
+        if keep && gain.is_finite() {
+            for (&i, c) in touched.iter().zip(evaluated) {
+                self.committed[i] = c;
+            }
+            for &l in piece {
+                self.owner[l] = b;
+            }
+        } else {
+            for (i, slot) in saved {
+                self.slots[i] = slot;
+            }
+            self.slots.truncate(saved_len);
+            self.committed.truncate(saved_len);
+        }
+        gain.is_finite().then_some(gain)
+    }
+}
+
+fn remove_sorted(leaves: &mut Vec<usize>, piece: &[usize]) {
+    leaves.retain(|l| piece.binary_search(l).is_err());
+}
+
+fn insert_sorted(leaves: &mut Vec<usize>, piece: &[usize]) {
+    leaves.extend_from_slice(piece);
+    leaves.sort_unstable();
+}
