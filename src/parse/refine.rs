@@ -4,8 +4,8 @@
 //! the DP's parse (`docs/algorithm.md`, "Refinement"). So the DP's parse is the start of
 //! a descent on the same energy, E(H) of Eq. 9, over moves that the DP's pruning cannot
 //! undo: a leaf, a proposed piece (`objects.rs`) or a whole object moved into a
-//! neighbouring object, split out as an object of its own, or moved to another group or
-//! a new one, the objects it changes relabeled or not. A move is kept only when it lowers
+//! neighbouring object, or split out as an object of its own in its group or another,
+//! the objects it changes relabeled or not. A move is kept only when it lowers
 //! the energy, so the result is never worse than the DP's (with `unknown` off: with it,
 //! an object's geometry is capped by the null model's), and it is always a valid parse.
 //!
@@ -101,9 +101,8 @@ struct Slot {
 enum Target {
     /// Into this object.
     Object(usize),
-    /// Into a new object below this group, or below a new group of the given label below
-    /// it (a second `bedside` for a nightstand the DP put in the wrong one).
-    NewBelow(usize, Option<LabelId>),
+    /// Into a new object below this group.
+    NewBelow(usize),
 }
 
 /// A member of a node in its layout term: a child slot (or, of an object, a leaf), its
@@ -310,14 +309,6 @@ impl<'a> Search<'a> {
         self.slots.len() - 1
     }
 
-    /// Group labels allowed below a node of label `label`.
-    fn group_labels(&self, label: LabelId) -> Vec<LabelId> {
-        self.g.rules[label]
-            .as_ref()
-            .map(|r| r.rhs.iter().copied().filter(|&l| self.g.labels[l].kind == LabelKind::Group).collect())
-            .unwrap_or_default()
-    }
-
     /// Object labels allowed below `group`.
     fn object_labels(&self, group: usize) -> Vec<LabelId> {
         self.g.rules[self.slots[group].label]
@@ -361,16 +352,8 @@ impl<'a> Search<'a> {
                 continue;
             }
             let near = i == ROOT || i == own_parent || box_distance(&piece_box, &self.bbox(&slot.leaves)) <= options.group_reach;
-            if !near {
-                continue;
-            }
-            if !self.object_labels(i).is_empty() {
-                targets.push(Target::NewBelow(i, None));
-            }
-            for h in self.group_labels(slot.label) {
-                if !self.g.rules[h].as_ref().is_some_and(|r| r.rhs.iter().all(|&l| self.g.labels[l].kind != LabelKind::Object)) {
-                    targets.push(Target::NewBelow(i, Some(h)));
-                }
+            if near && !self.object_labels(i).is_empty() {
+                targets.push(Target::NewBelow(i));
             }
         }
         let mut best: Option<(f64, Target, bool)> = None;
@@ -400,18 +383,7 @@ impl<'a> Search<'a> {
         let saved_len = self.slots.len();
         let b = match target {
             Target::Object(b) => b,
-            Target::NewBelow(group, via) => {
-                let parent = match via {
-                    None => group,
-                    Some(h) => self.push(Slot {
-                        label: h,
-                        parent: group,
-                        children: Vec::new(),
-                        leaves: Vec::new(),
-                        object: false,
-                        alive: true,
-                    }),
-                };
+            Target::NewBelow(parent) => {
                 let labels = self.object_labels(parent);
                 let id = self.push(Slot {
                     label: labels[0],
@@ -428,9 +400,6 @@ impl<'a> Search<'a> {
                 };
                 self.slots[id].label = label;
                 self.slots[id].leaves.clear();
-                if via.is_some() {
-                    self.slots[parent].children.push(id);
-                }
                 id
             }
         };
@@ -455,9 +424,8 @@ impl<'a> Search<'a> {
 
         // Apply.
         if b >= saved_len {
-            // The first new slot hangs below an existing group.
-            let group = self.slots[saved_len].parent;
-            self.slots[group].children.push(saved_len);
+            let group = self.slots[b].parent;
+            self.slots[group].children.push(b);
         }
         for &i in &up_a[..na] {
             remove_sorted(&mut self.slots[i].leaves, piece);
