@@ -71,7 +71,7 @@ pub fn refine(
                 improved |= s.move_best(&leaves, options);
             }
         }
-        for a in s.movable_objects() {
+        for a in s.objects() {
             if s.slots[a].alive {
                 let leaves = s.slots[a].leaves.clone();
                 improved |= s.move_best(&leaves, options);
@@ -189,8 +189,8 @@ impl<'a> Search<'a> {
         ParseNode { label: s.label, leaves: s.leaves.clone(), children }
     }
 
-    /// The objects outside the structure group, in slot order.
-    fn movable_objects(&self) -> Vec<usize> {
+    /// Every object, in slot order.
+    fn objects(&self) -> Vec<usize> {
         let mut objects: Vec<usize> = self.owner.iter().copied().filter(|&o| o != NONE).collect();
         objects.sort_unstable();
         objects.dedup();
@@ -340,7 +340,7 @@ impl<'a> Search<'a> {
         let whole = piece.len() == self.slots[a].leaves.len();
         let piece_box = self.bbox(piece);
         let mut targets = Vec::new();
-        for b in self.movable_objects() {
+        for b in self.objects() {
             if b != a && box_distance(&piece_box, &self.bbox(&self.slots[b].leaves)) <= options.reach {
                 targets.push(Target::Object(b));
             }
