@@ -35,9 +35,9 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     let boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
     let pieces = merge_sets(boxes.len(), &propose_objects(&boxes, &options.objects.unwrap_or_default()));
     let tree = refine(g, &samples, &parse.tree, &pieces, &refine_options, options.unknown.under(g));
-    let mut refined = score(g, scene, tree);
-    refined.stats = ParseStats { search_energy: None, ..parse.stats };
-    Ok(refined)
+    // Scored on the samples already drawn, not drawn a third time.
+    let (energy, node_energies) = g.tree_energy(&samples, &tree);
+    Ok(Parse { tree, energy, node_energies, stats: ParseStats { search_energy: None, ..parse.stats }, unknown: Vec::new() })
 }
 
 fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
