@@ -66,6 +66,76 @@ impl DiagGaussian {
     }
 }
 
+/// A mixture of diagonal Gaussians, for shapes too varied for one (the clutter a grammar
+/// has seen annotated `unknown`: vases, boxes, pendant lights).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct DiagMixture {
+    /// `(weight, component)`; the weights sum to one.
+    pub components: Vec<(f64, DiagGaussian)>,
+}
+
+impl DiagMixture {
+    /// Fits `k` components by k-means on the observations standardised per dimension
+    /// (deterministic: farthest-point seeds from the observation nearest the mean, then
+    /// Lloyd iterations), each cluster a floored [`DiagGaussian`] weighted by its share.
+    /// Empty without observations.
+    pub fn fit(observations: &[Vec<f64>], std_floor: &[f64], k: usize) -> DiagMixture {
+        if observations.is_empty() || k == 0 {
+            return DiagMixture::default();
+        }
+        let all = DiagGaussian::fit(observations, std_floor);
+        let z: Vec<Vec<f64>> =
+            observations.iter().map(|o| o.iter().zip(&all.mean).zip(&all.std).map(|((x, m), s)| (x - m) / s).collect()).collect();
+        let dist = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
+        let origin = vec![0.0; std_floor.len()];
+        let first = (0..z.len()).min_by(|&a, &b| dist(&z[a], &origin).total_cmp(&dist(&z[b], &origin))).unwrap_or(0);
+        let mut centres = vec![z[first].clone()];
+        while centres.len() < k.min(z.len()) {
+            let nearest = |x: &[f64]| centres.iter().map(|c| dist(x, c)).fold(f64::INFINITY, f64::min);
+            let far = (0..z.len()).max_by(|&a, &b| nearest(&z[a]).total_cmp(&nearest(&z[b]))).unwrap_or(0);
+            centres.push(z[far].clone());
+        }
+        let mut assignment = vec![0; z.len()];
+        for _ in 0..50 {
+            let next: Vec<usize> = z
+                .iter()
+                .map(|x| (0..centres.len()).min_by(|&a, &b| dist(x, &centres[a]).total_cmp(&dist(x, &centres[b]))).unwrap_or(0))
+                .collect();
+            let converged = next == assignment;
+            assignment = next;
+            for (c, centre) in centres.iter_mut().enumerate() {
+                let members: Vec<&Vec<f64>> = z.iter().zip(&assignment).filter(|(_, a)| **a == c).map(|(x, _)| x).collect();
+                if !members.is_empty() {
+                    *centre =
+                        (0..centre.len()).map(|d| members.iter().map(|m| m[d]).sum::<f64>() / members.len() as f64).collect();
+                }
+            }
+            if converged {
+                break;
+            }
+        }
+        let n = observations.len() as f64;
+        let components = (0..centres.len())
+            .filter_map(|c| {
+                let members: Vec<Vec<f64>> =
+                    observations.iter().zip(&assignment).filter(|(_, a)| **a == c).map(|(o, _)| o.clone()).collect();
+                (!members.is_empty()).then(|| (members.len() as f64 / n, DiagGaussian::fit(&members, std_floor)))
+            })
+            .collect();
+        DiagMixture { components }
+    }
+
+    /// `log Σ_k w_k N(x; μ_k, σ_k²)`; −∞ for an empty mixture.
+    pub fn log_pdf(&self, x: &[f64]) -> f64 {
+        let logs: Vec<f64> = self.components.iter().map(|(w, g)| w.ln() + g.log_pdf(x)).collect();
+        let top = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if top == f64::NEG_INFINITY {
+            return top;
+        }
+        top + logs.iter().map(|l| (l - top).exp()).sum::<f64>().ln()
+    }
+}
+
 /// A 1-d kernel density estimate: the mean of Gaussian kernels, one per exemplar, each
 /// with its own bandwidth, floored. Its logarithm is tabulated on a grid at load time,
 /// because the parser evaluates it millions of times; outside the grid (eight of the
@@ -141,6 +211,29 @@ mod tests {
         assert!((g.std[1] - 0.5).abs() < 1e-12);
         let expected = log_normal(2.0, 2.0, 1.0) + log_normal(10.5, 10.0, 0.5);
         assert!((g.log_pdf(&[2.0, 10.5]) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mixture_of_two_clusters_by_hand() {
+        // two pairs in 1-d, {0, 2} and {6, 8}: k-means splits them, each component the
+        // pair's Gaussian (mean 1 or 7, std 1) with weight ½.
+        let obs = vec![vec![0.0], vec![2.0], vec![6.0], vec![8.0]];
+        let m = DiagMixture::fit(&obs, &[0.0], 2);
+        let mut comps: Vec<(f64, f64, f64)> = m.components.iter().map(|(w, g)| (*w, g.mean[0], g.std[0])).collect();
+        comps.sort_by(|a, b| a.1.total_cmp(&b.1));
+        assert_eq!(comps, vec![(0.5, 1.0, 1.0), (0.5, 7.0, 1.0)]);
+        // log(½ N(x; 1, 1) + ½ N(x; 7, 1))
+        for x in [1.0, 2.5, 4.0] {
+            let expected = (0.5 * log_normal(x, 1.0, 1.0).exp() + 0.5 * log_normal(x, 7.0, 1.0).exp()).ln();
+            assert!((m.log_pdf(&[x]) - expected).abs() < 1e-12, "x = {x}");
+        }
+        // midway both count equally: log N(4; 1, 1), not the larger term's log(½ N)
+        assert!((m.log_pdf(&[4.0]) - log_normal(4.0, 1.0, 1.0)).abs() < 1e-12);
+        // one component is the plain Gaussian; an empty mixture has no density
+        let one = DiagMixture::fit(&obs, &[0.0], 1);
+        assert!((one.log_pdf(&[3.0]) - DiagGaussian::fit(&obs, &[0.0]).log_pdf(&[3.0])).abs() < 1e-12);
+        assert_eq!(DiagMixture::default().log_pdf(&[0.0]), f64::NEG_INFINITY);
+        assert!(DiagMixture::fit(&[], &[0.0], 3).components.is_empty());
     }
 
     #[test]

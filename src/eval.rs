@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
-use crate::grammar::UNKNOWN;
+use crate::grammar::{STRUCTURE, UNKNOWN};
 use crate::scene::{Content, Node, Scene};
 
 /// The annotation guide's look-alike labels (⚠), per scene type: only context separates them.
@@ -107,9 +107,12 @@ pub struct UnknownCounts {
     pub oov: f64,
     /// Of it, area the parse left unknown.
     pub oov_unknown: f64,
-    /// Object area annotated with a vocabulary label.
+    /// Object area annotated with a furniture label: architecture (the truth's
+    /// `structure` group) is left out, as most of a room's area it would hide the
+    /// furniture wrongly left unknown.
     pub in_vocabulary: f64,
-    /// Of it, area the parse left unknown.
+    /// Area annotated with any vocabulary label, architecture included, that the parse
+    /// left unknown (a wall parsed as a closet and left unknown counts).
     pub in_vocabulary_unknown: f64,
 }
 
@@ -126,7 +129,7 @@ impl UnknownCounts {
         (self.oov > 0.0).then(|| self.oov_unknown / self.oov)
     }
 
-    /// Share of in-vocabulary area wrongly left unknown.
+    /// Area wrongly left unknown, as a share of the furniture area.
     pub fn false_unknown(&self) -> Option<f64> {
         (self.in_vocabulary > 0.0).then(|| self.in_vocabulary_unknown / self.in_vocabulary)
     }
@@ -254,7 +257,7 @@ pub fn score(scene: &Scene, truth: &Node, predicted: &Node) -> Score {
                 u.oov_unknown += if pred_unknown[leaf] { a } else { 0.0 };
             }
             (false, true) => {
-                u.in_vocabulary += a;
+                u.in_vocabulary += if truth_path[leaf].contains(STRUCTURE) { 0.0 } else { a };
                 u.in_vocabulary_unknown += if pred_unknown[leaf] { a } else { 0.0 };
             }
             (false, false) => {}

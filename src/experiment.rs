@@ -169,7 +169,7 @@ pub struct Summary {
     pub unknown_recall: Option<f64>,
     /// Share of the area left unknown that is out of vocabulary.
     pub unknown_precision: Option<f64>,
-    /// Share of in-vocabulary object area wrongly left unknown.
+    /// In-vocabulary area wrongly left unknown, as a share of the furniture area.
     pub false_unknown: Option<f64>,
     /// Mean parse seconds.
     pub mean_parse_secs: f64,

@@ -7,7 +7,7 @@ mod common;
 
 use glam::DVec3;
 use scenegrammar::eval;
-use scenegrammar::grammar::{file, learn, Grammar, LearnOptions, UNKNOWN};
+use scenegrammar::grammar::{file, learn, Grammar, LearnOptions, STRUCTURE, UNKNOWN};
 use scenegrammar::interchange::hierarchy;
 use scenegrammar::mesh::primitives::cuboid;
 use scenegrammar::parse::{labeled_tree, mark_unknown, parse_with_structure, DpOptions, UnknownThreshold};
@@ -55,6 +55,13 @@ fn objects_annotated_unknown_stay_out_of_the_grammar_and_feed_its_null_model() {
         .map(|(d, _)| d.count)
         .sum();
     assert_eq!(null.geometry.count, objects + 5, "every object, and the five slabs");
+    // The clutter mixture is of the five slabs only, and the null model is the better of
+    // it and the broad density: a slab is likelier under it than under the broad density.
+    let clutter: usize = null.clutter.components.iter().map(|c| c.1.count).sum();
+    assert_eq!((null.clutter.components.len(), clutter), (1, 5));
+    let slab = &null.clutter.components[0].1.mean;
+    assert!(null.log_pdf(slab) > null.geometry.log_pdf(slab));
+    assert_eq!(null.log_pdf(slab), null.clutter.log_pdf(slab));
     // The null model and the learning option survive the file.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("g.json");
@@ -145,6 +152,33 @@ fn unknown_is_never_right_or_wrong_in_the_scores() {
     // unknown instances are neither predicted nor true instances
     assert_eq!(s.object_instances.truth, n - 1);
     assert_eq!(s.object_instances.predicted, n - 1);
+}
+
+#[test]
+fn architecture_is_not_in_the_area_that_may_be_wrongly_unknown_but_counts_when_it_is() {
+    // truth: a wall (leaf 0) in the structure group, plants; parse: leaf 1 unknown
+    let (scene, _) = slab(common::room(1700, 3), UNKNOWN);
+    let areas: Vec<f64> = scene.leaves.iter().map(|l| l.area_m2).collect();
+    let n = scene.leaves.len();
+    let obj = |label: &str, leaf: usize| Node { label: label.into(), content: Content::Leaves(vec![leaf]) };
+    let structure = Node { label: STRUCTURE.into(), content: Content::Children(vec![obj("wall", 0)]) };
+    let truth = Node {
+        label: "room".into(),
+        content: Content::Children([structure.clone()].into_iter().chain((1..n).map(|l| obj("plant", l))).collect()),
+    };
+    let predicted = Node {
+        label: "room".into(),
+        content: Content::Children([structure, obj(UNKNOWN, 1)].into_iter().chain((2..n).map(|l| obj("plant", l))).collect()),
+    };
+    let s = eval::score(&scene, &truth, &predicted);
+    let furniture: f64 = areas[1..].iter().sum();
+    assert!((s.unknown.in_vocabulary - furniture).abs() < 1e-12, "the wall's area is left out");
+    assert!((s.unknown.false_unknown().unwrap() - areas[1] / furniture).abs() < 1e-12);
+    // a wall left unknown is still wrongly unknown
+    let (wall, rest) = (obj(UNKNOWN, 0), (1..n).map(|l| obj("plant", l)));
+    let predicted = Node { label: "room".into(), content: Content::Children([wall].into_iter().chain(rest).collect()) };
+    let s = eval::score(&scene, &truth, &predicted);
+    assert!((s.unknown.false_unknown().unwrap() - areas[0] / furniture).abs() < 1e-12);
 }
 
 #[test]

@@ -438,7 +438,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         }
         for s in summaries.iter().filter(|s| s.unknown_recall.is_some() || s.unknown_precision.is_some()) {
             println!(
-                "{:<13} unknown: {} of out-of-vocabulary area left unknown, precision {}, {} of in-vocabulary area wrongly unknown",
+                "{:<13} unknown: {} of out-of-vocabulary area left unknown, precision {}, {} of in-vocabulary area wrongly unknown (share of furniture area)",
                 s.method,
                 o(s.unknown_recall),
                 o(s.unknown_precision),

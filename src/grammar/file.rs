@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::density::DiagGaussian;
+use crate::density::{DiagGaussian, DiagMixture};
 use crate::descriptor::{LAYOUT_DIMS, SHAPE_DIMS};
 use crate::interchange::{parse_json, read_json, write_json_atomic};
 
@@ -59,6 +59,24 @@ pub struct NullModelWire {
     pub threshold: f64,
     /// Share of held-out in-vocabulary object area below the threshold.
     pub held_out_false_unknown: f64,
+    /// The clutter mixture, over the objects annotated `unknown`; empty (and absent in
+    /// older files) without enough of them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clutter: Vec<ClutterComponentWire>,
+}
+
+/// One component of the null model's clutter mixture.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClutterComponentWire {
+    /// Mixture weight; the weights sum to one.
+    pub weight: f64,
+    /// Objects annotated `unknown` it was fitted on.
+    pub count: usize,
+    /// Means of the 21 features.
+    pub mean: Vec<f64>,
+    /// Floored standard deviations of the 21 features.
+    pub std: Vec<f64>,
 }
 
 /// A label.
@@ -176,6 +194,17 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
             std: n.geometry.std.clone(),
             threshold: n.threshold,
             held_out_false_unknown: n.held_out_false_unknown,
+            clutter: n
+                .clutter
+                .components
+                .iter()
+                .map(|(weight, g)| ClutterComponentWire {
+                    weight: *weight,
+                    count: g.count,
+                    mean: g.mean.clone(),
+                    std: g.std.clone(),
+                })
+                .collect(),
         }),
     };
     file.id = content_id(&file);
@@ -294,7 +323,24 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
             if !n.threshold.is_finite() || !(0.0..=1.0).contains(&n.held_out_false_unknown) {
                 return Err(bad("null_model: threshold must be finite and the held-out share in [0, 1]".into()));
             }
-            Some(NullModel { geometry, threshold: n.threshold, held_out_false_unknown: n.held_out_false_unknown })
+            let mut components = Vec::with_capacity(n.clutter.len());
+            for (i, c) in n.clutter.iter().enumerate() {
+                let g = gaussian(&c.mean, &c.std, c.count).map_err(|p| bad(format!("null_model.clutter[{i}]: {p}")))?;
+                if !(c.weight.is_finite() && c.weight > 0.0 && c.weight <= 1.0) {
+                    return Err(bad(format!("null_model.clutter[{i}]: weight must be in (0, 1]")));
+                }
+                components.push((c.weight, g));
+            }
+            let total: f64 = components.iter().map(|c| c.0).sum();
+            if !components.is_empty() && (total - 1.0).abs() > 1e-6 {
+                return Err(bad(format!("null_model.clutter: weights sum to {total}, not 1")));
+            }
+            Some(NullModel {
+                geometry,
+                clutter: DiagMixture { components },
+                threshold: n.threshold,
+                held_out_false_unknown: n.held_out_false_unknown,
+            })
         }
     };
     let floor = w.options.spatial_density_floor;

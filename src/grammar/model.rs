@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
-use crate::density::{DiagGaussian, Kde1d};
+use crate::density::{DiagGaussian, DiagMixture, Kde1d};
 use crate::descriptor::LAYOUT_DIMS;
 
 use super::learn::LearnOptions;
@@ -129,20 +129,31 @@ impl Default for TermMask {
 }
 
 /// The null model of the honest `unknown` (real-scenes issue, item 2): how likely a shape
-/// is as *some* object, whatever its label. An object node whose label explains its shape
-/// worse than this, by more than the threshold, is written `unknown` rather than as the
-/// nearest look-alike.
+/// is as *some* object, whatever its label, or as the clutter seen annotated `unknown`. An
+/// object node whose label explains its shape worse than this, by more than the
+/// threshold, is written `unknown` rather than as the nearest look-alike.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NullModel {
     /// One diagonal Gaussian over the shape descriptors of every training object, of every
     /// label and of the objects annotated `unknown`.
     pub geometry: DiagGaussian,
+    /// A mixture over the shape descriptors of the objects annotated `unknown` only: what
+    /// clutter looks like, sharper than "some object". Empty without such annotations.
+    pub clutter: DiagMixture,
     /// The default threshold τ on `log P_g(label, x) − log P_null(x)` (nats): below it, the
     /// object is unknown. Chosen on held-out training scenes (`learn.rs`).
     pub threshold: f64,
     /// The share of in-vocabulary object area of the held-out training scenes that τ
     /// leaves unknown (what it was chosen for).
     pub held_out_false_unknown: f64,
+}
+
+impl NullModel {
+    /// `log P_null(x)`: the better of the broad density and the clutter mixture, so a
+    /// shape is unknown when it looks like no label, or like clutter more than like any label.
+    pub fn log_pdf(&self, x: &[f64]) -> f64 {
+        self.geometry.log_pdf(x).max(self.clutter.log_pdf(x))
+    }
 }
 
 /// A learned grammar, ready to score and parse.

@@ -1,11 +1,12 @@
 //! The null model behind the honest `unknown` (real-scenes issue, item 2): one broad
-//! shape density over every training object, and the threshold on the log-likelihood
+//! shape density over every training object, a mixture over the clutter annotated
+//! `unknown` (when there is some), and the threshold on the log-likelihood
 //! ratio between an object's label and it, chosen on held-out training scenes so that a
 //! known share of in-vocabulary area is wrongly left unknown (`LearnOptions::unknown_false_rate`).
 //! Objects annotated `unknown` are outside the vocabulary: they join the null model, never
 //! the grammar.
 
-use crate::density::DiagGaussian;
+use crate::density::{DiagGaussian, DiagMixture};
 use crate::descriptor::SHAPE_DIMS;
 use crate::scene::{Content, Node};
 
@@ -46,11 +47,18 @@ fn strip(n: &Node, unknown: &mut Vec<Vec<usize>>) -> Option<Node> {
     }
 }
 
+/// Objects annotated `unknown` per component of the clutter mixture, at most so many
+/// components, and at least so many objects for a clutter mixture at all: fewer are too
+/// few to say what clutter looks like.
+const CLUTTER_PER_COMPONENT: usize = 12;
+const CLUTTER_MAX_COMPONENTS: usize = 6;
+const CLUTTER_MIN_OBJECTS: usize = 5;
+
 /// The log-likelihood ratio of the best of the `labels` against the null model: how much
-/// better the grammar explains the shape than "some object" does. The best label, not the
-/// one a parse gave: context may rightly pick a label that fits the shape less well, and
-/// that does not make the object unknown.
-pub fn log_ratio<'a>(labels: impl IntoIterator<Item = &'a DiagGaussian>, null: &DiagGaussian, descriptor: &[f64]) -> f64 {
+/// better the grammar explains the shape than "some object" or clutter does. The best
+/// label, not the one a parse gave: context may rightly pick a label that fits the shape
+/// less well, and that does not make the object unknown.
+pub fn log_ratio<'a>(labels: impl IntoIterator<Item = &'a DiagGaussian>, null: &NullModel, descriptor: &[f64]) -> f64 {
     let best = labels.into_iter().map(|l| l.log_pdf(descriptor)).fold(f64::NEG_INFINITY, f64::max);
     best - null.log_pdf(descriptor)
 }
@@ -65,14 +73,14 @@ pub fn learn_null(per_scene: &[Vec<Observed>], n_labels: usize, floor: &[f64], f
     if all.is_empty() {
         return None;
     }
-    let geometry = fit(&all, floor);
+    let full = densities(&all, floor);
     let folds = per_scene.len().min(5);
     let mut ratios: Vec<(f64, f64)> = Vec::new();
     for fold in 0..folds {
         let held_out = |s: usize| folds > 1 && s % folds == fold;
         let train: Vec<&Observed> =
             per_scene.iter().enumerate().filter(|(s, _)| !held_out(*s)).flat_map(|(_, o)| o.iter()).collect();
-        let null = fit(&train, floor);
+        let null = densities(&train, floor);
         let by_label: Vec<Option<DiagGaussian>> = (0..n_labels)
             .map(|l| {
                 let o: Vec<&Observed> = train.iter().copied().filter(|o| o.label == Some(l)).collect();
@@ -88,7 +96,18 @@ pub fn learn_null(per_scene: &[Vec<Observed>], n_labels: usize, floor: &[f64], f
         }
     }
     let (threshold, held_out_false_unknown) = area_quantile(ratios, false_rate);
-    threshold.is_finite().then_some(NullModel { geometry, threshold, held_out_false_unknown })
+    threshold.is_finite().then_some(NullModel { threshold, held_out_false_unknown, ..full })
+}
+
+/// The null model's densities over these objects (its threshold left at 0).
+fn densities(objects: &[&Observed], floor: &[f64]) -> NullModel {
+    let clutter: Vec<Vec<f64>> = objects.iter().filter(|o| o.label.is_none()).map(|o| o.descriptor.to_vec()).collect();
+    let clutter = if clutter.len() >= CLUTTER_MIN_OBJECTS {
+        DiagMixture::fit(&clutter, floor, (clutter.len() / CLUTTER_PER_COMPONENT).clamp(1, CLUTTER_MAX_COMPONENTS))
+    } else {
+        DiagMixture::default()
+    };
+    NullModel { geometry: fit(objects, floor), clutter, threshold: 0.0, held_out_false_unknown: 0.0 }
 }
 
 fn fit(objects: &[&Observed], floor: &[f64]) -> DiagGaussian {
@@ -185,10 +204,10 @@ mod tests {
         let typical = [1.1; SHAPE_DIMS];
         let odd = [2.0; SHAPE_DIMS];
         let label1 = fit(&per_scene.iter().flatten().filter(|o| o.label == Some(1)).collect::<Vec<_>>(), &floor);
-        assert!(log_ratio([&label0, &label1], &null.geometry, &typical) >= null.threshold);
-        assert!(log_ratio([&label0, &label1], &null.geometry, &odd) < null.threshold);
+        assert!(log_ratio([&label0, &label1], &null, &typical) >= null.threshold);
+        assert!(log_ratio([&label0, &label1], &null, &odd) < null.threshold);
         // The best label counts: typical of label 0, the ratio is label 0's.
         let ratio0 = label0.log_pdf(&typical) - null.geometry.log_pdf(&typical);
-        assert_eq!(log_ratio([&label0, &label1], &null.geometry, &typical), ratio0);
+        assert_eq!(log_ratio([&label0, &label1], &null, &typical), ratio0);
     }
 }

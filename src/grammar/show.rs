@@ -26,8 +26,10 @@ pub fn render(g: &Grammar) -> String {
     let _ = match &g.null {
         Some(n) => writeln!(
             out,
-            "unknown: null model of {} objects, threshold {:.2} nats ({:.1} % of held-out in-vocabulary area below it)",
+            "unknown: null model of {} objects, clutter mixture of {} components over {} objects annotated unknown, threshold {:.2} nats ({:.1} % of held-out in-vocabulary area below it)",
             n.geometry.count,
+            n.clutter.components.len(),
+            n.clutter.components.iter().map(|c| c.1.count).sum::<usize>(),
             n.threshold,
             100.0 * n.held_out_false_unknown
         ),

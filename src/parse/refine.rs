@@ -13,10 +13,9 @@
 //! ancestors up to the lowest common one), and of their layout terms only the pairs of
 //! the members that changed.
 
-use crate::density::DiagGaussian;
 use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
 use crate::grammar::energy::{t_weight, union_box};
-use crate::grammar::{Grammar, LabelId, LabelKind, ParseNode};
+use crate::grammar::{Grammar, LabelId, LabelKind, NullModel, ParseNode};
 use crate::mesh::Aabb;
 
 use super::candidates::box_distance;
@@ -131,7 +130,7 @@ struct Search<'a> {
     owner: Vec<usize>,
     leaf_descriptors: Vec<[f64; SHAPE_DIMS]>,
     /// The null model and the `unknown` threshold, when objects may be left unknown.
-    unknown: Option<(&'a DiagGaussian, f64)>,
+    unknown: Option<(&'a NullModel, f64)>,
     architecture: Vec<LabelId>,
     /// The object labels that are not architecture, as `unknown.rs` weighs them.
     furniture: Vec<LabelId>,
@@ -147,7 +146,7 @@ impl<'a> Search<'a> {
             committed: Vec::new(),
             owner: vec![NONE; samples.len()],
             leaf_descriptors,
-            unknown: g.null.as_ref().zip(unknown).map(|(n, tau)| (&n.geometry, tau)),
+            unknown: g.null.as_ref().zip(unknown),
             architecture: Vec::new(),
             furniture: Vec::new(),
         };

@@ -51,7 +51,7 @@ pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: Un
     let is_unknown = |n: &ParseNode| {
         g.labels[n.label].kind == LabelKind::Object
             && !architecture.contains(&n.label)
-            && log_ratio(furniture.iter().copied(), &null.geometry, &shape_descriptor(&samples, &n.leaves)) < t
+            && log_ratio(furniture.iter().copied(), null, &shape_descriptor(&samples, &n.leaves)) < t
     };
     pre_order(&parse.tree, &is_unknown, &mut parse.unknown);
 }
