@@ -22,6 +22,7 @@ use crate::scene::Scene;
 use crate::descriptor::sample_scene;
 use crate::mesh::Aabb;
 
+use super::candidates::box_distance;
 use super::objects::{merge_sets, propose_objects};
 use super::refine::refine;
 use super::{parse_scene, score, DpOptions, Parse, ParseError, ParseStats};
@@ -67,7 +68,8 @@ fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, 
         .collect();
     // Leaves in order, so `kept` is ascending.
     let (mut arch, mut loose_nodes, mut kept) = (Vec::new(), Vec::new(), Vec::new());
-    for (leaf, row) in leaf_log_geometry(g, scene).iter().enumerate() {
+    let rows = leaf_log_geometry(g, scene);
+    for (leaf, row) in rows.iter().enumerate() {
         let (label, lp) = best_object(g, row);
         let node = ParseNode { label, leaves: vec![leaf], children: vec![] };
         let best = |labels: &[usize]| labels.iter().map(|&l| row[l]).fold(f64::NEG_INFINITY, f64::max);
@@ -80,6 +82,12 @@ fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, 
             kept.push(leaf);
         }
     }
+    let boxes: Vec<Aabb> = scene.leaves.iter().map(|l| l.mesh.aabb()).collect();
+    for leaf in wall_continuations(&arch, &mut kept, &boxes) {
+        let label = parts.iter().copied().max_by(|&a, &b| rows[leaf][a].total_cmp(&rows[leaf][b])).expect("architecture");
+        arch.push(ParseNode { label, leaves: vec![leaf], children: vec![] });
+    }
+    arch.sort_by_key(|n| n.leaves[0]);
     if (arch.is_empty() && loose_nodes.is_empty()) || kept.is_empty() {
         return parse_scene(g, scene, options);
     }
@@ -95,6 +103,46 @@ fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, 
     let mut parse = score(g, scene, root);
     parse.stats = ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
     Ok(parse)
+}
+
+/// Faces of one wall are this close (m), and its pieces touch within this distance.
+const WALL_FACE_TOLERANCE: f64 = 0.01;
+/// A wall is at most this thick (m).
+const WALL_MAX_THICKNESS: f64 = 0.5;
+
+/// The `kept` leaves that continue a piece of architecture's wall, taken out of `kept`:
+/// a leaf that touches an architecture leaf thin in x or y and has both its faces in that
+/// axis on the two faces of that wall. The piece of wall below a window or beside a door
+/// is a box the size of a dresser or a closet and its shape alone says so, but no furniture
+/// spans a wall's thickness face to face: standing against a wall it meets one face only.
+/// Repeated until nothing changes, so a wall of several pieces is followed along.
+fn wall_continuations(arch: &[ParseNode], kept: &mut Vec<usize>, boxes: &[Aabb]) -> Vec<usize> {
+    let thin_axis = |b: &Aabb| {
+        let size = b.max - b.min;
+        let axis = if size.x <= size.y { 0 } else { 1 };
+        (size[axis] <= WALL_MAX_THICKNESS && size[axis] < size[1 - axis]).then_some(axis)
+    };
+    let mut walls: Vec<usize> = arch.iter().map(|n| n.leaves[0]).filter(|&l| thin_axis(&boxes[l]).is_some()).collect();
+    let mut found = Vec::new();
+    loop {
+        let continues = |leaf: usize| {
+            walls.iter().any(|&w| {
+                let (a, b) = (&boxes[w], &boxes[leaf]);
+                thin_axis(a).is_some_and(|k| {
+                    (a.min[k] - b.min[k]).abs() <= WALL_FACE_TOLERANCE
+                        && (a.max[k] - b.max[k]).abs() <= WALL_FACE_TOLERANCE
+                        && box_distance(a, b) <= WALL_FACE_TOLERANCE
+                })
+            })
+        };
+        let (new, rest): (Vec<usize>, Vec<usize>) = kept.iter().partition(|&&l| continues(l));
+        if new.is_empty() {
+            return found;
+        }
+        *kept = rest;
+        walls.extend(&new);
+        found.extend(new);
+    }
 }
 
 /// Object labels the grammar places only directly below its axiom (no group rule holds
@@ -117,4 +165,39 @@ fn renumber(mut n: ParseNode, kept: &[usize]) -> ParseNode {
     n.leaves.sort_unstable();
     n.children = n.children.into_iter().map(|c| renumber(c, kept)).collect();
     n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    fn cuboid(min: [f64; 3], max: [f64; 3]) -> Aabb {
+        Aabb { min: DVec3::from(min), max: DVec3::from(max) }
+    }
+
+    fn wall(leaf: usize) -> ParseNode {
+        ParseNode { label: 0, leaves: vec![leaf], children: vec![] }
+    }
+
+    #[test]
+    fn a_wall_is_followed_through_its_pieces_and_furniture_against_it_is_not() {
+        let boxes = [
+            cuboid([0.0, 0.0, 0.0], [0.2, 3.0, 2.5]),   // 0: a wall, recognised
+            cuboid([0.0, 3.0, 0.0], [0.2, 4.0, 0.9]),   // 1: the piece below a window beside it
+            cuboid([0.2, 3.0, 0.0], [0.7, 4.0, 0.9]),   // 2: a dresser against the wall
+            cuboid([0.0, 4.0, 0.0], [0.2, 5.0, 2.5]),   // 3: the wall beyond the window, off piece 1
+            cuboid([0.0, 6.0, 0.0], [0.2, 7.0, 0.9]),   // 4: wall-thick, but touching no wall
+            cuboid([0.03, 0.5, 2.5], [0.17, 1.5, 2.6]), // 5: a box on top, thinner than the wall
+        ];
+        let mut kept = vec![1, 2, 3, 4, 5];
+        let mut found = wall_continuations(&[wall(0)], &mut kept, &boxes);
+        found.sort_unstable();
+        assert_eq!(found, vec![1, 3]);
+        assert_eq!(kept, vec![2, 4, 5]);
+        // Nothing is architecture: nothing is followed.
+        let mut kept = vec![0, 1, 2];
+        assert!(wall_continuations(&[], &mut kept, &boxes).is_empty());
+        assert_eq!(kept, vec![0, 1, 2]);
+    }
 }
