@@ -8,7 +8,9 @@
 //! and TV, 5 m apart). So, when the grammar has a `structure` group below its axiom, the
 //! leaves whose best object label by shape alone is one of that group's objects form the
 //! `structure` node (when that label beats every furniture object and part label by
-//! `DpOptions::loose_margin` nats: a realistic cabinet's panels look like wall pieces);
+//! `DpOptions::loose_margin` nats: a realistic cabinet's panels look like wall pieces),
+//! and the leaves that continue those walls face to face (`wall_continuations`: the piece
+//! below a window looks like a dresser);
 //! the leaves whose best label is one the grammar only places directly
 //! below its axiom (no group rule holds it), by a margin of `DpOptions::loose_margin`
 //! nats over every group member's label, become loose objects; the DP parses the rest.
