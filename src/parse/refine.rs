@@ -15,6 +15,7 @@
 
 use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
 use crate::grammar::energy::{t_weight, union_box};
+use crate::grammar::null::best_log_likelihood;
 use crate::grammar::{Grammar, LabelId, LabelKind, NullModel, ParseNode};
 use crate::mesh::Aabb;
 
@@ -263,8 +264,7 @@ impl<'a> Search<'a> {
                 if geometry <= cap {
                     return geometry;
                 }
-                let best =
-                    self.furniture.iter().map(|&l| self.g.geometry[l].log_pdf(descriptor)).fold(f64::NEG_INFINITY, f64::max);
+                let best = best_log_likelihood(self.furniture.iter().map(|&l| &self.g.geometry[l]), descriptor);
                 if best - null_log < tau {
                     cap
                 } else {
