@@ -77,6 +77,28 @@ fn include_exclude_and_items_select_files() {
 }
 
 #[test]
+fn a_selection_of_nothing_is_an_error_not_an_empty_batch() {
+    let (d, inp) = tree();
+    let err = |o: &BatchOptions| plan::plan(std::slice::from_ref(&inp), o).unwrap_err().to_string();
+    // Three files are found (not the hidden one): positions past the end select nothing.
+    let mut o = options(&d.path().join("out"));
+    o.items = Some(parse_items("4-9").unwrap());
+    assert_eq!(err(&o), "--items selects none of the 3 files found (positions 1-3)");
+    // A chunk that runs past the end keeps what is there.
+    o.items = Some(parse_items("3-9").unwrap());
+    assert_eq!(plan::plan(std::slice::from_ref(&inp), &o).unwrap().items.len(), 1);
+    // An include that matches nothing, and character classes, which no pattern supports.
+    let mut o = options(&d.path().join("out"));
+    o.include = vec!["a/**".into(), "c/*".into()];
+    assert_eq!(err(&o), "--include \"c/*\" matches none of the 3 files found");
+    o.include = vec!["a/[xy].usda".into()];
+    assert!(err(&o).contains("not `[...]`"), "{}", err(&o));
+    let mut o = options(&d.path().join("out"));
+    o.exclude = vec!["{a,b}/*".into()];
+    assert!(err(&o).contains("not `[...]` or `{...}`"), "{}", err(&o));
+}
+
+#[test]
 fn two_inputs_with_one_output_are_refused() {
     let (d, inp) = tree();
     let mut o = options(&d.path().join("out"));

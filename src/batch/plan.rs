@@ -171,6 +171,16 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
     for input in inputs {
         discover(input, &out_abs, &mut found)?;
     }
+    for p in options.include.iter().chain(&options.exclude) {
+        if p.contains(['[', ']', '{', '}']) {
+            return Err(BatchError::Options(format!(
+                "pattern {p:?}: only `*`, `?` and `**` are supported, not `[...]` or `{{...}}`"
+            )));
+        }
+    }
+    if let Some(p) = options.include.iter().find(|p| !found.iter().any(|(_, rel)| glob::matches(p, rel))) {
+        return Err(BatchError::Options(format!("--include {p:?} matches none of the {} files found", found.len())));
+    }
     found.retain(|(_, rel)| {
         (options.include.is_empty() || options.include.iter().any(|p| glob::matches(p, rel)))
             && !options.exclude.iter().any(|p| glob::matches(p, rel))
@@ -195,7 +205,11 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
         });
     }
     if let Some(ranges) = &options.items {
+        let n = items.len();
         items.retain(|it| ranges.iter().any(|&(a, b)| (a..=b).contains(&it.index)));
+        if items.is_empty() && n > 0 {
+            return Err(BatchError::Options(format!("--items selects none of the {n} files found (positions 1-{n})")));
+        }
     }
     let mut plan = Plan { items, grammar_id, options: options.clone() };
     plan.check_outputs(&Protected::inputs(&inputs_found))?;

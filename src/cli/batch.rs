@@ -40,7 +40,7 @@ pub struct BatchArgs {
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
     /// Output folder: each output mirrors its input's path relative to its folder or manifest.
-    #[arg(long)]
+    #[arg(short = 'o', long, visible_alias = "output")]
     pub out: PathBuf,
     /// Grammar: a grammar file, the name of an embedded grammar (bedroom, classroom,
     /// library), or `auto` (every embedded grammar, lowest energy wins).
