@@ -125,14 +125,25 @@ impl DiagMixture {
         DiagMixture { components }
     }
 
-    /// `log Σ_k w_k N(x; μ_k, σ_k²)`; −∞ for an empty mixture.
+    /// `log Σ_k w_k N(x; μ_k, σ_k²)`; −∞ for an empty mixture. One pass, no allocation:
+    /// the refinement asks it of every object it evaluates.
     pub fn log_pdf(&self, x: &[f64]) -> f64 {
-        let logs: Vec<f64> = self.components.iter().map(|(w, g)| w.ln() + g.log_pdf(x)).collect();
-        let top = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if top == f64::NEG_INFINITY {
-            return top;
+        // Running log-sum-exp: `top` the largest term so far, `sum` Σ exp(term − top).
+        let (mut top, mut sum) = (f64::NEG_INFINITY, 0.0);
+        for (w, g) in &self.components {
+            let l = w.ln() + g.log_pdf(x);
+            if l > top {
+                sum = sum * (top - l).exp() + 1.0;
+                top = l;
+            } else {
+                sum += (l - top).exp();
+            }
         }
-        top + logs.iter().map(|l| (l - top).exp()).sum::<f64>().ln()
+        if top == f64::NEG_INFINITY {
+            top
+        } else {
+            top + sum.ln()
+        }
     }
 }
 

@@ -78,7 +78,7 @@ pub fn scaled(d: &[f64; SHAPE_DIMS], s: f64) -> [f64; SHAPE_DIMS] {
 /// The best log-likelihood of the shape under any of the `labels`, at any author scale:
 /// a dresser scaled 1.5× by its author is still a dresser, not an unknown object.
 pub fn best_log_likelihood<'a>(labels: impl IntoIterator<Item = &'a DiagGaussian>, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
-    let at_scales: Vec<[f64; SHAPE_DIMS]> = AUTHOR_SCALES.iter().map(|k| scaled(descriptor, 1.0 / k)).collect();
+    let at_scales = AUTHOR_SCALES.map(|k| scaled(descriptor, 1.0 / k));
     labels.into_iter().flat_map(|l| at_scales.iter().map(move |x| l.log_pdf(x))).fold(f64::NEG_INFINITY, f64::max)
 }
 

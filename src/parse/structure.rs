@@ -124,17 +124,17 @@ fn wall_continuations(arch: &[ParseNode], kept: &mut Vec<usize>, boxes: &[Aabb])
         let axis = if size.x <= size.y { 0 } else { 1 };
         (size[axis] <= WALL_MAX_THICKNESS && size[axis] < size[1 - axis]).then_some(axis)
     };
-    let mut walls: Vec<usize> = arch.iter().map(|n| n.leaves[0]).filter(|&l| thin_axis(&boxes[l]).is_some()).collect();
+    // Each wall with its thin axis.
+    let mut walls: Vec<(usize, usize)> =
+        arch.iter().filter_map(|n| thin_axis(&boxes[n.leaves[0]]).map(|k| (n.leaves[0], k))).collect();
     let mut found = Vec::new();
     loop {
         let continues = |leaf: usize| {
-            walls.iter().any(|&w| {
+            walls.iter().any(|&(w, k)| {
                 let (a, b) = (&boxes[w], &boxes[leaf]);
-                thin_axis(a).is_some_and(|k| {
-                    (a.min[k] - b.min[k]).abs() <= WALL_FACE_TOLERANCE
-                        && (a.max[k] - b.max[k]).abs() <= WALL_FACE_TOLERANCE
-                        && box_distance(a, b) <= WALL_FACE_TOLERANCE
-                })
+                (a.min[k] - b.min[k]).abs() <= WALL_FACE_TOLERANCE
+                    && (a.max[k] - b.max[k]).abs() <= WALL_FACE_TOLERANCE
+                    && box_distance(a, b) <= WALL_FACE_TOLERANCE
             })
         };
         let (new, rest): (Vec<usize>, Vec<usize>) = kept.iter().partition(|&&l| continues(l));
@@ -142,7 +142,7 @@ fn wall_continuations(arch: &[ParseNode], kept: &mut Vec<usize>, boxes: &[Aabb])
             return found;
         }
         *kept = rest;
-        walls.extend(&new);
+        walls.extend(new.iter().filter_map(|&l| thin_axis(&boxes[l]).map(|k| (l, k))));
         found.extend(new);
     }
 }
