@@ -176,6 +176,13 @@ def label_areas(result: dict) -> dict[str, float]:
             if c["truth"] > 0}
 
 
+def vanished(result: dict, method: str = "hierarchical") -> list[str]:
+    """Labels of the test truth the method never gets right (F1 0), `unknown` aside: the
+    real-scenes issue asks that no label seen in training vanish."""
+    return sorted(label for label, c in method_result(result, method)["score"]["objects"].items()
+                  if c["truth"] > 0 and label != "unknown" and f1(c) == 0.0)
+
+
 def absent_note(result: dict) -> str:
     """Labels predicted by some method that the test scenes' truth does not have."""
     absent = sorted({label for r in result["results"] for label, c in r["score"]["objects"].items()
@@ -558,7 +565,8 @@ def real_data(ctx: Ctx) -> Section:
         for m in ("hierarchical", "shape-only"):
             s = summary(r, m)
             rows.append([room.replace("_", " "), m, str(s["scenes"]), fmt(s["object_f1"]), fmt(s["object_instance_f1"]),
-                         fmt(s["group_instance_f1"]), fmt(s["missing_true_internal"]), fmt(s["parse_at_most_truth"])])
+                         fmt(s["group_instance_f1"]), fmt(s["missing_true_internal"]), fmt(s["parse_at_most_truth"]),
+                         ", ".join(vanished(r, m)) or "none"])
     body = ("ProcTHOR-1k (`Ram81/procthor-1k`, asset groups of `allenai/procthor`) is a real, independently made set "
             "of houses: objects are their assets' boxes, groups the asset-group templates they were placed from, plus "
             "walls, floor, doors and windows (`docs/datasets.md`). Only its train split is used here (all its houses "
@@ -567,9 +575,10 @@ def real_data(ctx: Ctx) -> Section:
             "5-fold cross-validation (seeded): every room parsed once with a grammar learned from the other four "
             "folds. Object F1 is area-weighted (architecture included); instance F1 counts objects and groups "
             "matched by their leaf sets; 'missing' is the share of true groups that are not candidates; "
-            "'E ≤ truth' the share of rooms whose parse has at most the annotation's energy.\n\n")
+            "'E ≤ truth' the share of rooms whose parse has at most the annotation's energy; 'labels at F1 0' the "
+            "labels of the parsed rooms' truth that the method never gets right.\n\n")
     body += table(["room type", "method", "rooms", "object F1 %", "object instance F1 %", "group instance F1 %",
-                   "missing %", "E ≤ truth %"], rows)
+                   "missing %", "E ≤ truth %", "labels at F1 0"], rows)
     oov = [a for label in PROCTHOR_OUT_OF_VOCABULARY for a in ("--out-of-vocabulary", label)]
     rows = []
     for room in PROCTHOR_ROOMS:
@@ -590,6 +599,69 @@ def real_data(ctx: Ctx) -> Section:
     body += table(["room type", "unknown threshold", "object F1 %", "object instance F1 %", "group instance F1 %",
                    "OOV left unknown %", "precision %", "false unknown %"], rows)
     return Section("Real data: ProcTHOR-1k train split, 5-fold", body)
+
+
+# Held-out realistic rooms (real-scenes issue, item 6): scene type, embedded grammar, rooms,
+# extra `scenegen scene` flags. Seeds from 1000 on: the embedded grammars train on seed 0's
+# datasets, whose scenes are numbered from 0.
+REALISTIC_ROOMS = (("bedroom", "bedroom", 20, ()), ("living_room", "living_room", 8, ()),
+                   ("kitchen", "kitchen", 8, ()), ("bathroom", "bathroom", 8, ()), ("office", "office", 2, ()),
+                   ("study corner", "library", 2, ("--study-corner",)))
+REALISTIC_SEED = 1000
+
+
+def realistic_kinds(ctx: Ctx) -> tuple:
+    """The realistic room kinds to run: with --quick, two bedrooms."""
+    return (("bedroom", "bedroom", 2, ()),) if ctx.quick else REALISTIC_ROOMS
+
+
+def realistic_rooms(ctx: Ctx) -> Path:
+    """Writes the held-out realistic rooms (once) and returns their folder."""
+    root = ctx.work / "realistic"
+    for name, scene_type, count, flags in realistic_kinds(ctx):
+        folder = root / name.replace(" ", "_")
+        for i in range(count):
+            out = folder / f"{name.replace(' ', '_')}_{i:03d}.usda"
+            if out.exists():
+                continue
+            folder.mkdir(parents=True, exist_ok=True)
+            subprocess.run([sys.executable, "-m", "scenegen", "scene", "--type", scene_type, "--variant", "realistic",
+                            "--seed", str(REALISTIC_SEED + i), *flags, "-o", str(out)],
+                           check=True, stdout=subprocess.DEVNULL, env=dict(ctx.env, PYTHONPATH=str(REPO / "scripts")))
+    return root
+
+
+def realistic(ctx: Ctx) -> Section:
+    """Held-out realistic rooms parsed with the embedded default grammars, no training
+    (real-scenes issue, done-when): object and instance F1, unknown recall and precision."""
+    root = realistic_rooms(ctx)
+    rows = []
+    for name, scene_type, _, _ in realistic_kinds(ctx):
+        folder = root / name.replace(" ", "_")
+        r = run_eval(ctx, f"realistic_{folder.name}", str(folder), ["--grammar", scene_type],
+                     methods=["hierarchical", "shape-only"])
+        for m in ("hierarchical", "shape-only"):
+            s = summary(r, m)
+            leaves = [sc["leaves"] for sc in method_result(r, m)["per_scene"]] if m == "hierarchical" else []
+            rows.append([name.replace("_", " "), m, str(s["scenes"]),
+                         f"{min(leaves)}-{max(leaves)}" if leaves else "", fmt(s["object_f1"]),
+                         fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]), fmt(s.get("unknown_recall")),
+                         fmt(s.get("unknown_precision")), fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}",
+                         ", ".join(vanished(r, m)) or "none"])
+    body = ("Realistic generated rooms (`scenegen scene --variant realistic`, seeds from "
+            f"{REALISTIC_SEED}, never trained on): parts split by material (a keyboard of key meshes, every book "
+            "a mesh), out-of-vocabulary clutter annotated `unknown`, walls, floors, ceilings, doors and windows, "
+            "author scale 0.85-1.25. Each is parsed with the embedded default grammar of its type "
+            "(`scenegrammar eval FOLDER --grammar TYPE`), no training. The issue's bars: object F1 ≥ 90 %, object "
+            "instance F1 ≥ 85 % (study corner: object F1 ≥ 80 %), ≥ 80 % of the clutter's area left unknown, "
+            "< 3 % of the furniture's area wrongly unknown. 'Unknown' is the share of the clutter's area left "
+            "`unknown`, 'precision' the share of the area left unknown that is clutter, 'wrongly' the share of the "
+            "furniture's area (architecture left out) wrongly left unknown; 'labels at F1 0' the labels of the "
+            "rooms' truth that the method never gets right (every label of an embedded grammar was seen in its "
+            "training).\n\n")
+    body += table(["rooms", "method", "scenes", "meshes", "object F1 %", "object instance F1 %",
+                   "group instance F1 %", "unknown %", "precision %", "wrongly %", "s / room", "labels at F1 0"], rows)
+    return Section("Realistic rooms, embedded grammars", body)
 
 
 def examples(ctx: Ctx) -> Section:
@@ -750,6 +822,7 @@ def run(ctx: Ctx) -> list[str]:
     s7, _ = fig7(ctx, main, over)
     sections = [s6, s7, fig8(ctx, over), fig9(ctx), examples(ctx), fig11(ctx), fig12(ctx), fig13(ctx, main, over),
                 fig14(ctx, main, over)]
+    sections.append(realistic(ctx))
     if ctx.procthor is not None:
         sections.append(real_data(ctx))
     gt, misses = goals(main, over)

@@ -119,3 +119,44 @@ fn refinement_moves_an_object_back_to_its_group() {
     }
     assert!(checked >= 2, "only {checked} rooms to check");
 }
+
+/// The truth with a split shelf taken out of its `shelf_area` (which keeps another shelf)
+/// as two loose plants of the room, which holds no shelves: neither piece is a shelf where
+/// it is.
+fn shelf_in_pieces_elsewhere(g: &Grammar, scene: &Scene) -> Option<(ParseNode, Vec<usize>)> {
+    let mut tree = g.parse_node(scene.truth.as_ref().unwrap()).unwrap();
+    let (shelf, plant) = (g.label("shelf").unwrap(), g.label("plant").unwrap());
+    let is_split = |s: &ParseNode| s.label == shelf && s.children.len() == 2;
+    let from = tree.children.iter().position(|c| c.children.len() >= 2 && c.children.iter().any(is_split))?;
+    let k = tree.children[from].children.iter().position(is_split)?;
+    let split = tree.children[from].children.remove(k);
+    tree.children[from].leaves.retain(|l| !split.leaves.contains(l));
+    for part in &split.children {
+        tree.children.push(ParseNode { label: plant, leaves: part.leaves.clone(), children: vec![] });
+    }
+    Some((tree, split.leaves))
+}
+
+#[test]
+fn refinement_joins_pieces_into_an_object_their_group_cannot_hold() {
+    let g = grammar();
+    let shelf = g.label("shelf").unwrap();
+    let mut mended = 0;
+    for i in 0..80 {
+        let scene = common::room(4400 + i, 14);
+        let Some((damaged, leaves)) = shelf_in_pieces_elsewhere(&g, &scene) else { continue };
+        let truth = score(&g, &scene, g.parse_node(scene.truth.as_ref().unwrap()).unwrap()).energy.total();
+        let before = score(&g, &scene, damaged.clone()).energy.total();
+        let tree = refined(&g, &scene, &damaged);
+        valid(&g, &scene, &tree);
+        let after = score(&g, &scene, tree.clone()).energy.total();
+        assert!(after <= before + 1e-6);
+        if truth < before {
+            assert!(after <= truth + 1e-6, "{}: the pieces stay apart ({after} > truth {truth})", scene.id);
+            let objects = tree.children.iter().flat_map(|c| &c.children);
+            assert!(objects.clone().any(|o| o.label == shelf && o.leaves == leaves), "{}: no shelf of both pieces", scene.id);
+            mended += 1;
+        }
+    }
+    assert!(mended >= 2, "only {mended} rooms to check");
+}

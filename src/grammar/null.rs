@@ -98,7 +98,10 @@ pub fn log_ratio<'a>(
 /// them, the threshold by cross-validation over scenes (five folds, or in-sample with one
 /// scene): each held-out in-vocabulary object is scored under label densities and a null
 /// density fitted on the other folds, and τ is the area-weighted `false_rate` quantile of
-/// those ratios. `None` without any held-out in-vocabulary object to choose τ on.
+/// those ratios, never below 0: a shape the null model explains better than every label
+/// is unknown whatever a few held-out outliers would buy (three bathtubs of a kind that
+/// one fold alone holds, 0.6 % of the area, put a bathroom's quantile at −55 nats).
+/// `None` without any held-out in-vocabulary object to choose τ on.
 pub fn learn_null(per_scene: &[Vec<Observed>], n_labels: usize, floor: &[f64], false_rate: f64) -> Option<NullModel> {
     let all: Vec<&Observed> = per_scene.iter().flatten().collect();
     if all.is_empty() {
@@ -126,8 +129,21 @@ pub fn learn_null(per_scene: &[Vec<Observed>], n_labels: usize, floor: &[f64], f
             }
         }
     }
-    let (threshold, held_out_false_unknown) = area_quantile(ratios, false_rate);
+    let (quantile, share) = area_quantile(ratios.clone(), false_rate);
+    let (threshold, held_out_false_unknown) =
+        if quantile < 0.0 { (0.0, area_share_below(&ratios, 0.0)) } else { (quantile, share) };
     threshold.is_finite().then_some(NullModel { threshold, held_out_false_unknown, ..full })
+}
+
+/// The share of the area of `values` (value, area) strictly below `threshold`.
+fn area_share_below(values: &[(f64, f64)], threshold: f64) -> f64 {
+    let total: f64 = values.iter().map(|v| v.1).sum();
+    let below: f64 = values.iter().filter(|v| v.0 < threshold).map(|v| v.1).sum();
+    if total > 0.0 {
+        below / total
+    } else {
+        0.0
+    }
 }
 
 /// The null model's densities over these objects (its threshold left at 0).
@@ -233,12 +249,24 @@ mod tests {
     }
 
     #[test]
-    fn the_threshold_is_a_held_out_quantile_and_an_outlier_shape_falls_below_it() {
-        // Ten scenes of two labels whose descriptors vary a little around 1.0 and 3.0; the
-        // null model is fitted on both, so the ratio of a typical object is high and that
-        // of a shape between them (2.0) far below the threshold.
+    fn heavy_outliers_do_not_push_the_threshold_below_zero() {
+        // The scenes of the test below, and in one of them a large object of label 0 shaped
+        // like neither label: held out, its ratio is far below 0, and it alone is more than
+        // the false rate's share of the area.
         let floor = vec![0.01; SHAPE_DIMS];
-        let per_scene: Vec<Vec<Observed>> = (0..10)
+        let mut per_scene = two_label_scenes();
+        per_scene[3].push(Observed { label: Some(0), descriptor: [2.0; SHAPE_DIMS], area: 8.0 });
+        let null = learn_null(&per_scene, 2, &floor, 0.05).expect("objects");
+        assert_eq!(null.threshold, 0.0);
+        // 8 of 48 area units are below 0: the outlier, and nothing else.
+        assert!((null.held_out_false_unknown - 8.0 / 48.0).abs() < 1e-12, "{}", null.held_out_false_unknown);
+        assert_eq!(area_share_below(&[(-1.0, 1.0), (0.0, 2.0), (3.0, 1.0)], 0.0), 0.25);
+        assert_eq!(area_share_below(&[], 0.0), 0.0);
+    }
+
+    /// Ten scenes of two labels whose descriptors vary a little around 1.0 and 3.0.
+    fn two_label_scenes() -> Vec<Vec<Observed>> {
+        (0..10)
             .map(|s| {
                 (0..4)
                     .map(|i| Observed {
@@ -250,7 +278,16 @@ mod tests {
                     })
                     .collect()
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn the_threshold_is_a_held_out_quantile_and_an_outlier_shape_falls_below_it() {
+        // Ten scenes of two labels whose descriptors vary a little around 1.0 and 3.0; the
+        // null model is fitted on both, so the ratio of a typical object is high and that
+        // of a shape between them (2.0) far below the threshold.
+        let floor = vec![0.01; SHAPE_DIMS];
+        let per_scene = two_label_scenes();
         let null = learn_null(&per_scene, 2, &floor, 0.05).expect("objects");
         assert!(null.held_out_false_unknown <= 0.05, "{}", null.held_out_false_unknown);
         let label0 = fit(&per_scene.iter().flatten().filter(|o| o.label == Some(0)).collect::<Vec<_>>(), &floor);

@@ -5,7 +5,8 @@
 //! a descent on the same energy, E(H) of Eq. 9, over moves that the DP's pruning cannot
 //! undo: a leaf, a proposed piece (`objects.rs`) or a whole object moved into a
 //! neighbouring object, or split out as an object of its own in its group or another,
-//! the objects it changes relabeled or not. A move is kept only when it lowers
+//! the objects it changes relabeled or not; and two touching objects joined as one in a
+//! group that holds neither. A move is kept only when it lowers
 //! the energy, so the result is never worse than the DP's (with `unknown` off: with it,
 //! an object's geometry is capped by the null model's), and it is always a valid parse.
 //!
@@ -75,6 +76,11 @@ pub fn refine(
             if s.slots[a].alive {
                 let leaves = s.slots[a].leaves.clone();
                 improved |= s.move_best(&leaves, options);
+            }
+        }
+        for a in s.objects() {
+            if s.slots[a].alive {
+                improved |= s.merge_best(a, options);
             }
         }
         if !improved {
@@ -372,6 +378,67 @@ impl<'a> Search<'a> {
             }
             None => false,
         }
+    }
+
+    /// Joins object `a` to a touching object as one object below a group that holds
+    /// neither (the root or a nearby group), relabeled, where the energy falls most, if
+    /// anywhere: for when neither step lowers the energy alone. A plant that the DP split
+    /// into a pot and its leaves below `storage_area`, where no label fits either, is a
+    /// plant only in a group that allows one, and half a plant there is no better.
+    fn merge_best(&mut self, a: usize, options: &RefineOptions) -> bool {
+        let a_box = self.bbox(&self.slots[a].leaves);
+        let partners: Vec<usize> = self
+            .objects()
+            .into_iter()
+            .filter(|&b| b != a && box_distance(&a_box, &self.bbox(&self.slots[b].leaves)) <= options.reach)
+            .collect();
+        let mut best: Option<(f64, usize, usize)> = None;
+        for b in partners {
+            let parents = [self.slots[a].parent, self.slots[b].parent];
+            let union_box = a_box.union(&self.bbox(&self.slots[b].leaves));
+            let homes: Vec<usize> = (0..self.slots.len())
+                .filter(|&i| {
+                    let slot = &self.slots[i];
+                    slot.alive
+                        && !slot.object
+                        && !parents.contains(&i)
+                        && (i == ROOT || box_distance(&union_box, &self.bbox(&slot.leaves)) <= options.group_reach)
+                        && !self.object_labels(i).is_empty()
+                })
+                .collect();
+            for home in homes {
+                if let Some(gain) = self.try_merge(a, b, home, false) {
+                    if gain > MIN_GAIN && best.is_none_or(|(g, _, _)| gain > g) {
+                        best = Some((gain, b, home));
+                    }
+                }
+            }
+        }
+        match best {
+            Some((_, b, home)) => self.try_merge(a, b, home, true).is_some(),
+            None => false,
+        }
+    }
+
+    /// The energy gained by moving object `a` below `home` as a new object and object `b`
+    /// into it, the union relabeled to its best label there or not; kept with `keep`, else
+    /// undone.
+    fn try_merge(&mut self, a: usize, b: usize, home: usize, keep: bool) -> Option<f64> {
+        let saved = (self.slots.clone(), self.committed.clone(), self.owner.clone());
+        let (first, second) = (self.slots[a].leaves.clone(), self.slots[b].leaves.clone());
+        let gain = self.try_move(&first, Target::NewBelow(home), false, true).and_then(|moved| {
+            let joined = Target::Object(self.owner[first[0]]);
+            let relabel = [false, true]
+                .into_iter()
+                .filter_map(|relabel| Some((self.try_move(&second, joined, relabel, false)?, relabel)))
+                .max_by(|x, y| x.0.total_cmp(&y.0))?
+                .1;
+            Some(moved + self.try_move(&second, joined, relabel, true)?)
+        });
+        if !keep || gain.is_none() {
+            (self.slots, self.committed, self.owner) = saved;
+        }
+        gain
     }
 
     /// The energy gained by moving `piece` from its object to `target` (relabeling the

@@ -114,9 +114,11 @@ const WALL_MAX_THICKNESS: f64 = 0.5;
 
 /// The `kept` leaves that continue a piece of architecture's wall, taken out of `kept`:
 /// a leaf that touches an architecture leaf thin in x or y and has both its faces in that
-/// axis on the two faces of that wall. The piece of wall below a window or beside a door
-/// is a box the size of a dresser or a closet and its shape alone says so, but no furniture
-/// spans a wall's thickness face to face: standing against a wall it meets one face only.
+/// axis on the two faces of that wall, or lies inside its box. The piece of wall below a
+/// window or beside a door is a box the size of a dresser or a closet and its shape alone
+/// says so, and a door's leaf in its frame looks like a shower's; but no furniture spans a
+/// wall's thickness face to face or stands inside it: against a wall it meets one face
+/// only.
 /// Repeated until nothing changes, so a wall of several pieces is followed along.
 fn wall_continuations(arch: &[ParseNode], kept: &mut Vec<usize>, boxes: &[Aabb]) -> Vec<usize> {
     let thin_axis = |b: &Aabb| {
@@ -132,9 +134,12 @@ fn wall_continuations(arch: &[ParseNode], kept: &mut Vec<usize>, boxes: &[Aabb])
         let continues = |leaf: usize| {
             walls.iter().any(|&(w, k)| {
                 let (a, b) = (&boxes[w], &boxes[leaf]);
-                (a.min[k] - b.min[k]).abs() <= WALL_FACE_TOLERANCE
+                let face_to_face = (a.min[k] - b.min[k]).abs() <= WALL_FACE_TOLERANCE
                     && (a.max[k] - b.max[k]).abs() <= WALL_FACE_TOLERANCE
-                    && box_distance(a, b) <= WALL_FACE_TOLERANCE
+                    && box_distance(a, b) <= WALL_FACE_TOLERANCE;
+                let inside =
+                    (0..3).all(|i| b.min[i] >= a.min[i] - WALL_FACE_TOLERANCE && b.max[i] <= a.max[i] + WALL_FACE_TOLERANCE);
+                face_to_face || inside
             })
         };
         let (new, rest): (Vec<usize>, Vec<usize>) = kept.iter().partition(|&&l| continues(l));
@@ -191,12 +196,14 @@ mod tests {
             cuboid([0.0, 4.0, 0.0], [0.2, 5.0, 2.5]),   // 3: the wall beyond the window, off piece 1
             cuboid([0.0, 6.0, 0.0], [0.2, 7.0, 0.9]),   // 4: wall-thick, but touching no wall
             cuboid([0.03, 0.5, 2.5], [0.17, 1.5, 2.6]), // 5: a box on top, thinner than the wall
+            cuboid([0.08, 1.0, 0.0], [0.12, 1.9, 2.0]), // 6: a door's leaf inside the wall's box
+            cuboid([0.2, 1.0, 1.0], [0.3, 1.1, 1.1]),   // 7: its handle, outside the wall's face
         ];
-        let mut kept = vec![1, 2, 3, 4, 5];
+        let mut kept = vec![1, 2, 3, 4, 5, 6, 7];
         let mut found = wall_continuations(&[wall(0)], &mut kept, &boxes);
         found.sort_unstable();
-        assert_eq!(found, vec![1, 3]);
-        assert_eq!(kept, vec![2, 4, 5]);
+        assert_eq!(found, vec![1, 3, 6]);
+        assert_eq!(kept, vec![2, 4, 5, 7]);
         // Nothing is architecture: nothing is followed.
         let mut kept = vec![0, 1, 2];
         assert!(wall_continuations(&[], &mut kept, &boxes).is_empty());
