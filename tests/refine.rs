@@ -1,6 +1,7 @@
 //! The local search after the DP (`parse::refine`): it never raises the energy, always
 //! leaves a valid parse of every leaf once, and mends what the DP's pruning typically
-//! leaves: an object split in two, a piece in the wrong group.
+//! leaves: an object split in two, a piece in the wrong group, the pieces of an object in
+//! a group that cannot hold it.
 
 mod common;
 
