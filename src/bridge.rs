@@ -115,6 +115,13 @@ impl Bridge {
         cmd
     }
 
+    /// The interpreter and the bridge's `check`: usd-core's version and the bridge's, as
+    /// JSON (`{"usd_core": "26.11", "bridge": "1"}`).
+    pub fn check(&self) -> Result<(PathBuf, String), BridgeError> {
+        let out = self.run(&["check".into()])?;
+        Ok((self.python.clone(), out.trim().to_owned()))
+    }
+
     /// `python -m MODULE` with the package importable, for runners that stream its output
     /// themselves (the Dask batch runner, `scenegrammar.batch`).
     pub fn python_module(&self, module: &str) -> Command {

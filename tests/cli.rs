@@ -225,8 +225,8 @@ fn help_and_version() {
         assert!(help.contains(command), "--help lists {command}:\n{help}");
     }
     assert!(help.contains("Exit codes"), "--help documents the exit codes");
-    let o = run(&[&"--version"]);
-    assert_success(&o, "--version");
+    let o = run(&[&"-V"]);
+    assert_success(&o, "-V");
     assert_eq!(stdout(&o).trim(), format!("scenegrammar {}", env!("CARGO_PKG_VERSION")));
     let o = run(&[&"parse", &"--help"]);
     assert_success(&o, "parse --help");
@@ -529,4 +529,29 @@ fn a_closed_stdout_ends_the_command_quietly_without_a_panic() {
     let status = child.wait().unwrap();
     assert!(!err.contains("panicked"), "{err}");
     assert!(status.code().is_none_or(|c| c == 0), "ended by SIGPIPE or exit 0, got {status:?}");
+}
+
+#[test]
+fn version_names_every_embedded_grammar_and_the_usd_core_in_use() {
+    let o = run(&[&"--version"]);
+    assert_success(&o, "--version");
+    let out = stdout(&o);
+    assert!(out.starts_with(&format!("scenegrammar {}\n", env!("CARGO_PKG_VERSION"))), "{out}");
+    for t in scenegrammar::defaults::scene_types() {
+        let id = scenegrammar::defaults::grammar(t).unwrap().unwrap().id;
+        assert!(out.contains(&format!("grammar {t} {id}\n")), "{t} {id} missing: {out}");
+    }
+    if bridge_available() {
+        assert!(out.lines().last().unwrap().starts_with("usd-core "), "{out}");
+    }
+    // Without an interpreter it still answers, and says why.
+    let o = Command::new(env!("CARGO_BIN_EXE_scenegrammar"))
+        .arg("--version")
+        .env("SCENEGRAMMAR_PYTHON", "/nonexistent/python")
+        .output()
+        .unwrap();
+    assert_success(&o, "--version without Python");
+    assert!(stdout(&o).lines().last().unwrap().starts_with("bridge unavailable: "), "{}", stdout(&o));
+    // -V stays the short one-liner, with no Python started.
+    assert_eq!(stdout(&run(&[&"-V"])), format!("scenegrammar {}\n", env!("CARGO_PKG_VERSION")));
 }

@@ -11,6 +11,7 @@ use scenegrammar::parse::UnknownThreshold;
 ///
 /// Inputs may be USD stages (.usd, .usda, .usdc, .usdz; read through the usd-core bridge)
 /// or leaves files (.json). Exit codes: 0 success, 1 failure, 2 bad usage or bad input.
+/// `--version` also names the embedded grammars' ids and the usd-core the bridge uses.
 #[derive(Debug, Parser)]
 #[command(name = "scenegrammar", version, about, long_about)]
 pub struct Cli {

@@ -8,7 +8,7 @@ mod inputs;
 
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches, Parser};
 
 /// A failure caused by the input (a file, a flag value): exit code 2.
 #[derive(Debug, thiserror::Error)]
@@ -25,7 +25,13 @@ pub fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let cli = args::Cli::parse();
+    let cli = if std::env::args_os().skip(1).any(|a| a == "--version") {
+        // Only `--version` pays for loading the grammars and starting Python.
+        let command = args::Cli::command().long_version(&*Box::leak(long_version().into_boxed_str()));
+        args::Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+    } else {
+        args::Cli::parse()
+    };
     if let Some(threads) = cli.threads {
         // Only fails if a pool already exists, which cannot happen this early.
         let _ = rayon::ThreadPoolBuilder::new().num_threads(threads).build_global();
@@ -41,6 +47,32 @@ pub fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// `--version`: the tool's version, the ids of the embedded grammars (what a parse's
+/// provenance names) and the usd-core the bridge would use, or why there is none; `-V`
+/// stays the one-line version.
+fn long_version() -> String {
+    let mut out = format!("{}\n", env!("CARGO_PKG_VERSION"));
+    for t in scenegrammar::defaults::scene_types() {
+        let id = match scenegrammar::defaults::grammar(t) {
+            Some(Ok(g)) => g.id,
+            _ => "unreadable".to_owned(),
+        };
+        out.push_str(&format!("grammar {t} {id}\n"));
+    }
+    // `--python` is honoured as by every subcommand (clap has not parsed it yet).
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let python = args.iter().position(|a| a == "--python").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
+    match scenegrammar::bridge::Bridge::locate(python.as_deref()).check() {
+        Ok((python, versions)) => {
+            let v: serde_json::Value = serde_json::from_str(&versions).unwrap_or_default();
+            let field = |k: &str| v[k].as_str().unwrap_or("unknown").to_owned();
+            out.push_str(&format!("usd-core {}, bridge {} ({})", field("usd_core"), field("bridge"), python.display()));
+        }
+        Err(e) => out.push_str(&format!("bridge unavailable: {}", scenegrammar::message::one_line(&e.to_string()))),
+    }
+    out
 }
 
 fn is_bad_input(e: &anyhow::Error) -> bool {
