@@ -63,7 +63,11 @@ fn long_version() -> String {
     }
     // `--python` is honoured as by every subcommand (clap has not parsed it yet).
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
-    let python = args.iter().position(|a| a == "--python").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
+    let python = args.iter().enumerate().find_map(|(i, a)| match a.to_str()?.strip_prefix("--python") {
+        Some("") => args.get(i + 1).map(std::path::PathBuf::from),
+        Some(v) => v.strip_prefix('=').map(std::path::PathBuf::from),
+        None => None,
+    });
     match scenegrammar::bridge::Bridge::locate(python.as_deref()).check() {
         Ok((python, versions)) => {
             let v: serde_json::Value = serde_json::from_str(&versions).unwrap_or_default();

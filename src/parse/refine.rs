@@ -352,15 +352,8 @@ impl<'a> Search<'a> {
         }
         // Groups near the piece, its own parent and the root, as homes of a new object.
         let own_parent = self.slots[a].parent;
-        for (i, slot) in self.slots.iter().enumerate() {
-            if !slot.alive || slot.object || (whole && i == own_parent) {
-                continue;
-            }
-            let near = i == ROOT || i == own_parent || box_distance(&piece_box, &self.bbox(&slot.leaves)) <= options.group_reach;
-            if near && !self.object_labels(i).is_empty() {
-                targets.push(Target::NewBelow(i));
-            }
-        }
+        let homes = self.homes(&piece_box, &[own_parent], options);
+        targets.extend(homes.into_iter().filter(|&i| !(whole && i == own_parent)).map(Target::NewBelow));
         let mut best: Option<(f64, Target, bool)> = None;
         for t in targets {
             for relabel in [false, true] {
@@ -380,6 +373,20 @@ impl<'a> Search<'a> {
         }
     }
 
+    /// The groups that may take a new object at `near`: those allowing objects that are the
+    /// root, one of `also`, or within `group_reach` of it.
+    fn homes(&self, near: &Aabb, also: &[usize], options: &RefineOptions) -> Vec<usize> {
+        (0..self.slots.len())
+            .filter(|&i| {
+                let slot = &self.slots[i];
+                slot.alive
+                    && !slot.object
+                    && (i == ROOT || also.contains(&i) || box_distance(near, &self.bbox(&slot.leaves)) <= options.group_reach)
+                    && !self.object_labels(i).is_empty()
+            })
+            .collect()
+    }
+
     /// Joins object `a` to a touching object as one object below a group that holds
     /// neither (the root or a nearby group), relabeled, where the energy falls most, if
     /// anywhere: for when neither step lowers the energy alone. A plant that the DP split
@@ -396,17 +403,8 @@ impl<'a> Search<'a> {
         for b in partners {
             let parents = [self.slots[a].parent, self.slots[b].parent];
             let union_box = a_box.union(&self.bbox(&self.slots[b].leaves));
-            let homes: Vec<usize> = (0..self.slots.len())
-                .filter(|&i| {
-                    let slot = &self.slots[i];
-                    slot.alive
-                        && !slot.object
-                        && !parents.contains(&i)
-                        && (i == ROOT || box_distance(&union_box, &self.bbox(&slot.leaves)) <= options.group_reach)
-                        && !self.object_labels(i).is_empty()
-                })
-                .collect();
-            for home in homes {
+            let homes = self.homes(&union_box, &[], options).into_iter().filter(|i| !parents.contains(i));
+            for home in homes.collect::<Vec<_>>() {
                 if let Some(gain) = self.try_merge(a, b, home, false) {
                     if gain > MIN_GAIN && best.is_none_or(|(g, _, _)| gain > g) {
                         best = Some((gain, b, home));
