@@ -178,9 +178,14 @@ def label_areas(result: dict) -> dict[str, float]:
 
 def vanished(result: dict, method: str = "hierarchical") -> list[str]:
     """Labels of the test truth the method never gets right (F1 0), `unknown` aside: the
-    real-scenes issue asks that no label seen in training vanish."""
-    return sorted(label for label, c in method_result(result, method)["score"]["objects"].items()
-                  if c["truth"] > 0 and label != "unknown" and f1(c) == 0.0)
+    real-scenes issue asks that no label seen in training vanish. Where the grammars were
+    learned, only labels some test scene was taught by at least two training scenes count
+    (`trained_on`); with given grammars every label of the truth counts."""
+    r = method_result(result, method)
+    taught = r.get("trained_on") or {}
+    return sorted(label for label, c in r["score"]["objects"].items()
+                  if c["truth"] > 0 and label != "unknown" and f1(c) == 0.0
+                  and (not taught or taught.get(label, 0) >= 2))
 
 
 def absent_note(result: dict) -> str:

@@ -10,6 +10,9 @@ use crate::limits::Limits;
 /// Warnings already printed by this process.
 static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync::Mutex::new(std::collections::BTreeSet::new());
 
+/// The UsdSemantics taxonomy of object labels (Isaac Sim's and Replicator's `class`).
+pub const DEFAULT_TAXONOMY: &str = "class";
+
 /// Environment variable naming the Python interpreter that has usd-core.
 pub const PYTHON_ENV: &str = "SCENEGRAMMAR_PYTHON";
 
@@ -58,6 +61,52 @@ pub struct Exported {
     pub depends_on: Vec<PathBuf>,
 }
 
+/// Why one stage of an export has no leaves file, as the bridge says it (a JSON line).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct StageFailure {
+    /// The stage as it was given.
+    pub stage: PathBuf,
+    /// The file and the problem, one line.
+    pub error: String,
+    /// A bug of the bridge rather than bad input.
+    pub internal: bool,
+}
+
+impl From<StageFailure> for BridgeError {
+    fn from(f: StageFailure) -> Self {
+        if f.internal {
+            BridgeError::Failed(f.error)
+        } else {
+            BridgeError::BadInput(f.error)
+        }
+    }
+}
+
+/// What one bridge process gave.
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    /// Its `error:` lines, without the prefix.
+    errors: Vec<String>,
+    /// Its standard error without the warnings.
+    other: String,
+    python: String,
+}
+
+impl Run {
+    /// The error of a run that did not succeed.
+    fn into_error(self) -> BridgeError {
+        match self.code {
+            Some(2) if !self.errors.is_empty() => BridgeError::BadInput(self.errors.join("; ")),
+            Some(2) => BridgeError::BadInput(self.other),
+            _ if self.other.contains("No module named") => {
+                BridgeError::Unavailable { python: self.python, why: self.other.lines().last().unwrap_or_default().to_owned() }
+            }
+            _ => BridgeError::Failed(self.other),
+        }
+    }
+}
+
 /// The bridge's JSON lines of dependencies, in stage order; other lines are ignored.
 fn parse_dependencies(stdout: &str) -> Vec<Dependencies> {
     stdout.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
@@ -69,6 +118,7 @@ pub struct Bridge {
     python: PathBuf,
     package_dir: Option<PathBuf>,
     strict: bool,
+    taxonomy: String,
 }
 
 impl Bridge {
@@ -82,7 +132,13 @@ impl Bridge {
             .or_else(|| checkout.as_ref().map(|r| r.join(".venv/bin/python")).filter(|p| p.exists()))
             .unwrap_or_else(|| PathBuf::from("python3"));
         let package_dir = checkout.map(|r| r.join("usd_plugin/python")).filter(|p| p.is_dir());
-        Bridge { python, package_dir, strict: false }
+        Bridge { python, package_dir, strict: false, taxonomy: DEFAULT_TAXONOMY.into() }
+    }
+
+    /// The UsdSemantics taxonomy annotations are read in (`--taxonomy`), beside
+    /// `semantic:label` and the legacy `SemanticsAPI`.
+    pub fn taxonomy(self, taxonomy: &str) -> Bridge {
+        Bridge { taxonomy: taxonomy.into(), ..self }
     }
 
     /// With `strict`, a warning about an input is an error: the bridge stops at it, exit
@@ -133,6 +189,15 @@ impl Bridge {
     }
 
     fn run_module(&self, module: &str, args: &[std::ffi::OsString]) -> Result<String, BridgeError> {
+        let run = self.invoke(module, args)?;
+        match run.code {
+            Some(0) => Ok(run.stdout),
+            _ => Err(run.into_error()),
+        }
+    }
+
+    /// Runs `python -m module args`, passing its warnings on to the user.
+    fn invoke(&self, module: &str, args: &[std::ffi::OsString]) -> Result<Run, BridgeError> {
         let output = self
             .module_command(module)
             .args(args)
@@ -146,18 +211,17 @@ impl Bridge {
                 eprintln!("{w}");
             }
         }
-        let errors: Vec<&str> = stderr.lines().filter_map(|l| l.strip_prefix("error: ")).collect();
-        let other: String = stderr.lines().filter(|l| !l.starts_with("warning: ")).collect::<Vec<_>>().join("\n");
-        match output.status.code() {
-            Some(0) => Ok(String::from_utf8_lossy(&output.stdout).into_owned()),
-            Some(2) if !errors.is_empty() => Err(BridgeError::BadInput(errors.join("; "))),
-            Some(2) => Err(BridgeError::BadInput(other.trim().to_owned())),
-            _ if other.contains("No module named") => Err(BridgeError::Unavailable {
-                python: self.python.display().to_string(),
-                why: other.lines().last().unwrap_or_default().to_owned(),
-            }),
-            _ => Err(BridgeError::Failed(other.trim().to_owned())),
+        let run = Run {
+            code: output.status.code(),
+            stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+            errors: stderr.lines().filter_map(|l| l.strip_prefix("error: ")).map(str::to_owned).collect(),
+            other: stderr.lines().filter(|l| !l.starts_with("warning: ")).collect::<Vec<_>>().join("\n").trim().to_owned(),
+            python: self.python.display().to_string(),
+        };
+        if run.code != Some(0) && run.other.contains("No module named") {
+            return Err(run.into_error());
         }
+        Ok(run)
     }
 
     /// The files each stage depends on (its layers, through sublayers, references and
@@ -169,30 +233,61 @@ impl Bridge {
         Ok(parse_dependencies(&self.run(&command_line("deps", &[], stages))?))
     }
 
-    /// Exports stages to leaves files in `out_dir` (`<stem>.leaves.json` each), in one
-    /// interpreter start; each with the files its stage depends on. `to_parse` is for an
-    /// export a parse will read: the bridge stops at the first mesh, triangle, instance or
-    /// prim level past a cap, and ignores an annotation that breaks the convention, with a
-    /// warning (a parse needs none, and a stray unlabeled mesh in an annotated stage must
-    /// not stop it). Without it, such an annotation is refused, for training and evaluation.
-    pub fn export(&self, stages: &[PathBuf], out_dir: &Path, to_parse: Option<&Limits>) -> Result<Vec<Exported>, BridgeError> {
+    /// Exports stages, each `(stage, scene id)`, to leaves files in `out_dir`, in one
+    /// interpreter start: per stage, its leaves file and the files the stage depends on,
+    /// or why it could not be exported (the bridge goes on with the others). The files
+    /// are numbered, so stages of the same name in different folders (a library of
+    /// `<asset>/room.usda`) do not collide. `to_parse` is for an export a parse will read:
+    /// the bridge stops at the first mesh, triangle, instance or prim level past a cap,
+    /// and ignores an annotation that breaks the convention, with a warning (a parse needs
+    /// none, and a stray unlabeled mesh in an annotated stage must not stop it). Without
+    /// it, such an annotation is refused, for training and evaluation.
+    pub fn export(
+        &self,
+        stages: &[(&Path, &str)],
+        out_dir: &Path,
+        to_parse: Option<&Limits>,
+    ) -> Result<Vec<Result<Exported, StageFailure>>, BridgeError> {
+        let outputs: Vec<PathBuf> = (0..stages.len()).map(|i| out_dir.join(format!("{i:06}.leaves.json"))).collect();
+        let entries: Vec<serde_json::Value> = stages
+            .iter()
+            .zip(&outputs)
+            .map(|((stage, id), out)| serde_json::json!({"stage": stage, "output": out, "scene_id": id}))
+            .collect();
+        let manifest = out_dir.join("export-manifest.json");
+        std::fs::write(&manifest, serde_json::to_vec(&entries).expect("paths and ids serialize"))
+            .map_err(|e| BridgeError::Failed(format!("{}: cannot write: {e}", manifest.display())))?;
         let caps: Vec<(&str, OsString)> = to_parse
             .map(|l| l.bridge_flags().into_iter().map(|(flag, n)| (flag, OsString::from(n.to_string()))).collect())
             .unwrap_or_default();
-        let mut opts = vec![("--out-dir", out_dir.as_os_str())];
+        let mut opts = vec![("--manifest", manifest.as_os_str()), ("--taxonomy", self.taxonomy.as_ref())];
         opts.extend(caps.iter().map(|(flag, n)| (*flag, n.as_os_str())));
         if to_parse.is_some() {
             opts.push(("--optional-truth", "".as_ref()));
         }
         opts.extend(self.strictness());
-        let deps = parse_dependencies(&self.run(&command_line("export", &opts, stages))?);
-        Ok(stages
+        let run = self.invoke("scenegrammar.bridge", &command_line::<&Path>("export", &opts, &[]))?;
+        let deps = parse_dependencies(&run.stdout);
+        let failures: Vec<StageFailure> = run.stdout.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
+        let outcomes: Vec<Result<Exported, StageFailure>> = stages
             .iter()
-            .map(|s| Exported {
-                leaves: out_dir.join(format!("{}.leaves.json", s.file_stem().unwrap_or_default().to_string_lossy())),
-                depends_on: deps.iter().find(|d| &d.stage == s).map(|d| d.depends_on.clone()).unwrap_or_default(),
+            .zip(outputs)
+            .map(|((stage, _), leaves)| {
+                if let Some(f) = failures.iter().find(|f| f.stage.as_path() == *stage) {
+                    return Err(f.clone());
+                }
+                if !leaves.is_file() {
+                    return Err(StageFailure { stage: stage.to_path_buf(), error: run.other.clone(), internal: true });
+                }
+                let depends_on =
+                    deps.iter().find(|d| d.stage.as_path() == *stage).map(|d| d.depends_on.clone()).unwrap_or_default();
+                Ok(Exported { leaves, depends_on })
             })
-            .collect())
+            .collect();
+        if run.code != Some(0) && outcomes.iter().all(Result::is_ok) {
+            return Err(run.into_error());
+        }
+        Ok(outcomes)
     }
 
     /// Draws a parse as a PNG (`python -m scenegrammar.render`): `scene` is the leaves

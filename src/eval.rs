@@ -173,6 +173,11 @@ fn nodes(tree: &Node) -> Vec<(&str, bool, BTreeSet<usize>)> {
     out
 }
 
+/// The object labels of a tree (`unknown` aside): what a scene teaches a grammar.
+pub fn object_labels(tree: &Node) -> BTreeSet<String> {
+    nodes(tree).into_iter().filter(|n| n.1).map(|n| n.0.to_owned()).collect()
+}
+
 /// Labels on each leaf's path below the root, and the label of the leaf's object.
 fn leaf_labels(tree: &Node, n_leaves: usize) -> (Vec<BTreeSet<&str>>, Vec<Option<&str>>) {
     let mut on_path = vec![BTreeSet::new(); n_leaves];

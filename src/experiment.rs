@@ -125,6 +125,10 @@ pub struct MethodResult {
     /// With given grammars ([`run_given`]): per parsed scene, (true scene type, the type
     /// of the grammar of lowest energy).
     pub scene_types: Vec<(String, String)>,
+    /// With learned grammars: per object label of the test truth (as scored), the most
+    /// training scenes holding it that any test scene holding it was parsed with. A label
+    /// at F1 0 with a count of 2 or more vanished although it was taught.
+    pub trained_on: BTreeMap<String, usize>,
 }
 
 /// What one method gave on one scene.
@@ -374,7 +378,29 @@ pub fn run(scenes: &[Scene], e: &Experiment, progress: &(dyn Fn(usize, usize) + 
             (*i, outcome)
         })
         .collect();
-    collect(e, scenes, outcomes)
+    let mut results = collect(e, scenes, outcomes);
+    let tests: Vec<(usize, Vec<&Scene>)> =
+        tests.iter().map(|(i, train)| (*i, train.iter().map(|&j| &scenes[j]).collect())).collect();
+    set_trained_on(&mut results, e, scenes, &tests);
+    results
+}
+
+/// Fills [`MethodResult::trained_on`] from the test scenes and their training sets.
+fn set_trained_on(results: &mut [MethodResult], e: &Experiment, scenes: &[Scene], tests: &[(usize, Vec<&Scene>)]) {
+    let map = scoring_map(e);
+    let labels = |s: &Scene| s.truth.as_ref().map(|t| eval::object_labels(&eval::map_labels(t, &map))).unwrap_or_default();
+    let mut trained_on: BTreeMap<String, usize> = BTreeMap::new();
+    for (i, train) in tests {
+        let taught: Vec<_> = train.iter().map(|s| labels(s)).collect();
+        for label in labels(&scenes[*i]) {
+            let n = taught.iter().filter(|t| t.contains(&label)).count();
+            let best = trained_on.entry(label).or_default();
+            *best = (*best).max(n);
+        }
+    }
+    for r in results {
+        r.trained_on = trained_on.clone();
+    }
 }
 
 /// Cross-dataset transfer (Sec. 6.3): grammars learned once from `train` (a
@@ -393,7 +419,10 @@ pub fn run_cross(train: &[Scene], test: &[Scene], e: &Experiment, progress: &(dy
             (i, outcome)
         })
         .collect();
-    collect(e, test, outcomes)
+    let mut results = collect(e, test, outcomes);
+    let tests: Vec<(usize, Vec<&Scene>)> = (0..test.len()).map(|i| (i, order.clone())).collect();
+    set_trained_on(&mut results, e, test, &tests);
+    results
 }
 
 /// Every scene parsed with given grammars (a grammar file, or the embedded defaults),
@@ -486,6 +515,49 @@ fn collect(e: &Experiment, scenes: &[Scene], outcomes: Vec<(usize, SceneOutcome)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::scene::{Content, Node};
+
+    /// A scene of one object per label, under the root `room`.
+    fn labeled(id: &str, labels: &[&str]) -> Scene {
+        let objects = labels.iter().enumerate().map(|(i, l)| Node { label: (*l).into(), content: Content::Leaves(vec![i]) });
+        let truth = Node { label: "room".into(), content: Content::Children(objects.collect()) };
+        Scene { id: id.into(), source: Default::default(), leaves: Vec::new(), truth: Some(truth) }
+    }
+
+    #[test]
+    fn trained_on_counts_the_best_taught_test_scene_and_skips_out_of_vocabulary_labels() {
+        let scenes = [
+            labeled("a", &["bed", "clock"]),
+            labeled("b", &["bed", "desk"]),
+            labeled("c", &["bed", "desk"]),
+            labeled("d", &["desk"]),
+        ];
+        let e = Experiment {
+            protocol: Protocol::LeaveOneOut,
+            methods: vec![Method::Hierarchical],
+            train_fraction: 1.0,
+            terms: TermMask::default(),
+            learn: LearnOptions::default(),
+            dp: DpOptions::default(),
+            seed: 0,
+            label_map: BTreeMap::new(),
+            out_of_vocabulary: vec!["clock".into()],
+            input_hierarchy: InputHierarchy::Ignore,
+        };
+        let leave_one_out: Vec<(usize, Vec<&Scene>)> =
+            (0..4).map(|i| (i, scenes.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, s)| s).collect())).collect();
+        let mut results = vec![MethodResult::default()];
+        set_trained_on(&mut results, &e, &scenes, &leave_one_out);
+        // bed: scenes a-c, each parsed with the other two; desk: b-d, likewise; the clock
+        // is scored as unknown, so never taught.
+        let expected: BTreeMap<String, usize> = [("bed".to_owned(), 2), ("desk".to_owned(), 2)].into();
+        assert_eq!(results[0].trained_on, expected);
+        // Split so that one test scene holds desk with no training scene holding it.
+        let split = vec![(3, vec![&scenes[0]]), (1, vec![&scenes[0], &scenes[2]])];
+        set_trained_on(&mut results, &e, &scenes, &split);
+        assert_eq!(results[0].trained_on, [("bed".to_owned(), 2), ("desk".to_owned(), 1)].into());
+    }
 
     #[test]
     fn k_fold_parses_every_scene_once_never_with_itself_and_with_the_other_folds() {

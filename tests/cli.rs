@@ -415,20 +415,26 @@ fn grammar_show_of_the_minimal_grammar() {
 }
 
 #[test]
-fn train_on_a_folder_with_an_unannotated_leaves_file_exits_2() {
+fn train_on_a_folder_skips_an_unannotated_leaves_file_and_strict_refuses_it() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     std::fs::create_dir(&data).unwrap();
     std::fs::copy(tiny_bedroom(), data.join("a.leaves.json")).unwrap();
     std::fs::copy(two_boxes(), data.join("b.leaves.json")).unwrap();
     let out = tmp.path().join("g.json");
-    let o = run(&[&"train", &data, &"-o", &out]);
+    let o = run(&[&"--strict", &"train", &data, &"-o", &out]);
     assert_bad_input(&o, "b.leaves.json", "not annotated", "train");
     assert!(!out.exists(), "no grammar written");
+    let o = run(&[&"train", &data, &"-o", &out]);
+    assert_success(&o, "train");
+    let err = stderr(&o);
+    assert!(err.contains("b.leaves.json: skipped: not annotated"), "{err}");
+    assert!(err.contains("train: 1 of 2 scenes skipped"), "{err}");
+    assert!(err.contains("on 1 scenes"), "{err}");
 }
 
 #[test]
-fn train_on_a_folder_with_a_raw_stage_exits_2() {
+fn train_on_a_folder_skips_a_raw_stage_and_strict_refuses_it() {
     if !bridge_available() {
         return;
     }
@@ -438,10 +444,13 @@ fn train_on_a_folder_with_a_raw_stage_exits_2() {
     std::fs::copy(fixture("scenes/library_small_raw.usda"), data.join("raw.usda")).unwrap();
     std::fs::copy(fixture("scenes/library_small_annotated.usda"), data.join("annotated.usda")).unwrap();
     let out = tmp.path().join("g.json");
-    let o = run(&[&"train", &data, &"-o", &out]);
-    let err = assert_bad_input(&o, "raw.usda", "not annotated (no semantic:label", "train");
+    let o = run(&[&"train", &"--strict", &data, &"-o", &out]);
+    let err = assert_bad_input(&o, "raw.usda", "not annotated (no label in any convention", "train");
     assert!(!err.contains("annotated.usda:"), "only the raw stage is blamed: {err}");
     assert!(!out.exists(), "no grammar written");
+    let o = run(&[&"train", &data, &"-o", &out]);
+    assert_success(&o, "train");
+    assert!(stderr(&o).contains("raw.usda: skipped: not annotated"), "{}", stderr(&o));
 }
 
 #[test]

@@ -92,7 +92,8 @@ pub fn convert(
     protected.check(output)?;
     let tmp = tempfile::tempdir().map_err(WorkerError::Temp)?;
     let t0 = Instant::now();
-    let exported = bridge.export(&[input.to_path_buf()], tmp.path(), Some(&job.limits))?.remove(0);
+    let stem = input.file_stem().unwrap_or_default().to_string_lossy();
+    let exported = bridge.export(&[(input, &stem)], tmp.path(), Some(&job.limits))?.remove(0).map_err(BridgeError::from)?;
     for dep in &exported.depends_on {
         protected.add_dependency(dep, input);
     }

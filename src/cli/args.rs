@@ -26,6 +26,10 @@ pub struct Cli {
     /// unauthored metersPerUnit) as errors: exit 2, nothing written.
     #[arg(long, global = true)]
     pub strict: bool,
+    /// The UsdSemantics taxonomy annotations are read in (`semantics:labels:<NAME>`),
+    /// beside `semantic:label` and Isaac's legacy `SemanticsAPI` of that semanticType.
+    #[arg(long, global = true, value_name = "NAME", default_value = scenegrammar::bridge::DEFAULT_TAXONOMY)]
+    pub taxonomy: String,
     #[command(subcommand)]
     pub command: Command,
 }

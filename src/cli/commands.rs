@@ -1,7 +1,7 @@
 //! One function per subcommand: build configuration, call the engine, print.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -23,11 +23,11 @@ use super::args::{
     BenchArgs, Cli, Command, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg, ParseArgs,
     ProtocolArg, RenderArgs, Term, TrainArgs,
 };
-use super::inputs::{check_outputs, expand, load_scenes};
+use super::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
 use super::BadInput;
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
-    let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict);
+    let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict).taxonomy(&cli.taxonomy);
     match cli.command {
         Command::Describe { input, json } => describe(&input, json, &bridge),
         Command::Train(args) => train(args, &bridge),
@@ -50,11 +50,41 @@ fn load_one(input: &Path, bridge: &Bridge, outputs: &[&Path], limits: Option<&Li
     if !input.exists() {
         return Err(BadInput(format!("{}: no such file", input.display())).into());
     }
-    let scene = load_scenes(&[input.to_path_buf()], bridge, outputs, limits)?.remove(0);
+    let file = SceneFile::named(input.to_path_buf());
+    let (_, scene) = load_scenes(&[file], bridge, outputs, limits, Unreadable::Fail)?.remove(0);
     if let Some(l) = limits {
         l.check_scene(&scene).map_err(|e| BadInput(format!("{}: {e}", input.display())))?;
     }
     Ok(scene)
+}
+
+/// The annotated `scenes` of the `given` files a library command (`train`, `eval`) read:
+/// an unannotated one is skipped with a warning naming its file, or with `--strict`
+/// refused; a summary says how many were left out, and none left is an error.
+fn annotated_only(scenes: Vec<(PathBuf, Scene)>, given: usize, command: &str, bridge: &Bridge) -> Result<Vec<Scene>> {
+    let name = |(file, _): &(PathBuf, Scene)| file.display().to_string();
+    let (annotated, bare): (Vec<_>, Vec<_>) = scenes.into_iter().partition(|(_, s)| s.truth.is_some());
+    if let Some(first) = bare.first().filter(|_| bridge.is_strict() || given < 2) {
+        let more = if bare.len() > 1 { format!(" (and {} more)", bare.len() - 1) } else { String::new() };
+        return Err(BadInput(format!(
+            "{}{more}: not annotated (no label in any convention read, or a leaves file without truth); {command} needs annotated scenes",
+            name(first)
+        ))
+        .into());
+    }
+    for s in &bare {
+        eprintln!(
+            "warning: {}: skipped: not annotated (no label in any convention read, or a leaves file without truth)",
+            name(s)
+        );
+    }
+    if annotated.len() < given {
+        eprintln!("{command}: {} of {given} scenes skipped (--strict refuses them instead)", given - annotated.len());
+    }
+    if annotated.is_empty() {
+        return Err(BadInput(format!("{command}: none of the {given} scenes given is annotated and readable")).into());
+    }
+    Ok(annotated.into_iter().map(|(_, s)| s).collect())
 }
 
 fn describe(input: &Path, json: bool, bridge: &Bridge) -> Result<ExitCode> {
@@ -108,17 +138,8 @@ fn learn_options(a: &LearningArgs) -> LearnOptions {
 fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     let started = Instant::now();
     let files = expand(&args.inputs)?;
-    let mut scenes = load_scenes(&files, bridge, &[&args.output], None)?;
-    // Named by file here: the engine only knows scene ids, which repeat across datasets.
-    let unannotated: Vec<String> =
-        files.iter().zip(&scenes).filter(|(_, s)| s.truth.is_none()).map(|(f, _)| f.display().to_string()).collect();
-    if let Some(first) = unannotated.first() {
-        let more = if unannotated.len() > 1 { format!(" (and {} more)", unannotated.len() - 1) } else { String::new() };
-        return Err(BadInput(format!(
-            "{first}{more}: not annotated (no semantic:label, or a leaves file without truth); train needs annotated scenes"
-        ))
-        .into());
-    }
+    let scenes = load_scenes(&files, bridge, &[&args.output], None, Unreadable::in_library(&files, bridge))?;
+    let mut scenes = annotated_only(scenes, files.len(), "train", bridge)?;
     let loaded = started.elapsed().as_secs_f64();
     if args.flat {
         scenes = scenes.iter().map(baseline::flatten_scene).collect();
@@ -329,10 +350,8 @@ pub(super) fn method(m: MethodArg) -> Method {
 
 fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     let files = expand(&args.inputs)?;
-    let scenes = load_scenes(&files, bridge, &[], None)?;
-    if let Some(s) = scenes.iter().find(|s| s.truth.is_none()) {
-        return Err(BadInput(format!("scene {:?} has no annotated hierarchy to score against", s.id)).into());
-    }
+    let scenes = load_scenes(&files, bridge, &[], None, Unreadable::in_library(&files, bridge))?;
+    let scenes = annotated_only(scenes, files.len(), "eval", bridge)?;
     if scenes.len() < 2 && args.grammar.is_none() {
         return Err(BadInput("an evaluation needs at least two annotated scenes".into()).into());
     }
@@ -382,7 +401,13 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             InputHierarchyArg::Shuffled => InputHierarchy::Shuffled,
         },
     };
-    let train = if args.train.is_empty() { Vec::new() } else { load_scenes(&expand(&args.train)?, bridge, &[], None)? };
+    let train = if args.train.is_empty() {
+        Vec::new()
+    } else {
+        let files = expand(&args.train)?;
+        let scenes = load_scenes(&files, bridge, &[], None, Unreadable::in_library(&files, bridge))?;
+        annotated_only(scenes, files.len(), "eval --train", bridge)?
+    };
     let started = Instant::now();
     let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress = |done: usize, total: usize| {
@@ -492,7 +517,10 @@ fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
             );
             continue;
         }
-        let mut rooms = load_scenes(&expand(std::slice::from_ref(dir))?, bridge, &[], None)?;
+        let mut rooms: Vec<Scene> = load_scenes(&expand(std::slice::from_ref(dir))?, bridge, &[], None, Unreadable::Fail)?
+            .into_iter()
+            .map(|(_, s)| s)
+            .collect();
         rooms.truncate(if args.quick { 10 } else { 77 });
         let mut out = String::new();
         bench::parse_times(name, &rooms, sizes, &mut out)?;

@@ -25,6 +25,9 @@ pub struct HierarchyFile {
     pub grammar_id: String,
     /// `hierarchical`, `flat`, `shape-only`, `exact` or `truth`.
     pub method: String,
+    /// The engine that wrote the file, `scenegrammar <version>` (absent in hand-written files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool: Option<String>,
     /// The tree.
     pub root: HNode,
     /// E(H) by term.
@@ -110,6 +113,7 @@ pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: 
         scene_id: scene.id.clone(),
         grammar_id: g.id.clone(),
         method: method.into(),
+        tool: Some(concat!("scenegrammar ", env!("CARGO_PKG_VERSION")).into()),
         root,
         energy: parse.energy.into(),
         stats: StatsWire {

@@ -177,7 +177,7 @@ def test_nodes_carry_labels_semantics_and_extras(tmp_path):
     author_stage(src, showcase_hierarchy(), out)
     s = Usd.Stage.Open(str(out))
     root = s.GetPrimAtPath("/World/living_room")
-    assert root and Usd.ModelAPI(root).GetKind() == "group"
+    assert root and Usd.ModelAPI(root).GetKind() == "assembly"
     area = s.GetPrimAtPath("/World/living_room/reading_area")
     assert area.GetAttribute("semantic:label").Get() == "reading area"  # verbatim label
     assert list(UsdSemantics.LabelsAPI(area, "scenegrammar_group").GetLabelsAttr().Get()) == ["reading area"]
@@ -194,6 +194,77 @@ def test_nodes_carry_labels_semantics_and_extras(tmp_path):
     q = UsdSemantics.LabelsQuery("class", Usd.TimeCode.Default())
     stem = s.GetPrimAtPath("/World/living_room/reading_area/table_lamp/stem")
     assert list(q.ComputeUniqueInheritedLabels(stem)) == ["table_lamp"]
+
+
+def _labeled(stage: Usd.Stage, predicate) -> set[str]:
+    return {str(p.GetPath()) for p in Usd.PrimRange(stage.GetPseudoRoot(), predicate)
+            if p.HasAttribute("semantic:label") and p.GetAttribute("semantic:label").Get()}
+
+
+@pytest.mark.parametrize("self_contained", [False, True], ids=["sublayered", "self_contained"])
+def test_a_model_traversal_reaches_every_labeled_node(tmp_path, self_contained):
+    src = build_showcase(tmp_path / "in")
+    out = tmp_path / "labeled.usda"
+    author_stage(src, showcase_hierarchy(), out, self_contained=self_contained)
+    s = Usd.Stage.Open(str(out))
+    every = _labeled(s, Usd.PrimDefaultPredicate)
+    assert len(every) == 11  # the root, 2 groups, 8 objects
+    assert _labeled(s, Usd.PrimIsModel) == every
+    kinds = {p: Usd.ModelAPI(s.GetPrimAtPath(p)).GetKind() for p in every}
+    assert kinds["/World/living_room"] == "assembly"
+    assert kinds["/World/living_room/dining_area"] == "group"
+    assert kinds["/World/living_room/dining_area/table"] == "component"  # an Xform over two parts
+    assert kinds["/World/living_room/pillar"] == "component"  # a labeled mesh
+    assert Usd.ModelAPI(s.GetPrimAtPath("/World")).GetKind() == "assembly"
+    # the parts of an object are not models of their own
+    assert not s.GetPrimAtPath("/World/living_room/dining_area/table/top").IsModel()
+
+
+@pytest.mark.parametrize("self_contained", [False, True], ids=["sublayered", "self_contained"])
+def test_the_input_grouping_the_move_empties_is_retired_whole(tmp_path, self_contained):
+    src = build_showcase(tmp_path / "in")
+    out = tmp_path / "labeled.usda"
+    author_stage(src, showcase_hierarchy(), out, self_contained=self_contained)
+    s = Usd.Stage.Open(str(out))
+    # What held only moved leaves is gone, at its top: the table's Xform, the instances,
+    # the point instancer. What still holds something stays: the room its guide mesh,
+    # the referenced lamp the material its shade was bound to.
+    for gone in ("table", "ball", "pillar", "chair_1", "chair_2", "books", "lamp/shade", "lamp/stem"):
+        prim = s.GetPrimAtPath(f"/World/room/{gone}")
+        assert (not prim) if self_contained else not prim.IsActive(), gone
+    for kept in ("/World/room/guide_box", "/World/room/hidden/box", "/World/room/lamp/Looks/Shade", "/World/Looks/Red",
+                 "/World/Light", "/World/Camera"):
+        assert s.GetPrimAtPath(kept).IsActive(), kept
+    # No empty container is left active beside the new hierarchy.
+    for p in Usd.PrimRange(s.GetPrimAtPath("/World/room")):
+        if p.GetTypeName() in ("", "Xform", "Scope"):
+            assert any(d.GetTypeName() not in ("", "Xform", "Scope") for d in Usd.PrimRange(p)), p.GetPath()
+    layer = s.GetRootLayer()
+    inactive = []
+    layer.Traverse("/", lambda path: inactive.append(path) if path.IsPrimPath() and layer.GetPrimAtPath(path)
+                   .HasInfo("active") and not layer.GetPrimAtPath(path).GetInfo("active") else None)
+    # sublayered: one `over` per retired prim, none inside them; self-contained: none at all
+    assert len(inactive) == (0 if self_contained else 8), inactive
+    # the leaves still read back, the materials still bind
+    assert len(export_stage(out)["leaves"]) == len(SHOWCASE_LEAVES)
+    table_top = s.GetPrimAtPath("/World/living_room/dining_area/table/top")
+    assert UsdShade.MaterialBindingAPI(table_top).ComputeBoundMaterial()[0].GetPath() == Sdf.Path("/World/Looks/Red")
+
+
+def test_provenance_says_how_the_output_was_made(tmp_path):
+    src = build_showcase(tmp_path / "in")
+    out = tmp_path / "labeled.usdc"
+    doc = showcase_hierarchy()
+    doc["tool"] = "scenegrammar 9.9.9"
+    author_stage(src, doc, out)
+    made = Sdf.Layer.FindOrOpen(str(out)).customLayerData["scenegrammar"]
+    v = Usd.GetVersion()
+    assert made == {"tool": "scenegrammar 9.9.9", "grammar_id": doc["grammar_id"], "method": doc["method"],
+                    "scene_type": "living_room", "input": "./in/showcase.usda", "usd_core": f"{v[1]}.{v[2]:02d}"}
+    # A hand-written hierarchy names no tool; nothing is made up for it.
+    del doc["tool"]
+    author_stage(src, doc, tmp_path / "flat.usda", self_contained=True)
+    assert "tool" not in Sdf.Layer.FindOrOpen(str(tmp_path / "flat.usda")).customLayerData["scenegrammar"]
 
 
 def test_input_is_never_modified(tmp_path):

@@ -1,7 +1,8 @@
 """Command line of the usd-core bridge; the Rust CLI runs it as a subprocess.
 
     python -m scenegrammar.bridge export STAGE [STAGE ...] (-o OUT.json | --out-dir DIR)
-        [--time T] [--purpose default,render] [--scene-id ID] [--lenient]
+        [--time T] [--purpose default,render] [--scene-id ID] [--lenient] [--taxonomy NAME]
+    python -m scenegrammar.bridge export --manifest FILE.json [options as above]
     python -m scenegrammar.bridge author STAGE HIERARCHY.json -o OUT.(usda|usdc|usdz)
         [--leaves LEAVES.json] [--time T]
     python -m scenegrammar.bridge deps STAGE [STAGE ...]
@@ -36,14 +37,20 @@ def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m scenegrammar.bridge", description="scenegrammar's usd-core bridge")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     e = sub.add_parser("export", help="USD stages to leaves files")
-    e.add_argument("stages", nargs="+", metavar="STAGE")
+    e.add_argument("stages", nargs="*", metavar="STAGE")
     dest = e.add_mutually_exclusive_group(required=True)
     dest.add_argument("-o", "--output", metavar="OUT.json", help="the leaves file (one stage)")
     dest.add_argument("--out-dir", metavar="DIR", help="write <stem>.leaves.json per stage")
+    dest.add_argument("--manifest", metavar="FILE.json",
+                      help='a JSON list of {"stage", "output", "scene_id"}: each stage to its own leaves file '
+                           '(how the engine exports a library whose files share names); no STAGE arguments')
     e.add_argument("--time", type=float, default=None, metavar="T", help="time code (default: the default time; first frame if animated)")
     e.add_argument("--purpose", default="default,render", metavar="LIST", help="purposes kept, comma separated (default: default,render)")
     e.add_argument("--scene-id", default=None, metavar="ID", help="scene id (default: the file stem; one stage only)")
     e.add_argument("--lenient", action="store_true", help="skip unlabeled meshes outside objects of an annotated stage, with a warning")
+    e.add_argument("--taxonomy", default="class", metavar="NAME",
+                   help="the UsdSemantics taxonomy labels are read in, beside semantic:label and the legacy "
+                        "SemanticsAPI (default: class)")
     e.add_argument("--optional-truth", action="store_true",
                    help="an annotation that breaks the convention is ignored with a warning (to parse), not refused")
     for name, what in (("meshes", "meshes"), ("triangles", "triangles"), ("instances", "point instances"), ("depth", "prim levels")):
@@ -73,6 +80,22 @@ def _export(args: argparse.Namespace) -> int:
     from .export import Limits, export_to_file
 
     stages = args.stages
+    ids: list[str | None] = [args.scene_id] * len(stages)
+    if args.manifest:
+        if stages:
+            print("error: export: --manifest names the stages; give no STAGE arguments", file=sys.stderr)
+            return 2
+        try:
+            entries = json.loads(Path(args.manifest).read_text(encoding="utf-8"))
+            stages = [str(e["stage"]) for e in entries]
+            outs = [Path(e["output"]) for e in entries]
+            ids = [e.get("scene_id") for e in entries]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(f"error: {args.manifest}: not an export manifest ({exc})", file=sys.stderr)
+            return 2
+    elif not stages:
+        print("error: export: no stage given", file=sys.stderr)
+        return 2
     if args.output and len(stages) != 1:
         print("error: export: -o takes one stage; use --out-dir for several", file=sys.stderr)
         return 2
@@ -91,22 +114,32 @@ def _export(args: argparse.Namespace) -> int:
                 print(f"error: {s}: same output name {o.name} as {seen[o]}", file=sys.stderr)
                 return 2
             seen[o] = s
-    else:
+    elif args.output:
         outs = [Path(args.output)]
     limits = Limits(meshes=args.max_meshes, triangles=args.max_triangles, instances=args.max_instances, depth=args.max_depth)
     status = 0
-    for stage, out in zip(stages, outs):
+    for stage, out, scene_id in zip(stages, outs, ids):
         try:
             _print_deps(stage)
-            export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose),
-                           scene_id=args.scene_id, lenient=args.lenient, limits=limits, truth_optional=args.optional_truth)
+            export_to_file(stage, out, time_code=args.time, purposes=_purposes(args.purpose), scene_id=scene_id,
+                           lenient=args.lenient, limits=limits, truth_optional=args.optional_truth,
+                           taxonomy=args.taxonomy)
         except BridgeError as exc:
             report_bad_input(exc)
+            _print_failure(stage, str(exc), internal=False)
             status = status or 2
         except Exception as exc:  # a bug: say so in one line, carry on with the batch
             report_internal(stage, exc)
+            _print_failure(stage, f"internal error ({type(exc).__name__}): {exc}", internal=True)
             status = 1
     return status
+
+
+def _print_failure(stage: str, why: str, *, internal: bool) -> None:
+    """The stage's failure as a JSON line on stdout, for the engine to report per stage."""
+    from .errors import one_line
+
+    print(json.dumps({"stage": stage, "error": one_line(why), "internal": internal}), flush=True)
 
 
 def _print_deps(stage: str) -> None:

@@ -29,7 +29,7 @@ from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdUtils
 from . import naming
 from .errors import BridgeError, warn
 from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, composition_text, open_stage, stage_frame
-from .hierarchy import leaf_ids, read_json, validate_hierarchy
+from .hierarchy import is_label_attribute, leaf_ids, read_json, validate_hierarchy
 from .schema import API_NAME, AREA_SHARE_ATTR, ENERGY_ATTR, LABEL_ATTR, PARSED_AS_ATTR, SOURCE_PATH_ATTR
 
 OBJECT_TAXONOMY = "class"
@@ -84,16 +84,14 @@ def _set_label(prim: Usd.Prim, node: dict[str, Any], taxonomy: str) -> None:
 
 
 def _clear_source_labels(prim: Usd.Prim) -> None:
-    """Hide labels a referenced leaf brings from the input (it is re-labeled here)."""
-    attr = prim.GetAttribute(LABEL_ATTR)
-    if attr and attr.HasAuthoredValue():
-        attr.Block()
+    """Hide labels a referenced leaf brings from the input, in every convention (it is
+    re-labeled here)."""
     for name in prim.GetAppliedSchemas():
         if name.startswith("SemanticsLabelsAPI:"):
             prim.RemoveAppliedSchema(name)
-            a = prim.GetAttribute("semantics:labels:" + name.split(":", 1)[1])
-            if a:
-                a.Block()
+    for attr in prim.GetAuthoredAttributes():
+        if is_label_attribute(attr.GetName()) and attr.HasAuthoredValue():
+            attr.Block()
 
 
 class _Author:
@@ -112,11 +110,13 @@ class _Author:
         self.authored_nodes = 0
 
     # -- nodes ---------------------------------------------------------------------
-    def node(self, node: dict[str, Any], path: Sdf.Path) -> None:
+    def node(self, node: dict[str, Any], path: Sdf.Path, *, root: bool = False) -> None:
+        """Author `node` at `path`: the model hierarchy usdview and `Usd.PrimIsModel`
+        walk, the scene an `assembly`, its groups `group`s and its objects `component`s."""
         self.authored_nodes += 1
         if "children" in node:
             prim = UsdGeom.Xform.Define(self.new, path).GetPrim()
-            Usd.ModelAPI(prim).SetKind(Kind.Tokens.group)
+            Usd.ModelAPI(prim).SetKind(Kind.Tokens.assembly if root else Kind.Tokens.group)
             _set_label(prim, node, GROUP_TAXONOMY)
             names = naming.sibling_names([c["label"] for c in node["children"]])
             for child, name in zip(node["children"], names):
@@ -126,9 +126,11 @@ class _Author:
         if len(leaves) == 1:
             # A labeled mesh is an object with one leaf (docs/formats.md).
             prim = self.leaf(self.sources[leaves[0]], path)
+            Usd.ModelAPI(prim).SetKind(Kind.Tokens.component)
             _set_label(prim, node, OBJECT_TAXONOMY)
             return
         prim = UsdGeom.Xform.Define(self.new, path).GetPrim()
+        Usd.ModelAPI(prim).SetKind(Kind.Tokens.component)
         _set_label(prim, node, OBJECT_TAXONOMY)
         bases = []
         for leaf_id in leaves:
@@ -250,36 +252,87 @@ def _instance_ancestors(prim: Usd.Prim) -> list[Sdf.Path]:
     return list(reversed(out))
 
 
+_CONTAINER_TYPES = ("", "Xform", "Scope")
+
+
+def _emptied_roots(stage: Usd.Stage, gone: set[Sdf.Path], keep: Sdf.Path | None) -> list[Sdf.Path]:
+    """The highest prims of the input that the move empties: each holds a `gone` prim
+    and nothing else but gone prims, inactive ones and containers (Xforms, Scopes) that
+    hold the same. Deactivating these instead of each moved leaf leaves no empty raw
+    grouping beside the new hierarchy. `keep` (where the hierarchy goes) and its
+    ancestors are never among them, nor is anything that held no gone prim."""
+    everything = Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)
+    top = stage.GetPseudoRoot()
+    # Pre-order, then reversed: every prim after its descendants, without recursion (a
+    # prim hierarchy may be deeper than Python's stack).
+    order: list[Usd.Prim] = []
+    prims = iter(Usd.PrimRange(top, everything))
+    for prim in prims:
+        order.append(prim)
+        if prim.GetPath() in gone:
+            prims.PruneChildren()
+    emptied: set[Sdf.Path] = set()
+    state: dict[Sdf.Path, tuple[bool, bool]] = {}  # (holds nothing once moved, holds a gone prim)
+    for prim in reversed(order):
+        path = prim.GetPath()
+        if path in gone:
+            state[path] = (True, True)
+        elif not prim.IsActive():
+            state[path] = (True, False)
+        else:
+            below = [state[c.GetPath()] for c in prim.GetFilteredChildren(everything)]
+            container = prim.GetTypeName() in _CONTAINER_TYPES and prim.IsDefined() and not prim.IsAbstract()
+            state[path] = (container and all(e for e, _ in below), any(h for _, h in below))
+        if state[path] == (True, True):
+            emptied.add(path)
+    roots: list[Sdf.Path] = []
+    prims = iter(Usd.PrimRange(top, everything))
+    for prim in prims:
+        path = prim.GetPath()
+        if path in emptied and prim != top and not (keep is not None and keep.HasPrefix(path)):
+            roots.append(path)
+            prims.PruneChildren()
+    return roots
+
+
 def _retire_sources(layer: Sdf.Layer, stage: Usd.Stage, moved: Sequence[LeafSource],
-                    all_sources: Sequence[LeafSource]) -> dict[Sdf.Path, list[int]]:
-    """Deactivate the moved leaves in the new root layer (Sdf level, so that paths
-    inside native instances can be de-instanced first). Returns point-instance ids to
-    deactivate per instancer path, for the Usd-level pass."""
+                    all_sources: Sequence[LeafSource], keep: Sdf.Path | None) -> dict[Sdf.Path, list[int]]:
+    """Deactivate in the new root layer (Sdf level, so that paths inside native instances
+    can be de-instanced first) the highest input prims the moved leaves leave empty.
+    Returns point-instance ids to deactivate per instancer path, for the Usd-level pass."""
     per_instancer: dict[Sdf.Path, set[int]] = defaultdict(set)
+    all_ids: dict[Sdf.Path, set[int]] = defaultdict(set)
+    for s in all_sources:
+        if s.instancer is not None:
+            all_ids[s.instancer.GetPath()].add(int(s.instance_index))
+    gone: set[Sdf.Path] = set()
+    for src in moved:
+        if src.instancer is None:
+            gone.add(src.prim.GetPath())
+        else:
+            per_instancer[src.instancer.GetPath()].add(int(src.instance_index))
+    ids: dict[Sdf.Path, list[int]] = {}
+    for ipath, moved_ids in per_instancer.items():
+        if moved_ids >= all_ids[ipath]:
+            gone.add(ipath)
+        else:
+            ids[ipath] = sorted(moved_ids)
+    roots = _emptied_roots(stage, gone, keep)
     with Sdf.ChangeBlock():
-        for src in moved:
-            holder = src.instancer if src.instancer is not None else src.prim
-            for inst in _instance_ancestors(holder):
+        for root in roots:
+            for inst in _instance_ancestors(stage.GetPrimAtPath(root).GetParent()):
                 Sdf.CreatePrimInLayer(layer, inst).instanceable = False
-            if src.instancer is None:
-                Sdf.CreatePrimInLayer(layer, src.prim.GetPath()).active = False
-            else:
-                per_instancer[src.instancer.GetPath()].add(int(src.instance_index))
-        ids: dict[Sdf.Path, list[int]] = {}
-        all_ids: dict[Sdf.Path, set[int]] = defaultdict(set)
-        for s in all_sources:
-            if s.instancer is not None:
-                all_ids[s.instancer.GetPath()].add(int(s.instance_index))
-        for ipath, moved_ids in per_instancer.items():
-            if moved_ids >= all_ids[ipath]:
-                Sdf.CreatePrimInLayer(layer, ipath).active = False
-            else:
-                ids[ipath] = sorted(moved_ids)
+            Sdf.CreatePrimInLayer(layer, root).active = False
         # Old labels would make the input's own hierarchy read back around the new one.
-        for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+        retired = set(roots)
+        prims = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+        for prim in prims:
+            if prim.GetPath() in retired:
+                prims.PruneChildren()
+                continue
             for attr in prim.GetAuthoredAttributes():
                 name = attr.GetName()
-                if name == LABEL_ATTR or name.startswith("semantics:labels:"):
+                if is_label_attribute(name):
                     spec = Sdf.CreatePrimInLayer(layer, prim.GetPath())
                     a = spec.attributes.get(name) or Sdf.AttributeSpec(spec, name, attr.GetTypeName())
                     a.default = Sdf.ValueBlock()
@@ -385,19 +438,24 @@ def author_stage(
             if src_layer.pseudoRoot.HasInfo(key):
                 layer.pseudoRoot.SetInfo(key, src_layer.pseudoRoot.GetInfo(key))
         layer.documentation = f"Labeled by scenegrammar from {Path(src_path).name}"
+        layer.customLayerData = {"scenegrammar": _provenance(hierarchy_doc, root, src_asset)}
 
         parent_path = parent.GetPath() if parent is not None else Sdf.Path.absoluteRootPath
         moved = [by_id[i] for i in wanted]
-        inactive_ids = _retire_sources(layer, stage, moved, all_sources)
+        inactive_ids = _retire_sources(layer, stage, moved, all_sources, parent.GetPath() if parent else None)
         for ipath, ids in inactive_ids.items():
             UsdGeom.PointInstancer(new.GetPrimAtPath(ipath)).DeactivateIds(ids)
 
         a = _Author(src_path, stage, new, src_asset, by_id, t, parent_world)
         a.parent_path = parent.GetPath() if parent is not None else None
         root_path = parent_path.AppendChild(root_name)
-        a.node(root, root_path)
+        a.node(root, root_path, root=True)
         if parent is not None:
-            new.SetDefaultPrim(new.GetPrimAtPath(parent.GetPath()))
+            holder = new.GetPrimAtPath(parent.GetPath())
+            # The model hierarchy must be unbroken from the top for PrimIsModel to reach it.
+            if Usd.ModelAPI(holder).GetKind() not in (Kind.Tokens.assembly, Kind.Tokens.group):
+                Usd.ModelAPI(holder).SetKind(Kind.Tokens.assembly)
+            new.SetDefaultPrim(holder)
         else:
             new.SetDefaultPrim(new.GetPrimAtPath(root_path))
         if self_contained:
@@ -422,12 +480,44 @@ def author_stage(
             layer_file.unlink()
 
 
+def _provenance(doc: dict[str, Any], root: dict[str, Any], src_asset: str) -> dict[str, str]:
+    """How the output was made, for its `customLayerData`: the engine that parsed it
+    (`tool`, from the hierarchy file), grammar id, scene type, method and the input as
+    the output names it. Fields a hand-written hierarchy lacks are left out."""
+    v = Usd.GetVersion()
+    out = {key: str(doc[key]) for key in ("tool", "grammar_id", "method") if key in doc}
+    out.update(scene_type=str(root["label"]), input=src_asset, usd_core=f"{v[1]}.{v[2]:02d}")
+    return out
+
+
+def _prune_inactive(layer: Sdf.Layer) -> None:
+    """Remove the prim specs deactivated in a flattened layer: in one layer of its own the
+    retired input prims need not stay as inactive `over`s."""
+    doomed: list[Sdf.Path] = []
+
+    def visit(spec: Sdf.PrimSpec) -> None:
+        for child in spec.nameChildren:
+            if child.HasInfo("active") and not child.GetInfo("active"):
+                doomed.append(child.path)
+            else:
+                visit(child)
+
+    visit(layer.pseudoRoot)
+    with Sdf.ChangeBlock():
+        for path in doomed:
+            parent = layer.GetPrimAtPath(path.GetParentPath()) if path.GetParentPath() != Sdf.Path.absoluteRootPath \
+                else layer.pseudoRoot
+            del parent.nameChildren[path.name]
+
+
 def _write_flattened(stage: Usd.Stage, layer_file: Path, src_path: str) -> None:
     """The composed `stage` as one layer at `layer_file`, saying which asset files it
     still depends on (Flatten makes every asset path absolute)."""
     flat = stage.Flatten()
     # Flatten notes the temporary file's name; outputs must be identical run to run.
     flat.documentation = stage.GetRootLayer().documentation
+    flat.customLayerData = stage.GetRootLayer().customLayerData
+    _prune_inactive(flat)
     named: list[str] = []
 
     def note(path: str) -> str:

@@ -24,7 +24,7 @@ from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
 from . import mesh as geom
 from .errors import MAX_CHARS, BridgeError, one_line, warn
-from .hierarchy import ChainCache, ChainLink, NodeKey, TruthEntry, build_truth, uncached_ancestors
+from .hierarchy import DEFAULT_TAXONOMY, ChainCache, ChainLink, NodeKey, TruthEntry, build_truth, uncached_ancestors
 
 LEAVES_FORMAT = "scenegrammar.leaves/1"
 ALL_PURPOSES = ("default", "render", "proxy", "guide")
@@ -190,7 +190,8 @@ def _is_leaf_type(prim: Usd.Prim) -> bool:
 class _Walker:
     """One traversal of a stage, yielding LeafSources in namespace order."""
 
-    def __init__(self, stage: Usd.Stage, time: Usd.TimeCode, purposes: Sequence[str], path: str, limits: Limits):
+    def __init__(self, stage: Usd.Stage, time: Usd.TimeCode, purposes: Sequence[str], path: str, limits: Limits,
+                 chains: ChainCache):
         self.stage = stage
         self.limits = limits
         self.instances = 0
@@ -198,7 +199,7 @@ class _Walker:
         self.purposes = set(purposes)
         self.path = path
         self.xcache = UsdGeom.XformCache(time)
-        self.chains = ChainCache()
+        self.chains = chains
         self._xform_varies: dict[str, bool] = {}
         self._skipped_types: set[str] = set()
 
@@ -373,24 +374,28 @@ def collect_leaves(
     time_code: float | None,
     purposes: Sequence[str] = DEFAULT_PURPOSES,
     limits: Limits = NO_LIMITS,
+    labels: ChainCache | None = None,
 ) -> tuple[list[LeafSource], Usd.TimeCode]:
     """All leaves of the stage, at `time_code`; for None, the default time, or the
     first frame (startTimeCode, else the earliest time sample) when the leaves are
-    animated, since the default time ignores time samples."""
+    animated, since the default time ignores time samples. `labels` reads each leaf's
+    chain of labels (default: every convention, `class` taxonomy, tolerant of bad labels:
+    for callers that need no annotation)."""
     bad = set(purposes) - set(ALL_PURPOSES)
     if bad or not purposes:
         raise BridgeError(path, f"unknown purpose {sorted(bad)[0] if bad else '(none)'}; choose from {', '.join(ALL_PURPOSES)}")
+    chains = labels if labels is not None else ChainCache(tolerant=True)
     if time_code is not None:
         t = Usd.TimeCode(float(time_code))
-        return list(_Walker(stage, t, purposes, path, limits).leaves()), t
+        return list(_Walker(stage, t, purposes, path, limits, chains).leaves()), t
     t = Usd.TimeCode.Default()
-    sources = list(_Walker(stage, t, purposes, path, limits).leaves())
+    sources = list(_Walker(stage, t, purposes, path, limits, chains).leaves())
     if any(s.time_varying for s in sources):
         first = _first_sample_time(stage, sources)
         if first is not None:
             t = Usd.TimeCode(first)
             warn(path, f"stage is animated; reading time code {first:g} (use --time to choose)")
-            sources = list(_Walker(stage, t, purposes, path, limits).leaves())
+            sources = list(_Walker(stage, t, purposes, path, limits, chains).leaves())
     return sources, t
 
 
@@ -514,6 +519,7 @@ class _Export:
         lenient: bool,
         limits: Limits = NO_LIMITS,
         truth_optional: bool = False,
+        taxonomy: str = DEFAULT_TAXONOMY,
     ) -> None:
         self.path = os.fspath(path)
         self.lenient = lenient
@@ -521,8 +527,9 @@ class _Export:
         self.with_truth = True
         self.stage = open_stage(path)
         self.frame = stage_frame(self.stage, self.path)
+        labels = ChainCache(taxonomy, tolerant=truth_optional)
         self.sources, self.time = collect_leaves(
-            self.stage, path=self.path, time_code=time_code, purposes=purposes, limits=limits
+            self.stage, path=self.path, time_code=time_code, purposes=purposes, limits=limits, labels=labels
         )
         if not self.sources:
             raise BridgeError(self.path, "no renderable meshes (no visible Mesh or gprim with a kept purpose)")
@@ -535,6 +542,8 @@ class _Export:
         # parse, which needs no annotation, ignores a broken one instead.
         self.dropped: set[str] = set()
         try:
+            if labels.bad is not None:
+                raise labels.bad
             _, self.dropped = build_truth(self._entries(self.sources), path=self.path, lenient=lenient)
         except BridgeError as exc:
             if not truth_optional:
@@ -601,14 +610,16 @@ def export_stage(
     scene_id: str | None = None,
     lenient: bool = False,
     truth_optional: bool = False,
+    taxonomy: str = DEFAULT_TAXONOMY,
 ) -> dict[str, Any]:
     """The leaves document of the stage at `path`. Leaves carry `points` as (N, 3)
     float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
     them as the flat lists of schemas/leaves.schema.json. With `truth_optional` an
     annotation that breaks the convention is ignored with a warning, not refused (a parse
-    needs no annotation, so its conventions must not stop one)."""
+    needs no annotation, so its conventions must not stop one). Labels are read in every
+    convention (`hierarchy.label_attributes`), UsdSemantics' in `taxonomy`."""
     ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient,
-                 truth_optional=truth_optional)
+                 truth_optional=truth_optional, taxonomy=taxonomy)
     doc = ex.header()
     doc["leaves"] = list(ex.leaves())
     doc["truth"] = ex.truth()
@@ -625,12 +636,13 @@ def export_to_file(
     lenient: bool = False,
     limits: Limits = NO_LIMITS,
     truth_optional: bool = False,
+    taxonomy: str = DEFAULT_TAXONOMY,
 ) -> int:
     """Export straight to a JSON file, streaming: one leaf's geometry in memory at a
     time. Returns the number of leaves written. The file appears complete or not at
     all."""
     ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, limits=limits,
-                 truth_optional=truth_optional)
+                 truth_optional=truth_optional, taxonomy=taxonomy)
 
     def body(f: IO[str]) -> None:
         _write_document(f, ex.header(), ex.leaves(), ex.truth)

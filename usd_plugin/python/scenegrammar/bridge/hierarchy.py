@@ -38,28 +38,69 @@ class ChainLink:
     label: str
 
 
-def label_of(prim: Usd.Prim) -> str | None:
-    """The prim's `semantic:label`, or None when it is unauthored, blocked or empty.
-    Raises BridgeError for a label that is not a string or holds a control character."""
-    attr = prim.GetAttribute(LABEL_ATTR)
-    if not attr or not attr.HasAuthoredValue():
-        return None
-    value = attr.Get()
-    if value is None:
-        return None
-    if not isinstance(value, str):
-        raise BridgeError(
-            prim.GetStage().GetRootLayer().identifier,
-            f"{prim.GetPath()}: {LABEL_ATTR} must be a string, found {type(value).__name__}",
-        )
-    if any(unicodedata.category(c) == "Cc" for c in value):
-        # As the engine refuses it in a leaves file's truth; found here, the message names
-        # the stage rather than the engine's temporary leaves file.
-        raise BridgeError(
-            prim.GetStage().GetRootLayer().identifier,
-            f"{prim.GetPath()}: {LABEL_ATTR} {value!r} holds a control character",
-        )
-    return value or None
+DEFAULT_TAXONOMY = "class"
+GROUP_TAXONOMY = "scenegrammar_group"
+"""The taxonomy author writes groups' labels in; read as well as the chosen one."""
+
+
+def is_label_attribute(name: str) -> bool:
+    """Whether an attribute holds a label in some convention, whatever its taxonomy (what
+    author blocks on the input's prims, so that old labels cannot disagree with new ones)."""
+    return name == LABEL_ATTR or name.startswith("semantics:labels:") or (
+        name.startswith("semantic:") and name.endswith(":params:semanticData") and name.count(":") == 3)
+
+
+def label_attributes(prim: Usd.Prim, taxonomy: str = DEFAULT_TAXONOMY) -> list[Usd.Attribute]:
+    """The prim's authored label attributes in every convention read: `semantic:label`;
+    UsdSemantics' `semantics:labels:<taxonomy>` and `semantics:labels:scenegrammar_group`
+    (the `SemanticsLabelsAPI` Isaac Sim's Replicator writes); Isaac's older `SemanticsAPI`,
+    `semantic:<instance>:params:semanticData` where that instance's `semanticType` is the
+    taxonomy. Blocked values are left out."""
+    out = []
+    for attr in prim.GetAuthoredPropertiesInNamespace("semantic"):
+        name = attr.GetName()
+        if not isinstance(attr, Usd.Attribute) or not attr.HasAuthoredValue():
+            continue
+        if name == LABEL_ATTR:
+            out.append(attr)
+        elif name.endswith(":params:semanticData") and name.count(":") == 3:
+            kind = prim.GetAttribute(name.replace(":semanticData", ":semanticType"))
+            if kind and kind.Get() == taxonomy:
+                out.append(attr)
+    for t in dict.fromkeys((taxonomy, GROUP_TAXONOMY)):
+        attr = prim.GetAttribute(f"semantics:labels:{t}")
+        if attr and attr.HasAuthoredValue():
+            out.append(attr)
+    return out
+
+
+def label_of(prim: Usd.Prim, taxonomy: str = DEFAULT_TAXONOMY) -> str | None:
+    """The prim's label ([`label_attributes`]), or None when no convention gives one.
+    Raises BridgeError, naming the prim, for a label that is not a string or token (or a
+    list of one), that holds a control character, or that two conventions disagree on."""
+    where = prim.GetStage().GetRootLayer().identifier
+    found: dict[str, str] = {}
+    for attr in label_attributes(prim, taxonomy):
+        value = attr.Get()
+        name = attr.GetName()
+        if value is not None and not isinstance(value, str):
+            if name == LABEL_ATTR:
+                raise BridgeError(where, f"{prim.GetPath()}: {name} must be a string, found {type(value).__name__}")
+            values = list(value) if hasattr(value, "__len__") and all(isinstance(v, str) for v in value) else None
+            if values is None or len(set(values)) > 1:
+                what = f"{len(set(values))} different labels" if values else f"a {type(value).__name__}"
+                raise BridgeError(where, f"{prim.GetPath()}: {name} must hold one label, found {what}")
+            value = values[0] if values else None
+        if any(unicodedata.category(c) == "Cc" for c in value or ""):
+            # As the engine refuses it in a leaves file's truth; found here, the message names
+            # the stage rather than the engine's temporary leaves file.
+            raise BridgeError(where, f"{prim.GetPath()}: {name} {value!r} holds a control character")
+        if value:
+            found[name] = value
+    if len(set(found.values())) > 1:
+        said = ", ".join(f"{name} {value!r}" for name, value in found.items())
+        raise BridgeError(where, f"{prim.GetPath()}: its labels disagree ({said}); make them one label")
+    return next(iter(found.values()), None)
 
 
 T = TypeVar("T")
@@ -84,14 +125,28 @@ class ChainCache:
     """Labeled ancestors (outermost first, the prim itself included) of prims, cached
     per path so that a traversal costs one label lookup per prim."""
 
-    def __init__(self) -> None:
+    def __init__(self, taxonomy: str = DEFAULT_TAXONOMY, *, tolerant: bool = False) -> None:
+        """`tolerant`: a bad label ([`label_of`] raises) counts as none and the first such
+        error is kept in `bad`, for readers that need no annotation (a parse, author)."""
         self._chains: dict[str, tuple[ChainLink, ...]] = {}
+        self.taxonomy = taxonomy
+        self.tolerant = tolerant
+        self.bad: BridgeError | None = None
+
+    def _label(self, prim: Usd.Prim) -> str | None:
+        try:
+            return label_of(prim, self.taxonomy)
+        except BridgeError as exc:
+            if not self.tolerant:
+                raise
+            self.bad = self.bad or exc
+            return None
 
     def chain(self, prim: Usd.Prim) -> tuple[ChainLink, ...]:
         pending, hit = uncached_ancestors(prim, self._chains)
         base: tuple[ChainLink, ...] = hit if hit is not None else ()
         for path, p in pending:
-            label = label_of(p)
+            label = self._label(p)
             base = base + (ChainLink((path, None), label),) if label else base
             self._chains[path] = base
         return base
@@ -106,7 +161,7 @@ class ChainCache:
         p = prim
         stop = instancer.GetPath()
         while p and p.GetPath() != stop and not p.IsPseudoRoot():
-            label = label_of(p)
+            label = self._label(p)
             if label:
                 inner.append(ChainLink((str(p.GetPath()), instance_index), label))
             p = p.GetParent()
