@@ -19,6 +19,7 @@ fn options(out: &Path) -> BatchOptions {
         report: None,
         items: None,
         self_contained: false,
+        max_attempts: 3,
     }
 }
 
@@ -208,4 +209,41 @@ fn resume_skips_only_done_records_whose_output_is_intact() {
     let text = std::fs::read_to_string(o.report_path()).unwrap();
     assert!(text.ends_with("}\n") && text.contains("{\"format\":\n"), "torn line terminated before the new record");
     assert_eq!(latest_records(&[o.report_path()]).unwrap().len(), 3);
+}
+
+fn failed_record(item: &scenegrammar::batch::Item, error: &str, at: f64) -> FileRecord {
+    FileRecord { error: Some(error.into()), finished_unix: at, ..FileRecord::local(item, Status::Failed, 0.1, Some(1)) }
+}
+
+#[test]
+fn a_file_that_fails_max_attempts_times_in_a_row_is_quarantined_until_its_key_changes() {
+    let (d, inp) = tree();
+    let out = d.path().join("out");
+    let mut o = options(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    let p = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    let broken = &p.items[0];
+    let mut w = ReportWriter::open(&o.report_path()).unwrap();
+    // A success with another key long ago, then two failures with this key: tried again.
+    let mut old = done_record(broken, "labeled");
+    old.key = "an older key".into();
+    old.finished_unix = 1.0;
+    w.append(&old).unwrap();
+    w.append(&failed_record(broken, "x.usda: not a valid USD file", 2.0)).unwrap();
+    w.append(&failed_record(broken, "x.usda: not a valid USD file", 3.0)).unwrap();
+    let again = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    assert_eq!(again.items[0].action, Action::Convert, "two failures in a row, limit 3");
+    // The third failure in a row quarantines it, naming the last error.
+    w.append(&failed_record(broken, "x.usda: not a valid USD file (third)", 4.0)).unwrap();
+    let again = plan::plan(std::slice::from_ref(&inp), &o).unwrap();
+    let Action::Quarantine(why) = &again.items[0].action else { panic!("{:?}", again.items[0].action) };
+    assert!(why.starts_with("failed 3 times in a row") && why.ends_with("not a valid USD file (third)"), "{why}");
+    assert_eq!(again.counts().quarantine, 1);
+    assert!(again.items[1..].iter().all(|i| i.action == Action::Convert), "the others are not touched");
+    // No limit: tried again. A changed input (a new key): tried again.
+    o.max_attempts = 0;
+    assert_eq!(plan::plan(std::slice::from_ref(&inp), &o).unwrap().items[0].action, Action::Convert);
+    o.max_attempts = 3;
+    std::fs::write(&broken.input, "fixed bytes").unwrap();
+    assert_eq!(plan::plan(std::slice::from_ref(&inp), &o).unwrap().items[0].action, Action::Convert);
 }

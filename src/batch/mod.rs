@@ -13,7 +13,7 @@ pub mod report;
 pub mod run;
 pub mod worker;
 
-pub use plan::{Action, BatchOptions, Item, OutputFormat, Plan};
+pub use plan::{Action, BatchOptions, Counts, Item, OutputFormat, Plan};
 pub use report::{FileRecord, Status, SummaryRecord};
 
 /// Why a batch could not be planned or its report could not be used.

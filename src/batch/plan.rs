@@ -66,6 +66,10 @@ pub struct BatchOptions {
     pub items: Option<Vec<(usize, usize)>>,
     /// Outputs name no input layer (`--self-contained`).
     pub self_contained: bool,
+    /// A file whose conversion failed this many times with the same job key (the same
+    /// input bytes and options) is quarantined: not tried again (`--max-attempts`; 0: no
+    /// limit).
+    pub max_attempts: usize,
 }
 
 impl BatchOptions {
@@ -85,6 +89,10 @@ pub enum Action {
     Skip,
     /// Fail it without opening it (the reason says which limit).
     Reject(String),
+    /// Leave it: it failed `--max-attempts` times with the same key (the reason holds the
+    /// last error). Nothing is recorded for it, so it stays quarantined until its input or
+    /// the options change.
+    Quarantine(String),
 }
 
 /// One file of the plan.
@@ -110,6 +118,19 @@ pub struct Item {
     /// What to do.
     #[serde(flatten)]
     pub action: Action,
+}
+
+/// Files of a plan per action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Counts {
+    /// To convert.
+    pub convert: usize,
+    /// Already done.
+    pub skip: usize,
+    /// Refused unopened (over a limit, unreadable).
+    pub reject: usize,
+    /// Failed too often with the same key.
+    pub quarantine: usize,
 }
 
 /// A planned batch.
@@ -155,10 +176,15 @@ impl Plan {
         Ok(())
     }
 
-    /// Number of files per action: (convert, skip, reject).
-    pub fn counts(&self) -> (usize, usize, usize) {
+    /// Number of files per action.
+    pub fn counts(&self) -> Counts {
         let n = |f: fn(&Action) -> bool| self.items.iter().filter(|i| f(&i.action)).count();
-        (n(|a| *a == Action::Convert), n(|a| *a == Action::Skip), n(|a| matches!(a, Action::Reject(_))))
+        Counts {
+            convert: n(|a| *a == Action::Convert),
+            skip: n(|a| *a == Action::Skip),
+            reject: n(|a| matches!(a, Action::Reject(_))),
+            quarantine: n(|a| matches!(a, Action::Quarantine(_))),
+        }
     }
 }
 
@@ -213,7 +239,7 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
     }
     let mut plan = Plan { items, grammar_id, options: options.clone() };
     plan.check_outputs(&Protected::inputs(&inputs_found))?;
-    let done = report::latest_records(&report_files(options))?;
+    let history = report::history(&report_files(options))?;
     for it in &mut plan.items {
         let meta = match std::fs::metadata(&it.input) {
             Ok(m) => m,
@@ -238,11 +264,20 @@ pub fn plan(inputs: &[PathBuf], options: &BatchOptions) -> Result<Plan, BatchErr
             }
         };
         it.key = job_key(&input_sha, &it.input, &it.output, options, &plan.grammar_id);
-        let record = done.get(&absolute(&it.output));
+        let record = history.latest.get(&absolute(&it.output));
         it.stale_output = written_by_batch(record);
         // Done: the latest record is `done` with this key and its output is intact.
         if it.stale_output && record.is_some_and(|r| r.key == it.key) {
             it.action = Action::Skip;
+        } else if let Some(last) = record.filter(|r| r.key == it.key && r.status == Status::Failed) {
+            let n = history.failed_in_a_row.get(&absolute(&it.output)).copied().unwrap_or(0);
+            if options.max_attempts > 0 && n >= options.max_attempts {
+                let error = last.error.as_deref().unwrap_or("no error recorded");
+                it.action = Action::Quarantine(format!(
+                    "failed {n} times in a row with this input and these options (--max-attempts {}; 0 tries it again): {error}",
+                    options.max_attempts
+                ));
+            }
         }
     }
     Ok(plan)

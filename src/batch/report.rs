@@ -129,6 +129,9 @@ pub struct SummaryRecord {
     pub skipped: usize,
     /// Failed in this run.
     pub failed: usize,
+    /// Not tried: failed `--max-attempts` times in a row with the same job key.
+    #[serde(default)]
+    pub quarantined: usize,
     /// Wall-clock seconds of the run.
     pub seconds: f64,
     /// Conversions per second.
@@ -149,7 +152,23 @@ pub fn now_unix() -> f64 {
 /// The latest `file` record per output (absolute path) over these reports; missing files
 /// and unreadable lines are skipped.
 pub fn latest_records(files: &[PathBuf]) -> Result<HashMap<PathBuf, FileRecord>, BatchError> {
-    let mut latest: HashMap<PathBuf, FileRecord> = HashMap::new();
+    Ok(history(files)?.latest)
+}
+
+/// What the reports say of each output.
+#[derive(Debug, Default)]
+pub struct History {
+    /// The latest `file` record per output (absolute path).
+    pub latest: HashMap<PathBuf, FileRecord>,
+    /// Per output: how many of its latest records in a row failed with the latest's job
+    /// key (0 when the latest is `done`).
+    pub failed_in_a_row: HashMap<PathBuf, usize>,
+}
+
+/// Reads every `file` record of these reports; missing files and unreadable lines are
+/// skipped.
+pub fn history(files: &[PathBuf]) -> Result<History, BatchError> {
+    let mut per_output: HashMap<PathBuf, Vec<FileRecord>> = HashMap::new();
     for f in files {
         let text = match std::fs::read_to_string(f) {
             Ok(t) => t,
@@ -158,16 +177,25 @@ pub fn latest_records(files: &[PathBuf]) -> Result<HashMap<PathBuf, FileRecord>,
         };
         for line in text.lines() {
             let Ok(r) = serde_json::from_str::<FileRecord>(line) else { continue };
-            if r.record != "file" {
-                continue;
-            }
-            let k = absolute(&r.output);
-            if latest.get(&k).is_none_or(|old| old.finished_unix <= r.finished_unix) {
-                latest.insert(k, r);
+            if r.record == "file" {
+                per_output.entry(absolute(&r.output)).or_default().push(r);
             }
         }
     }
-    Ok(latest)
+    let mut h = History::default();
+    for (output, mut records) in per_output {
+        // Stable: records of equal time keep their report order, the later one last.
+        records.sort_by(|a, b| a.finished_unix.total_cmp(&b.finished_unix));
+        let latest = records.pop().expect("at least one record");
+        let in_a_row = if latest.status == Status::Failed {
+            1 + records.iter().rev().take_while(|r| r.status == Status::Failed && r.key == latest.key).count()
+        } else {
+            0
+        };
+        h.failed_in_a_row.insert(output.clone(), in_a_row);
+        h.latest.insert(output, latest);
+    }
+    Ok(h)
 }
 
 /// Appends records to a report.

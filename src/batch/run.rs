@@ -82,14 +82,19 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
     }
     let mut report = ReportWriter::open(&report_path)?;
     let started = Instant::now();
-    let (_, skipped, _) = plan.counts();
+    let counts = plan.counts();
+    let skipped = counts.skip;
     let total = plan.items.len();
     let mut bar = Bar { mode: opts.progress, total, skipped, done: 0, failed: 0, started, drawn: false };
     for item in &plan.items {
-        if let Action::Reject(why) = &item.action {
-            let r = failed_record(item, format!("{}: {why}", item.input.display()), 0.0, None);
-            report.append(&r)?;
-            bar.file(&r);
+        match &item.action {
+            Action::Reject(why) => {
+                let r = failed_record(item, format!("{}: {why}", item.input.display()), 0.0, None);
+                report.append(&r)?;
+                bar.file(&r);
+            }
+            Action::Quarantine(why) => eprintln!("quarantined {}: {why}", item.input.display()),
+            Action::Convert | Action::Skip => {}
         }
     }
     let todo: Vec<&Item> = plan.items.iter().filter(|i| i.action == Action::Convert).collect();
@@ -125,6 +130,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
         done: bar.done,
         skipped,
         failed: bar.failed,
+        quarantined: counts.quarantine,
         seconds,
         files_per_sec: if seconds > 0.0 { bar.done as f64 / seconds } else { 0.0 },
         runner: "local".into(),

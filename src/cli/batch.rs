@@ -70,6 +70,10 @@ pub struct BatchArgs {
     /// Report to append to (default: OUT/batch-report.jsonl).
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Quarantine a file that failed this many times in a row with the same input and
+    /// options: later runs leave it, and say so, rather than fail it again (0: no limit).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub max_attempts: usize,
     /// Only these 1-based positions of the discovered list, e.g. `1-25` (render-farm chunks).
     #[arg(long)]
     pub items: Option<String>,
@@ -153,6 +157,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         report: args.report.clone(),
         items: args.items.as_deref().map(parse_items).transpose().map_err(bad)?,
         self_contained: args.self_contained,
+        max_attempts: args.max_attempts,
     };
     if let Some(address) = &args.dask {
         if args.dry_run {
@@ -165,7 +170,11 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
     }
     let plan = plan::plan(&args.inputs, &options).map_err(bad)?;
     protect_dependencies(&plan, bridge)?;
-    let (convert, skip, reject) = plan.counts();
+    let plan::Counts { convert, skip, reject, quarantine } = plan.counts();
+    let planned = format!(
+        "{} files: {convert} to convert, {skip} already done, {reject} refused (over a limit or unreadable), {quarantine} quarantined (failed too often)",
+        plan.items.len()
+    );
     if args.dry_run {
         if args.json {
             println!("{}", serde_json::to_string_pretty(&plan.to_json())?);
@@ -175,12 +184,10 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
                     Action::Convert => println!("convert {} → {}", it.input.display(), it.output.display()),
                     Action::Skip => println!("skip    {} (done: {})", it.input.display(), it.output.display()),
                     Action::Reject(why) => println!("fail    {}: {why}", it.input.display()),
+                    Action::Quarantine(why) => println!("leave   {}: quarantined: {why}", it.input.display()),
                 }
             }
-            println!(
-                "{} files: {convert} to convert, {skip} already done, {reject} refused (over a limit or unreadable)",
-                plan.items.len()
-            );
+            println!("{planned}");
         }
         return Ok(ExitCode::SUCCESS);
     }
@@ -218,8 +225,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
     };
     if !args.quiet {
         eprintln!(
-            "batch: {} files ({convert} to convert, {skip} already done, {reject} refused (over a limit or unreadable)), {} workers × {} threads → {}",
-            plan.items.len(),
+            "batch: {planned}; {} workers × {} threads → {}",
             opts.jobs.min(convert.max(1)),
             opts.threads_per_job,
             options.out_dir.display()
@@ -227,16 +233,17 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
     }
     let summary = run::run(&plan, &opts).map_err(anyhow::Error::new)?;
     eprintln!(
-        "batch: {} done, {} skipped, {} failed of {} in {:.1} s ({:.2} files/s); report {}",
+        "batch: {} done, {} skipped, {} failed, {} quarantined of {} in {:.1} s ({:.2} files/s); report {}",
         summary.done,
         summary.skipped,
         summary.failed,
+        summary.quarantined,
         summary.total,
         summary.seconds,
         summary.files_per_sec,
         options.report_path().display()
     );
-    Ok(if summary.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    Ok(if summary.failed + summary.quarantined > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 /// The address-space-independent memory ceiling a worker process gets (`RLIMIT_DATA`):
@@ -309,6 +316,7 @@ fn plan_args(a: &BatchArgs) -> Vec<OsString> {
         flag("--exclude", g.into());
     }
     flag("--max-size", (&a.max_size).into());
+    flag("--max-attempts", a.max_attempts.to_string().into());
     if let Some(r) = &a.report {
         flag("--report", r.as_os_str().to_owned());
     }

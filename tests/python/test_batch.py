@@ -158,6 +158,29 @@ def test_rerun_skips_everything_done_and_retries_the_failures(scenes, local_run)
     assert {q: q.stat().st_mtime_ns for q in local_run["out"].rglob("*.usda")} == before, "nothing rewritten"
 
 
+def test_a_file_that_keeps_failing_is_quarantined_and_no_longer_tried(tmp_path):
+    """A permanently broken file must not cost every farm retry its whole timeout."""
+    (tmp_path / "in").mkdir()
+    broken = tmp_path / "in" / "broken.usda"
+    broken.write_text("#usda 1.0\ndef Xform \"World\" {\n")  # cut short
+    out = tmp_path / "out"
+    for attempt in (1, 2):
+        p = batch(tmp_path / "in", "--out", out, "--grammar", "bedroom", "--max-attempts", 2, check_rc=1)
+        assert "1 failed, 0 quarantined" in p.stderr, p.stderr
+    assert [r["status"] for r in records(out) if r["record"] == "file"] == ["failed", "failed"]
+    p = batch(tmp_path / "in", "--out", out, "--grammar", "bedroom", "--max-attempts", 2, check_rc=1)
+    assert f"quarantined {broken}: failed 2 times in a row" in p.stderr, p.stderr
+    assert "0 failed, 1 quarantined" in p.stderr
+    summary = records(out)[-1]
+    jsonschema.Draft202012Validator(json.loads((REPO / "schemas" / "batch-report.schema.json").read_text())).validate(summary)
+    assert summary["quarantined"] == 1 and len([r for r in records(out) if r["record"] == "file"]) == 2, "not tried"
+    dry = batch(tmp_path / "in", "--out", out, "--grammar", "bedroom", "--max-attempts", 2, "--dry-run")
+    assert f"leave   {broken}: quarantined" in dry.stdout
+    # Raising the limit, or fixing the file, tries it again.
+    batch(tmp_path / "in", "--out", out, "--grammar", "bedroom", "--max-attempts", 3, check_rc=1)
+    assert len([r for r in records(out) if r["record"] == "file"]) == 3
+
+
 def test_dry_run_lists_the_plan_and_converts_nothing(scenes, tmp_path):
     p = batch(scenes["in"], "--out", tmp_path / "o", "--dry-run", "--include", "a/*", "--max-size", "1K")
     assert "over a limit" in p.stdout and not (tmp_path / "o").exists()

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import (SHOWCASE_LEAVES, as_json, build_showcase, hierarchy_doc, leaf_map,
+from conftest import (REPO, SHOWCASE_LEAVES, as_json, build_showcase, hierarchy_doc, leaf_map,
                       run_bridge, showcase_hierarchy, validate_usd, world_bounds)
 from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
 
@@ -16,11 +16,19 @@ from scenegrammar.bridge.hierarchy import leaf_ids
 
 
 def _source_paths(stage: Usd.Stage) -> dict[str, str]:
-    """New leaf path -> the leaf id it came from (semantic:sourcePath)."""
+    """New leaf path -> the leaf id it came from (semantic:sourcePath: on a leaf, or on a
+    kept native instance, whose leaves lie at the same paths below it as below the
+    input's instance)."""
     out = {}
-    for prim in stage.Traverse():
+    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
         attr = prim.GetAttribute("semantic:sourcePath")
-        if attr and attr.HasAuthoredValue():
+        if not attr or not attr.HasAuthoredValue() or prim.IsInstanceProxy():
+            continue
+        if prim.IsInstance():
+            for leaf in Usd.PrimRange(prim, Usd.TraverseInstanceProxies()):
+                if leaf.IsA(UsdGeom.Gprim):
+                    out[str(leaf.GetPath())] = attr.Get() + str(leaf.GetPath())[len(str(prim.GetPath())):]
+        else:
             out[str(prim.GetPath())] = attr.Get()
     return out
 
@@ -188,9 +196,11 @@ def test_nodes_carry_labels_semantics_and_extras(tmp_path):
     assert s.GetPrimAtPath("/World/living_room/dining_area/chair_1")
     assert s.GetPrimAtPath("/World/living_room/dining_area/chair_2")
     chair = s.GetPrimAtPath("/World/living_room/dining_area/chair_1")
-    assert chair.IsA(UsdGeom.Mesh)
+    assert chair.IsInstance() and chair.GetChild("seat").IsA(UsdGeom.Mesh)  # the input's instance, kept
     assert list(UsdSemantics.LabelsAPI(chair, "class").GetLabelsAttr().Get()) == ["chair"]
-    assert chair.GetAttribute("semantic:sourcePath").Get() == "/World/room/chair_1/seat"
+    assert chair.GetAttribute("semantic:sourcePath").Get() == "/World/room/chair_1"
+    pillar = s.GetPrimAtPath("/World/living_room/pillar")
+    assert pillar.IsA(UsdGeom.Cylinder) and pillar.GetAttribute("semantic:sourcePath").Get() == "/World/room/pillar"
     q = UsdSemantics.LabelsQuery("class", Usd.TimeCode.Default())
     stem = s.GetPrimAtPath("/World/living_room/reading_area/table_lamp/stem")
     assert list(q.ComputeUniqueInheritedLabels(stem)) == ["table_lamp"]
@@ -265,6 +275,59 @@ def test_provenance_says_how_the_output_was_made(tmp_path):
     del doc["tool"]
     author_stage(src, doc, tmp_path / "flat.usda", self_contained=True)
     assert "tool" not in Sdf.Layer.FindOrOpen(str(tmp_path / "flat.usda")).customLayerData["scenegrammar"]
+
+
+def _instancing(stage: Usd.Stage) -> tuple[int, int, int]:
+    every = list(Usd.PrimRange(stage.GetPseudoRoot()))
+    return sum(p.IsInstance() for p in every), len(stage.GetPrototypes()), len(every)
+
+
+def test_an_object_that_is_a_native_instance_stays_one(tmp_path):
+    src = build_showcase(tmp_path / "in")
+    out = tmp_path / "labeled.usda"
+    author_stage(src, showcase_hierarchy(), out)
+    s = Usd.Stage.Open(str(out))
+    assert _instancing(s)[:2] == _instancing(Usd.Stage.Open(str(src)))[:2] == (2, 1)
+    a, b = (s.GetPrimAtPath(f"/World/living_room/dining_area/chair_{i}") for i in (1, 2))
+    assert a.IsInstance() and b.IsInstance() and a.GetPrototype() == b.GetPrototype()
+
+
+def test_an_instanced_stage_keeps_its_instances_and_prototypes(tmp_path):
+    """The instanced classroom labels its objects inside the prototypes: parsed as its
+    own truth, every instance stays one, sharing the input's prototypes."""
+    src = REPO / "tests" / "fixtures" / "scenes" / "classroom_yup_cm_instanced.usda"
+    doc = export_stage(src)
+    out = tmp_path / "labeled.usdc"
+    author_stage(src, hierarchy_doc(doc["truth"]), out)
+    before, after = _instancing(Usd.Stage.Open(str(src))), _instancing(Usd.Stage.Open(str(out)))
+    assert after[:2] == before[:2] and before[0] >= 60, (before, after)
+    assert after[2] <= before[2] + 1, "one prim more: the new root; no copy of any prototype"
+    names = _source_paths(Usd.Stage.Open(str(out)))
+    assert _rename(export_stage(out)["truth"], names) == doc["truth"]
+
+
+def test_an_instance_whose_prototype_says_otherwise_is_made_editable(tmp_path):
+    """A prototype's labels are shared by all its instances: where the parse labels one
+    instance differently, that one is de-instanced so that its new label can be written."""
+    src = REPO / "tests" / "fixtures" / "scenes" / "classroom_yup_cm_instanced.usda"
+    doc = export_stage(src)
+    truth = json.loads(json.dumps(doc["truth"]))
+    changed = []
+
+    def relabel(node):
+        for c in node.get("children", []):
+            if "leaves" in c and c["label"] == "student_chair" and not changed:
+                c["label"] = "teacher_chair"
+                changed.append(c["leaves"])
+            relabel(c)
+
+    relabel(truth)
+    out = tmp_path / "labeled.usda"
+    author_stage(src, hierarchy_doc(truth), out)
+    before, after = _instancing(Usd.Stage.Open(str(src))), _instancing(Usd.Stage.Open(str(out)))
+    assert after[0] == before[0] - 1 and after[1] == before[1]
+    names = _source_paths(Usd.Stage.Open(str(out)))
+    assert _rename(export_stage(out)["truth"], names) == truth
 
 
 def test_input_is_never_modified(tmp_path):

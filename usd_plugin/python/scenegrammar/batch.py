@@ -8,7 +8,7 @@ The plan (files, mirrored outputs, job keys, what is already done) comes from th
 binary (`scenegrammar batch --dry-run --json`), so there is one implementation of it;
 tasks receive file paths, never geometry, and write their outputs on shared storage
 (the bridge authors to a temporary file and renames). `scenegrammar batch --dask ...`
-runs this module. Exit status: 0 every file done, 1 some failed, 2 bad usage.
+runs this module. Exit status: 0 every file done, 1 some failed or quarantined, 2 bad usage.
 See docs/batch.md.
 """
 
@@ -222,11 +222,15 @@ def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_sec
     report = Report(plan["report"])
     progress = _Progress(len(items), skipped, quiet)
     started = time.perf_counter()
+    quarantined = 0
     for it in items:
         if it["action"] == "reject":
             r = _record(it, "failed", 0.0, error=f"{it['input']}: {it['reason']}")
             report.append(r)
             progress.file(r)
+        elif it["action"] == "quarantine":  # failed too often with this key: left, unrecorded
+            print(f"quarantined {it['input']}: {it['reason']}", file=sys.stderr)
+            quarantined += 1
     cores = os.cpu_count() or 1
     cluster = None
     if dask == "local":
@@ -259,7 +263,7 @@ def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_sec
     seconds = time.perf_counter() - started
     summary = {
         "format": REPORT_FORMAT, "record": "summary", "total": len(items), "done": progress.done,
-        "skipped": skipped, "failed": progress.failed, "seconds": seconds,
+        "skipped": skipped, "failed": progress.failed, "quarantined": quarantined, "seconds": seconds,
         "files_per_sec": progress.done / seconds if seconds > 0 else 0.0, "runner": "dask",
         "workers": workers, "finished_unix": time.time(),
     }
@@ -286,9 +290,10 @@ def main(argv: list[str] | None = None) -> int:
         todo = sum(1 for i in plan["items"] if i["action"] == "convert")
         print(f"batch (dask {args.dask}): {n} files ({todo} to convert) → {plan['out_dir']}", file=sys.stderr)
     s = run(plan, dask=args.dask, jobs=args.jobs, timeout_secs=args.timeout, quiet=args.quiet)
-    print(f"batch: {s['done']} done, {s['skipped']} skipped, {s['failed']} failed of {s['total']} in "
-          f"{s['seconds']:.1f} s ({s['files_per_sec']:.2f} files/s); report {plan['report']}", file=sys.stderr)
-    return 1 if s["failed"] else 0
+    print(f"batch: {s['done']} done, {s['skipped']} skipped, {s['failed']} failed, {s['quarantined']} quarantined "
+          f"of {s['total']} in {s['seconds']:.1f} s ({s['files_per_sec']:.2f} files/s); report {plan['report']}",
+          file=sys.stderr)
+    return 1 if s["failed"] or s["quarantined"] else 0
 
 
 if __name__ == "__main__":

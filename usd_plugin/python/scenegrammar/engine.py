@@ -1,14 +1,56 @@
 """The engine in-process: export a stage, parse it, author the result, with no temporary
-files. Needs the compiled extension (`scripts/build-python-extension`)."""
+files. Needs the compiled extension (`scripts/build-python-extension`). Errors are
+`scenegrammar.InputError` (refused input) or `scenegrammar.InternalError` (a bug)."""
 
 from __future__ import annotations
 
 import json
 import os
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numpy as np
 
 from . import _engine
 from .bridge import author_stage, export_stage
+from .errors import InputError, InternalError
+
+T = TypeVar("T")
+
+
+def _engine_call(call: Callable[[], T]) -> T:
+    """The compiled engine's ValueError (bad input) and RuntimeError (a bug) as
+    scenegrammar's own errors."""
+    try:
+        return call()
+    except ValueError as exc:
+        raise InputError(str(exc)) from exc
+    except RuntimeError as exc:
+        raise InternalError(str(exc)) from exc
+
+
+def _points(value: Any, leaf_id: str) -> np.ndarray:
+    """(N, 3) float64 from any array-like of numbers (float32 or float64 arrays, lists)."""
+    try:
+        a = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"leaf {leaf_id!r}: points are not numbers: {exc}") from None
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise InputError(f"leaf {leaf_id!r}: points must be (N, 3), found shape {a.shape}")
+    return a
+
+
+def _triangles(value: Any, leaf_id: str, n_points: int) -> np.ndarray:
+    """(T, 3) uint32 from any array-like of integers, each a vertex of the leaf."""
+    a = np.asarray(value)
+    if a.size and not np.issubdtype(a.dtype, np.integer):
+        raise InputError(f"leaf {leaf_id!r}: triangles must be integers, found {a.dtype}")
+    if a.size % 3 or (a.ndim == 2 and a.shape[1] != 3) or a.ndim > 2:
+        raise InputError(f"leaf {leaf_id!r}: triangles must be (T, 3), found shape {a.shape}")
+    a = a.reshape(-1, 3)
+    if a.size and (a.min() < 0 or a.max() >= n_points):
+        raise InputError(f"leaf {leaf_id!r}: triangle vertex out of range for {n_points} points")
+    return np.ascontiguousarray(a, dtype=np.uint32)
 
 
 def parse_document(
@@ -18,13 +60,17 @@ def parse_document(
     scene_type: str | None = None,
     method: str = "hierarchical",
 ) -> dict[str, Any]:
-    """Parses a leaves document (as `export_stage` returns it) into a hierarchy document."""
+    """Parses a leaves document (as `export_stage` returns it, or built by hand: points as
+    float32 or float64 arrays or lists, triangles as integer arrays or lists) into a
+    hierarchy document."""
     leaves = doc["leaves"]
-    text = _engine.parse(
+    points = [_points(leaf["points"], leaf["id"]) for leaf in leaves]
+    triangles = [_triangles(leaf["triangles"], leaf["id"], len(p)) for leaf, p in zip(leaves, points)]
+    text = _engine_call(lambda: _engine.parse(
         scene_id=doc["scene_id"],
         leaf_ids=[leaf["id"] for leaf in leaves],
-        points=[leaf["points"] for leaf in leaves],
-        triangles=[leaf["triangles"] for leaf in leaves],
+        points=points,
+        triangles=triangles,
         grammar=os.fspath(grammar) if grammar is not None else None,
         scene_type=scene_type,
         method=method,
@@ -35,21 +81,38 @@ def parse_document(
         time_code=doc["source"].get("time_code"),
         # The bridge's areas, as the command line reads them from the leaves file.
         areas=[float(leaf["area_m2"]) for leaf in leaves] if all("area_m2" in leaf for leaf in leaves) else None,
-    )
+    ))
     return json.loads(text)
 
 
 def parse_stage(
-    stage_path: str | os.PathLike[str],
-    out_path: str | os.PathLike[str],
+    stage: str | os.PathLike[str] | Any,
+    out_path: str | os.PathLike[str] | None,
     *,
     grammar: str | os.PathLike[str] | None = None,
     scene_type: str | None = None,
     method: str = "hierarchical",
 ) -> dict[str, Any]:
-    """Parses the stage at `stage_path` and writes the labeled stage to `out_path`;
-    returns the hierarchy document."""
-    doc = export_stage(stage_path, truth_optional=True)
+    """Parses a stage, given by path or live (a `Usd.Stage`, as a DCC holds it), and
+    writes the labeled stage to `out_path` (None: nothing is written); returns the
+    hierarchy document. The output sublayers its input, so a live stage written out
+    must be saved first: a root layer with unsaved edits, or in memory only, is refused."""
+    doc = export_stage(stage, truth_optional=True)
     hierarchy = parse_document(doc, grammar=grammar, scene_type=scene_type, method=method)
-    author_stage(stage_path, hierarchy, out_path, leaves_doc=doc)
+    if out_path is not None:
+        author_stage(_saved_path(stage), hierarchy, out_path, leaves_doc=doc)
     return hierarchy
+
+
+def _saved_path(stage: str | os.PathLike[str] | Any) -> str | os.PathLike[str]:
+    """The file an output may sublayer for `stage`."""
+    if isinstance(stage, (str, os.PathLike)):
+        return stage
+    layer = stage.GetRootLayer()
+    if not layer.realPath or layer.anonymous:
+        raise InputError(f"{layer.identifier}: the stage is in memory only; save it to write a labeled stage "
+                         "that sublayers it (or pass out_path=None for the hierarchy alone)")
+    if layer.dirty:
+        raise InputError(f"{layer.realPath}: the stage has unsaved edits; save it first, or the labeled stage "
+                         "would sublayer the file as it is on disk")
+    return layer.realPath

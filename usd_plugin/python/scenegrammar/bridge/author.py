@@ -1,14 +1,16 @@
 """Author: a stage plus a hierarchy (schemas/hierarchy.schema.json) to a new labeled stage.
 
 The new stage's root layer sublayers the input, so every non-leaf prim (materials,
-lights, cameras, the original grouping) is kept at its own path and bindings keep
-resolving. The hierarchy becomes Xforms under the input's default prim; each leaf is a
-new prim that references the input's leaf prim (for a point instance, its prototype
-mesh), with its transform replaced by one matrix op that reproduces its world
-transform exactly (usd-notes.md: the reference approach). The original leaves are
-deactivated in the new layer (native instances holding them are de-instanced first;
-moved point instances are deactivated by id). The result reads back through the
-annotated-USD convention (hierarchy.py) to the hierarchy it was given.
+lights, cameras) is kept at its own path and bindings keep resolving. The hierarchy
+becomes Xforms under the input's default prim, a model hierarchy (assembly, groups,
+components); each leaf is a new prim that references the input's leaf prim (for a point
+instance, its prototype mesh), with its transform replaced by one matrix op that
+reproduces its world transform exactly (usd-notes.md: the reference approach), and an
+object that is a whole native instance stays an instance of the same prototype. The
+input prims the move empties are deactivated in the new layer, at their top (native
+instances above them are de-instanced first; moved point instances are deactivated by
+id). The result reads back through the annotated-USD convention (hierarchy.py) to the
+hierarchy it was given, and records how it was made in `customLayerData`.
 """
 
 from __future__ import annotations
@@ -24,12 +26,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdUtils
+from pxr import Gf, Kind, Pcp, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdUtils
 
 from . import naming
 from .errors import BridgeError, warn
 from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, composition_text, open_stage, stage_frame
-from .hierarchy import is_label_attribute, leaf_ids, read_json, validate_hierarchy
+from .hierarchy import is_label_attribute, label_of, leaf_ids, read_json, validate_hierarchy
 from .schema import API_NAME, AREA_SHARE_ATTR, ENERGY_ATTR, LABEL_ATTR, PARSED_AS_ATTR, SOURCE_PATH_ATTR
 
 OBJECT_TAXONOMY = "class"
@@ -95,12 +97,14 @@ def _clear_source_labels(prim: Usd.Prim) -> None:
 
 
 class _Author:
-    def __init__(self, src_path: str, stage: Usd.Stage, new: Usd.Stage, src_asset: str,
+    def __init__(self, src_path: str, stage: Usd.Stage, new: Usd.Stage, src_asset: str, anchor: Path,
                  sources: dict[str, LeafSource], time: Usd.TimeCode, parent_world: np.ndarray):
         self.src_path = src_path
         self.stage = stage
         self.new = new
         self.src_asset = src_asset
+        self.src_real = Path(stage.GetRootLayer().realPath).resolve()
+        self.anchor = anchor
         self.sources = sources
         self.time = time
         self.parent_world_inv = np.linalg.inv(parent_world)
@@ -108,6 +112,13 @@ class _Author:
         self.flattened: dict[tuple[Sdf.Path, ...], Sdf.Layer] = {}
         self.authored_leaves = 0
         self.authored_nodes = 0
+        self.kept_instances = 0
+        # The leaves below each native instance of the input (point instances aside).
+        self.instance_leaves: dict[Sdf.Path, set[str]] = defaultdict(set)
+        for src in sources.values():
+            if src.instancer is None:
+                for inst in _instance_ancestors(src.prim):
+                    self.instance_leaves[inst].add(src.id)
 
     # -- nodes ---------------------------------------------------------------------
     def node(self, node: dict[str, Any], path: Sdf.Path, *, root: bool = False) -> None:
@@ -123,6 +134,14 @@ class _Author:
                 self.node(child, path.AppendChild(name))
             return
         leaves = node["leaves"]
+        kept = self._instance_to_keep(leaves, node["label"])
+        if kept is not None:
+            instance, labeled_inside = kept
+            prim = self.instance(instance, path)
+            Usd.ModelAPI(prim).SetKind(Kind.Tokens.component)
+            if not labeled_inside:
+                _set_label(prim, node, OBJECT_TAXONOMY)
+            return
         if len(leaves) == 1:
             # A labeled mesh is an object with one leaf (docs/formats.md).
             prim = self.leaf(self.sources[leaves[0]], path)
@@ -139,6 +158,101 @@ class _Author:
             bases.append(base if src.instance_index is None else f"{base}_{src.instance_index}")
         for leaf_id, name in zip(leaves, naming.sibling_names(bases)):
             self.leaf(self.sources[leaf_id], path.AppendChild(name))
+
+    # -- native instances ----------------------------------------------------------
+    def _instance_to_keep(self, leaves: Sequence[str], label: str) -> tuple[Usd.Prim, bool] | None:
+        """The input's native instance an object can stay, when the object is exactly the
+        leaves of one (the outermost such), and whether its prototype labels it already.
+        A prototype is shared, so nothing inside an instance can be edited: it is kept
+        when its prototype holds no label, or one label, on a prim above every leaf, that
+        is the object's; when no relationship inside it targets outside it (composition
+        would drop the target); and when nothing in it moves in time. Otherwise None:
+        the object's leaves are authored one by one, as for any other object."""
+        sources = [self.sources[i] for i in leaves]
+        if any(s.instancer is not None or s.time_varying for s in sources):
+            return None
+        wanted = set(leaves)
+        instance = next((self.stage.GetPrimAtPath(p) for p in _instance_ancestors(sources[0].prim)
+                         if self.instance_leaves[p] == wanted), None)
+        if instance is None:
+            return None
+        root = instance.GetPath()
+        labels: list[tuple[Usd.Prim, str | None]] = []
+        for prim in Usd.PrimRange(instance, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+            for rel in prim.GetRelationships():
+                if any(not t.HasPrefix(root) for t in rel.GetTargets()):
+                    return None
+            if prim != instance and any(is_label_attribute(a.GetName()) and a.HasAuthoredValue()
+                                        for a in prim.GetAuthoredAttributes()):
+                try:
+                    labels.append((prim, label_of(prim)))
+                except BridgeError:
+                    return None
+        if not labels:
+            return instance, False
+        if len(labels) == 1 and labels[0][1] == label and all(s.prim.GetPath().HasPrefix(labels[0][0].GetPath())
+                                                              for s in sources):
+            return instance, True
+        return None
+
+    def instance(self, instance: Usd.Prim, path: Sdf.Path) -> Usd.Prim:
+        """A new instance of the same prototype as `instance`, where the object goes: it
+        references the input's instance prim, stays instanceable, and has its world
+        transform and the material its ancestors bound."""
+        self.kept_instances += 1
+        self.authored_leaves += len(self.instance_leaves[instance.GetPath()])
+        prim = self.new.DefinePrim(path)
+        arcs = self._prototype_arcs(instance)
+        if arcs is None:  # an instance of a prototype of its own, still an instance
+            prim.GetReferences().AddReference(self.src_asset, instance.GetPath())
+        else:
+            for payload, asset, target in arcs:
+                (prim.GetPayloads().AddPayload if payload else prim.GetReferences().AddReference)(asset, target)
+            prim.SetSpecifier(Sdf.SpecifierDef)
+            prim.SetTypeName(instance.GetTypeName())
+            for attr in instance.GetAuthoredAttributes():
+                name = attr.GetName()
+                if name.startswith("xformOp") or is_label_attribute(name) or attr.GetNumTimeSamples():
+                    continue
+                value = attr.Get()
+                if value is not None:
+                    prim.CreateAttribute(name, attr.GetTypeName(), attr.IsCustom()).Set(value)
+        prim.SetInstanceable(True)
+        _clear_source_labels(prim)
+        prim.AddAppliedSchema(API_NAME)
+        prim.CreateAttribute(SOURCE_PATH_ATTR, Sdf.ValueTypeNames.String).Set(str(instance.GetPath()))
+        xf = UsdGeom.Xformable(prim)
+        xf.ClearXformOpOrder()
+        world = np.array(UsdGeom.XformCache(self.time).GetLocalToWorldTransform(instance))
+        xf.AddTransformOp(opSuffix=_XFORM_SUFFIX).Set(Gf.Matrix4d((world @ self.parent_world_inv).tolist()))
+        self._keep_materials(instance, prim, str(instance.GetPath()))
+        return prim
+
+    def _prototype_arcs(self, instance: Usd.Prim) -> list[tuple[bool, str, Sdf.Path]] | None:
+        """The references and payloads the input's instance composes its prototype from,
+        as (is payload, asset path from the output, target prim), so that new instances
+        share the input's prototypes; None when anything else shapes it (variants,
+        inherits, specializes, an anonymous layer)."""
+        if instance.GetVariantSets().GetNames():
+            return None
+        q = Usd.PrimCompositionQuery(instance)
+        f = q.filter
+        f.dependencyTypeFilter = Usd.PrimCompositionQuery.DependencyTypeFilter.Direct
+        f.arcIntroducedFilter = Usd.PrimCompositionQuery.ArcIntroducedFilter.IntroducedInRootLayerStack
+        q.filter = f
+        arcs = []
+        for arc in q.GetCompositionArcs():
+            kind = arc.GetArcType()
+            if kind == Pcp.ArcTypeRoot:
+                continue
+            layer = arc.GetTargetLayer()
+            if kind not in (Pcp.ArcTypeReference, Pcp.ArcTypePayload) or arc.IsImplicit() or layer is None \
+                    or not layer.realPath:
+                return None
+            target = Path(layer.realPath).resolve()
+            asset = self.src_asset if target == self.src_real else _asset_path(target, self.anchor)
+            arcs.append((kind == Pcp.ArcTypePayload, asset, arc.GetTargetPrimPath()))
+        return arcs or None
 
     # -- leaves --------------------------------------------------------------------
     def leaf(self, src: LeafSource, path: Sdf.Path) -> Usd.Prim:
@@ -161,7 +275,7 @@ class _Author:
             self._sample_transform(src, op)
 
         self._retarget_relationships(src, prim)
-        self._keep_materials(src, prim)
+        self._keep_materials(src.prim, prim, src.id)
         return prim
 
     def _copy_composed(self, src: LeafSource, prim: Usd.Prim, error: object) -> None:
@@ -225,11 +339,11 @@ class _Author:
                 if name.startswith("material:binding") and not dst.HasAPI(UsdShade.MaterialBindingAPI):
                     UsdShade.MaterialBindingAPI.Apply(dst)
 
-    def _keep_materials(self, src: LeafSource, prim: Usd.Prim) -> None:
-        """Bindings inherited from the leaf's old ancestors or from collections do not
-        follow it: bind what the input resolved, directly."""
+    def _keep_materials(self, src: Usd.Prim, prim: Usd.Prim, where: str) -> None:
+        """Bindings inherited from the input prim's old ancestors or from collections do
+        not follow it: bind what the input resolved, directly."""
         for purpose in (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full):
-            mat, _ = UsdShade.MaterialBindingAPI(src.prim).ComputeBoundMaterial(purpose)
+            mat, _ = UsdShade.MaterialBindingAPI(src).ComputeBoundMaterial(purpose)
             if not mat:
                 continue
             have, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial(purpose)
@@ -237,7 +351,7 @@ class _Author:
                 continue
             target = UsdShade.Material(self.new.GetPrimAtPath(mat.GetPath()))
             if not target:
-                warn(self.src_path, f"{src.id}: bound material {mat.GetPath()} is not in the output; binding dropped")
+                warn(self.src_path, f"{where}: bound material {mat.GetPath()} is not in the output; binding dropped")
                 continue
             UsdShade.MaterialBindingAPI.Apply(prim).Bind(target, materialPurpose=purpose)
 
@@ -446,7 +560,7 @@ def author_stage(
         for ipath, ids in inactive_ids.items():
             UsdGeom.PointInstancer(new.GetPrimAtPath(ipath)).DeactivateIds(ids)
 
-        a = _Author(src_path, stage, new, src_asset, by_id, t, parent_world)
+        a = _Author(src_path, stage, new, src_asset, anchor.resolve(), by_id, t, parent_world)
         a.parent_path = parent.GetPath() if parent is not None else None
         root_path = parent_path.AppendChild(root_name)
         a.node(root, root_path, root=True)

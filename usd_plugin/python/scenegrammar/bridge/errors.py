@@ -10,6 +10,8 @@ import sys
 import traceback
 from collections.abc import Iterator
 
+from ..errors import InputError
+
 MAX_CHARS = 500
 """The longest message printed, as the engine's `message::MAX_CHARS`. The engine reads
 the bridge's stderr line by line and passes on only lines that start with `warning: ` or
@@ -17,11 +19,11 @@ the bridge's stderr line by line and passes on only lines that start with `warni
 and hundreds of kilobytes."""
 
 
-class BridgeError(Exception):
+class BridgeError(InputError):
     """Raised for input the bridge refuses: a missing or non-USD file, a stage with no
     meshes, a mesh with bad indices or non-finite points, a malformed hierarchy, a leaf
     id that is not in the stage. The CLI prints it as ``error: <path>: <problem>`` and
-    exits with status 2; anything else is a bug (status 1)."""
+    exits with status 2; anything else is a bug (status 1). A `scenegrammar.InputError`."""
 
     def __init__(self, path: str | os.PathLike[str] | None, problem: str) -> None:
         self.path = None if path is None else os.fspath(path)

@@ -80,6 +80,15 @@ def composition_text(error: object) -> str:
     return _PXR_NAMESPACE.sub("", re.sub(r",@anon:[^@]*@", "", _tf_error_text(error)[0])).strip()
 
 
+def stage_and_name(source: str | os.PathLike[str] | Usd.Stage) -> tuple[Usd.Stage, str]:
+    """A stage given by path (opened, every payload loaded) or live (a DCC's, used as it
+    is, unsaved edits included), and the name messages give it."""
+    if isinstance(source, Usd.Stage):
+        layer = source.GetRootLayer()
+        return source, layer.realPath or layer.identifier
+    return open_stage(source), os.fspath(source)
+
+
 def open_stage(path: str | os.PathLike[str]) -> Usd.Stage:
     """Open `path` with every payload loaded. Raises BridgeError for a missing file, a
     file usd-core has no format for, and a file it cannot read."""
@@ -511,7 +520,7 @@ class _Export:
 
     def __init__(
         self,
-        path: str | os.PathLike[str],
+        path: str | os.PathLike[str] | Usd.Stage,
         *,
         time_code: float | None,
         purposes: Sequence[str],
@@ -521,11 +530,10 @@ class _Export:
         truth_optional: bool = False,
         taxonomy: str = DEFAULT_TAXONOMY,
     ) -> None:
-        self.path = os.fspath(path)
+        self.stage, self.path = stage_and_name(path)
         self.lenient = lenient
         self.limits = limits
         self.with_truth = True
-        self.stage = open_stage(path)
         self.frame = stage_frame(self.stage, self.path)
         labels = ChainCache(taxonomy, tolerant=truth_optional)
         self.sources, self.time = collect_leaves(
@@ -603,7 +611,7 @@ class _Export:
 
 
 def export_stage(
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | Usd.Stage,
     *,
     time_code: float | None = None,
     purposes: Sequence[str] = DEFAULT_PURPOSES,
@@ -612,7 +620,7 @@ def export_stage(
     truth_optional: bool = False,
     taxonomy: str = DEFAULT_TAXONOMY,
 ) -> dict[str, Any]:
-    """The leaves document of the stage at `path`. Leaves carry `points` as (N, 3)
+    """The leaves document of the stage at `path`, or of a live `Usd.Stage`. Leaves carry `points` as (N, 3)
     float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
     them as the flat lists of schemas/leaves.schema.json. With `truth_optional` an
     annotation that breaks the convention is ignored with a warning, not refused (a parse

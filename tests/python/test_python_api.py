@@ -1,0 +1,103 @@
+"""The Python API as a DCC script uses it: live stages, numpy arrays of either precision
+or plain lists, one error hierarchy, the version, the schema warning."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import PY_SRC, REPO, needs_engine, sg
+from pxr import Usd, UsdGeom
+
+import scenegrammar
+from scenegrammar.bridge import BridgeError, export_stage
+
+RAW = REPO / "examples" / "raw_bedroom.usda"
+
+
+def _labels(h: dict) -> list:
+    def walk(n):
+        return (n["label"], sorted((walk(c) for c in n.get("children", [])), key=str), sorted(n.get("leaves", [])))
+    return walk(h["root"])
+
+
+@needs_engine
+def test_version_is_the_engines():
+    assert scenegrammar.__version__ == sg("-V").stdout.split()[-1]
+
+
+def test_every_error_is_a_scenegrammar_error(tmp_path):
+    with pytest.raises(scenegrammar.InputError) as err:
+        export_stage(tmp_path / "missing.usda")
+    assert isinstance(err.value, BridgeError) and isinstance(err.value, scenegrammar.Error)
+    assert "missing.usda: no such file" in str(err.value)
+    assert issubclass(scenegrammar.InternalError, scenegrammar.Error)
+
+
+@needs_engine
+def test_a_bad_argument_to_the_engine_is_an_input_error():
+    from scenegrammar import engine
+
+    doc = export_stage(RAW, truth_optional=True)
+    with pytest.raises(scenegrammar.InputError, match="unknown method"):
+        engine.parse_document(doc, scene_type="bedroom", method="guess")
+    bad = dict(doc, leaves=[dict(doc["leaves"][0], triangles=[[0, 1, 10**6]])])
+    with pytest.raises(scenegrammar.InputError, match="triangle vertex out of range"):
+        engine.parse_document(bad, scene_type="bedroom")
+
+
+@needs_engine
+def test_float32_arrays_and_plain_lists_parse_as_float64_arrays_do():
+    from scenegrammar import engine
+
+    doc = export_stage(RAW, truth_optional=True)
+    want = engine.parse_document(doc, scene_type="bedroom")
+    as32 = dict(doc, leaves=[dict(leaf, points=leaf["points"].astype(np.float32)) for leaf in doc["leaves"]])
+    lists = dict(doc, leaves=[dict(leaf, points=leaf["points"].tolist(), triangles=leaf["triangles"].tolist())
+                              for leaf in doc["leaves"]])
+    assert _labels(engine.parse_document(lists, scene_type="bedroom")) == _labels(want)
+    # float32 rounds the points (about 1e-7 relative): the same objects, to the leaf
+    assert _labels(engine.parse_document(as32, scene_type="bedroom")) == _labels(want)
+
+
+@needs_engine
+def test_a_live_stage_parses_as_its_file_does(tmp_path):
+    from scenegrammar import engine
+
+    want = engine.parse_stage(RAW, tmp_path / "from_path.usda", scene_type="bedroom")
+    stage = Usd.Stage.Open(str(RAW))
+    got = engine.parse_stage(stage, tmp_path / "from_stage.usda", scene_type="bedroom")
+    assert _labels(got) == _labels(want)
+    assert (tmp_path / "from_stage.usda").read_text() == (tmp_path / "from_path.usda").read_text()
+
+
+@needs_engine
+def test_a_live_stage_with_unsaved_edits_parses_them_but_is_not_sublayered(tmp_path):
+    from scenegrammar import engine
+
+    copy = tmp_path / "scene.usda"
+    copy.write_text(RAW.read_text())
+    stage = Usd.Stage.Open(str(copy))
+    n = len(export_stage(stage)["leaves"])
+    extra = UsdGeom.Cube.Define(stage, stage.GetDefaultPrim().GetPath().AppendChild("added_in_the_dcc"))
+    extra.CreateSizeAttr(0.3)
+    h = engine.parse_stage(stage, None, scene_type="bedroom")  # the hierarchy alone
+    assert h["stats"]["leaves"] == n + 1, "the edit is parsed"
+    with pytest.raises(scenegrammar.InputError, match="unsaved edits; save it first"):
+        engine.parse_stage(stage, tmp_path / "out.usda", scene_type="bedroom")
+    assert not (tmp_path / "out.usda").exists()
+    memory = Usd.Stage.CreateInMemory()
+    with pytest.raises(scenegrammar.InputError, match="no renderable meshes"):
+        engine.parse_stage(memory, None, scene_type="bedroom")
+
+
+def test_importing_pxr_first_warns_that_the_schema_is_not_registered():
+    code = ("import sys; sys.path.insert(0, %r)\n"
+            "from pxr import Usd\nUsd.SchemaRegistry().FindAppliedAPIPrimDefinition('x')\n"
+            "import scenegrammar.bridge\n") % str(PY_SRC)
+    p = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "USD schema (ScenegrammarNodeAPI) is not registered" in p.stderr
+    assert "PXR_PLUGINPATH_NAME=" in p.stderr
