@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -211,12 +212,16 @@ def _labeled(stage: Usd.Stage, predicate) -> set[str]:
             if p.HasAttribute("semantic:label") and p.GetAttribute("semantic:label").Get()}
 
 
-@pytest.mark.parametrize("self_contained", [False, True], ids=["sublayered", "self_contained"])
-def test_a_model_traversal_reaches_every_labeled_node(tmp_path, self_contained):
-    src = build_showcase(tmp_path / "in")
+@pytest.fixture(params=[False, True], ids=["sublayered", "self_contained"])
+def authored(request, tmp_path) -> tuple[Path, Usd.Stage, bool]:
+    """The showcase authored with its hand-made parse, sublayered or self-contained."""
     out = tmp_path / "labeled.usda"
-    author_stage(src, showcase_hierarchy(), out, self_contained=self_contained)
-    s = Usd.Stage.Open(str(out))
+    author_stage(build_showcase(tmp_path / "in"), showcase_hierarchy(), out, self_contained=request.param)
+    return out, Usd.Stage.Open(str(out)), request.param
+
+
+def test_a_model_traversal_reaches_every_labeled_node(authored):
+    _, s, _ = authored
     every = _labeled(s, Usd.PrimDefaultPredicate)
     assert len(every) == 11  # the root, 2 groups, 8 objects
     assert _labeled(s, Usd.PrimIsModel) == every
@@ -230,12 +235,8 @@ def test_a_model_traversal_reaches_every_labeled_node(tmp_path, self_contained):
     assert not s.GetPrimAtPath("/World/living_room/dining_area/table/top").IsModel()
 
 
-@pytest.mark.parametrize("self_contained", [False, True], ids=["sublayered", "self_contained"])
-def test_the_input_grouping_the_move_empties_is_retired_whole(tmp_path, self_contained):
-    src = build_showcase(tmp_path / "in")
-    out = tmp_path / "labeled.usda"
-    author_stage(src, showcase_hierarchy(), out, self_contained=self_contained)
-    s = Usd.Stage.Open(str(out))
+def test_the_input_grouping_the_move_empties_is_retired_whole(authored):
+    out, s, self_contained = authored
     # What held only moved leaves is gone, at its top: the table's Xform, the instances,
     # the point instancer. What still holds something stays: the room its guide mesh,
     # the referenced lamp the material its shade was bound to.
