@@ -581,7 +581,9 @@ def real_data(ctx: Ctx) -> Section:
             "folds. Object F1 is area-weighted (architecture included); instance F1 counts objects and groups "
             "matched by their leaf sets; 'missing' is the share of true groups that are not candidates; "
             "'E ≤ truth' the share of rooms whose parse has at most the annotation's energy; 'labels at F1 0' the "
-            "labels of the parsed rooms' truth that the method never gets right.\n\n")
+            "labels of the parsed rooms' truth that the method never gets right although some room holding them "
+            "was parsed with a grammar taught by at least two training rooms holding them (`trained_on`; the "
+            "issue's \"seen in ≥ 2 training scenes\"; `docs/algorithm.md`, \"Evaluation\").\n\n")
     body += table(["room type", "method", "rooms", "object F1 %", "object instance F1 %", "group instance F1 %",
                    "missing %", "E ≤ truth %", "labels at F1 0"], rows)
     oov = [a for label in PROCTHOR_OUT_OF_VOCABULARY for a in ("--out-of-vocabulary", label)]

@@ -101,3 +101,26 @@ def test_importing_pxr_first_warns_that_the_schema_is_not_registered():
     assert p.returncode == 0, p.stderr
     assert "USD schema (ScenegrammarNodeAPI) is not registered" in p.stderr
     assert "PXR_PLUGINPATH_NAME=" in p.stderr
+
+
+@needs_engine
+def test_the_labeled_result_can_go_into_a_layer_the_caller_gives(tmp_path):
+    from pxr import Sdf
+
+    from scenegrammar import engine
+
+    want = engine.parse_stage(RAW, tmp_path / "labeled.usda", scene_type="bedroom")
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    got = engine.parse_stage(Usd.Stage.Open(str(RAW)), None, scene_type="bedroom", layer=layer)
+    assert _labels(got) == _labels(want)
+    assert list(layer.subLayerPaths) == [RAW.resolve().as_posix()], "named by absolute path: the layer has no place"
+    assert layer.customLayerData["scenegrammar"]["scene_type"] == "bedroom"
+    shown = Usd.Stage.Open(layer)
+    from_file = Usd.Stage.Open(str(tmp_path / "labeled.usda"))
+    labeled = [str(p.GetPath()) for p in shown.Traverse() if p.HasAttribute("semantic:label")]
+    assert labeled == [str(p.GetPath()) for p in from_file.Traverse() if p.HasAttribute("semantic:label")]
+    own = Usd.Stage.Open(str(RAW))
+    with pytest.raises(scenegrammar.InputError, match="is a layer of the input's own stage"):
+        engine.parse_stage(own, None, scene_type="bedroom", layer=own.GetRootLayer())
+    with pytest.raises(scenegrammar.InputError, match="give out_path or layer, not both"):
+        engine.parse_stage(RAW, tmp_path / "x.usda", layer=layer)

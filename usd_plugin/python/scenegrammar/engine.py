@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from . import _engine
-from .bridge import author_stage, export_stage
+from .bridge import author_into_layer, author_stage, export_stage
 from .errors import InputError, InternalError
 
 T = TypeVar("T")
@@ -92,15 +92,21 @@ def parse_stage(
     grammar: str | os.PathLike[str] | None = None,
     scene_type: str | None = None,
     method: str = "hierarchical",
+    layer: Any = None,
 ) -> dict[str, Any]:
     """Parses a stage, given by path or live (a `Usd.Stage`, as a DCC holds it), and
-    writes the labeled stage to `out_path` (None: nothing is written); returns the
+    writes the labeled stage to `out_path`, or into `layer` (an `Sdf.Layer`, its content
+    replaced: `bridge.author_into_layer`), or, with neither, nowhere; returns the
     hierarchy document. The output sublayers its input, so a live stage written out
     must be saved first: a root layer with unsaved edits, or in memory only, is refused."""
+    if out_path is not None and layer is not None:
+        raise InputError("give out_path or layer, not both")
     doc = export_stage(stage, truth_optional=True)
     hierarchy = parse_document(doc, grammar=grammar, scene_type=scene_type, method=method)
     if out_path is not None:
         author_stage(_saved_path(stage), hierarchy, out_path, leaves_doc=doc)
+    elif layer is not None:
+        author_into_layer(_saved_path(stage), hierarchy, layer, leaves_doc=doc)
     return hierarchy
 
 

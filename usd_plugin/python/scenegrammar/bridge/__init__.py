@@ -13,10 +13,10 @@ if not _schema.register():
         f"attributes; import scenegrammar before using pxr, or set PXR_PLUGINPATH_NAME={_schema.schema_dir()}",
         stacklevel=2)
 
-from .author import author_stage  # noqa: E402
+from .author import author_into_layer, author_stage  # noqa: E402
 from .errors import BridgeError  # noqa: E402
 from .export import export_stage, export_to_file, write_json_atomic  # noqa: E402
 
 BRIDGE_VERSION = "1"
 
-__all__ = ["BRIDGE_VERSION", "BridgeError", "author_stage", "export_stage", "export_to_file", "write_json_atomic"]
+__all__ = ["BRIDGE_VERSION", "BridgeError", "author_into_layer", "author_stage", "export_stage", "export_to_file", "write_json_atomic"]

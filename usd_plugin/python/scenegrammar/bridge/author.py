@@ -97,7 +97,7 @@ def _clear_source_labels(prim: Usd.Prim) -> None:
 
 
 class _Author:
-    def __init__(self, src_path: str, stage: Usd.Stage, new: Usd.Stage, src_asset: str, anchor: Path,
+    def __init__(self, src_path: str, stage: Usd.Stage, new: Usd.Stage, src_asset: str, anchor: Path | None,
                  sources: dict[str, LeafSource], time: Usd.TimeCode, parent_world: np.ndarray):
         self.src_path = src_path
         self.stage = stage
@@ -250,7 +250,8 @@ class _Author:
                     or not layer.realPath:
                 return None
             target = Path(layer.realPath).resolve()
-            asset = self.src_asset if target == self.src_real else _asset_path(target, self.anchor)
+            asset = self.src_asset if target == self.src_real else \
+                _asset_path(target, self.anchor) if self.anchor is not None else target.as_posix()
             arcs.append((kind == Pcp.ArcTypePayload, asset, arc.GetTargetPrimPath()))
         return arcs or None
 
@@ -463,6 +464,7 @@ def author_stage(
     purposes: Sequence[str] = DEFAULT_PURPOSES,
     hierarchy_path: str | os.PathLike[str] | None = None,
     self_contained: bool = False,
+    relative_paths: bool = True,
 ) -> dict[str, Any]:
     """Write `out_path` (.usda, .usdc, .usd or .usdz): the stage at `stage_path` with
     `hierarchy_doc` authored over it. The transforms are baked at `time_code`, else the
@@ -473,7 +475,8 @@ def author_stage(
     follows edits of the input, but cannot move without it. `self_contained` writes the
     composed result flattened instead: geometry, materials and labels in one layer that
     names no input layer; asset files it still names (textures) are given by absolute
-    path, one warning each (a .usdz output packages them)."""
+    path, one warning each (a .usdz output packages them). `relative_paths=False` names
+    the input by absolute path (for content that will live elsewhere: `author_into_layer`)."""
     src_path = os.fspath(stage_path)
     hwhere = os.fspath(hierarchy_path) if hierarchy_path is not None else "hierarchy"
     root = validate_hierarchy(hierarchy_doc, hwhere)
@@ -540,7 +543,7 @@ def author_stage(
     try:
         new = Usd.Stage.CreateNew(str(layer_file), load=Usd.Stage.LoadAll)
         layer = new.GetRootLayer()
-        src_asset = _asset_path(src_abs, anchor.resolve())
+        src_asset = _asset_path(src_abs, anchor.resolve()) if relative_paths else src_abs.as_posix()
         if any(ord(ch) < 32 or ord(ch) == 127 for ch in src_asset):
             raise BridgeError(src_path, "its path holds a control character (a newline?), which no USD asset path "
                                         "may hold, so a USD output cannot name it: rename the file, or write .json")
@@ -560,7 +563,8 @@ def author_stage(
         for ipath, ids in inactive_ids.items():
             UsdGeom.PointInstancer(new.GetPrimAtPath(ipath)).DeactivateIds(ids)
 
-        a = _Author(src_path, stage, new, src_asset, anchor.resolve(), by_id, t, parent_world)
+        a = _Author(src_path, stage, new, src_asset, anchor.resolve() if relative_paths else None, by_id, t,
+                    parent_world)
         a.parent_path = parent.GetPath() if parent is not None else None
         root_path = parent_path.AppendChild(root_name)
         a.node(root, root_path, root=True)
@@ -622,6 +626,22 @@ def _prune_inactive(layer: Sdf.Layer) -> None:
             parent = layer.GetPrimAtPath(path.GetParentPath()) if path.GetParentPath() != Sdf.Path.absoluteRootPath \
                 else layer.pseudoRoot
             del parent.nameChildren[path.name]
+
+
+def author_into_layer(stage_path: str | os.PathLike[str], hierarchy_doc: dict[str, Any], layer: Sdf.Layer,
+                      **options: Any) -> dict[str, Any]:
+    """`author_stage`'s output written into `layer` instead of a file: a layer a DCC
+    shows (`Usd.Stage.Open(layer)`) and saves where it likes. Its content is replaced;
+    it names its input by absolute path, since it has no place of its own yet. The
+    layer must not be one the input's stage uses (the output sublayers that stage)."""
+    stage = open_stage(stage_path)
+    if any(used.identifier == layer.identifier for used in stage.GetUsedLayers()):
+        raise BridgeError(layer.identifier, "is a layer of the input's own stage; give a new layer")
+    with tempfile.TemporaryDirectory(prefix="scenegrammar-") as d:
+        tmp = Path(d) / "labeled.usda"
+        summary = author_stage(stage_path, hierarchy_doc, tmp, relative_paths=False, **options)
+        layer.TransferContent(Sdf.Layer.FindOrOpen(str(tmp)))
+    return dict(summary, out=layer.identifier)
 
 
 def _write_flattened(stage: Usd.Stage, layer_file: Path, src_path: str) -> None:
