@@ -465,6 +465,7 @@ def author_stage(
     hierarchy_path: str | os.PathLike[str] | None = None,
     self_contained: bool = False,
     relative_paths: bool = True,
+    target_layer: Sdf.Layer | None = None,
 ) -> dict[str, Any]:
     """Write `out_path` (.usda, .usdc, .usd or .usdz): the stage at `stage_path` with
     `hierarchy_doc` authored over it. The transforms are baked at `time_code`, else the
@@ -476,7 +477,8 @@ def author_stage(
     composed result flattened instead: geometry, materials and labels in one layer that
     names no input layer; asset files it still names (textures) are given by absolute
     path, one warning each (a .usdz output packages them). `relative_paths=False` names
-    the input by absolute path (for content that will live elsewhere: `author_into_layer`)."""
+    the input by absolute path, and `target_layer` is refused if the input's stage uses
+    it: for content that will be moved into that layer (`author_into_layer`)."""
     src_path = os.fspath(stage_path)
     hwhere = os.fspath(hierarchy_path) if hierarchy_path is not None else "hierarchy"
     root = validate_hierarchy(hierarchy_doc, hwhere)
@@ -494,6 +496,8 @@ def author_stage(
     used = {Path(l.realPath).resolve() for l in stage.GetUsedLayers() if l.realPath}
     if out.resolve() in used or out.resolve() == src_abs:
         raise BridgeError(out_path, "output would overwrite an input layer")
+    if target_layer is not None and any(layer.identifier == target_layer.identifier for layer in stage.GetUsedLayers()):
+        raise BridgeError(target_layer.identifier, "is a layer of the input's own stage; give a new layer")
     frame = stage_frame(stage, src_path)
     if time_code is None and leaves_doc is not None:
         time_code = (leaves_doc.get("source") or {}).get("time_code")
@@ -634,12 +638,9 @@ def author_into_layer(stage_path: str | os.PathLike[str], hierarchy_doc: dict[st
     shows (`Usd.Stage.Open(layer)`) and saves where it likes. Its content is replaced;
     it names its input by absolute path, since it has no place of its own yet. The
     layer must not be one the input's stage uses (the output sublayers that stage)."""
-    stage = open_stage(stage_path)
-    if any(used.identifier == layer.identifier for used in stage.GetUsedLayers()):
-        raise BridgeError(layer.identifier, "is a layer of the input's own stage; give a new layer")
     with tempfile.TemporaryDirectory(prefix="scenegrammar-") as d:
         tmp = Path(d) / "labeled.usda"
-        summary = author_stage(stage_path, hierarchy_doc, tmp, relative_paths=False, **options)
+        summary = author_stage(stage_path, hierarchy_doc, tmp, relative_paths=False, target_layer=layer, **options)
         layer.TransferContent(Sdf.Layer.FindOrOpen(str(tmp)))
     return dict(summary, out=layer.identifier)
 
