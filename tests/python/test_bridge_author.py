@@ -231,8 +231,9 @@ def test_a_model_traversal_reaches_every_labeled_node(authored):
     assert kinds["/World/living_room/dining_area/table"] == "component"  # an Xform over two parts
     assert kinds["/World/living_room/pillar"] == "component"  # a labeled mesh
     assert Usd.ModelAPI(s.GetPrimAtPath("/World")).GetKind() == "assembly"
-    # the parts of an object are not models of their own
-    assert not s.GetPrimAtPath("/World/living_room/dining_area/table/top").IsModel()
+    # the parts of an object are subcomponents, not models of their own
+    top = s.GetPrimAtPath("/World/living_room/dining_area/table/top")
+    assert Usd.ModelAPI(top).GetKind() == "subcomponent" and not top.IsModel()
 
 
 def test_the_input_grouping_the_move_empties_is_retired_whole(authored):

@@ -123,7 +123,8 @@ class _Author:
     # -- nodes ---------------------------------------------------------------------
     def node(self, node: dict[str, Any], path: Sdf.Path, *, root: bool = False) -> None:
         """Author `node` at `path`: the model hierarchy usdview and `Usd.PrimIsModel`
-        walk, the scene an `assembly`, its groups `group`s and its objects `component`s."""
+        walk, the scene an `assembly`, its groups `group`s, its objects `component`s and
+        an object's part meshes `subcomponent`s."""
         self.authored_nodes += 1
         if "children" in node:
             prim = UsdGeom.Xform.Define(self.new, path).GetPrim()
@@ -157,7 +158,8 @@ class _Author:
             base = src.prim.GetName()
             bases.append(base if src.instance_index is None else f"{base}_{src.instance_index}")
         for leaf_id, name in zip(leaves, naming.sibling_names(bases)):
-            self.leaf(self.sources[leaf_id], path.AppendChild(name))
+            # A part of a component: named in the model hierarchy, not a model itself.
+            Usd.ModelAPI(self.leaf(self.sources[leaf_id], path.AppendChild(name))).SetKind(Kind.Tokens.subcomponent)
 
     # -- native instances ----------------------------------------------------------
     def _instance_to_keep(self, leaves: Sequence[str], label: str) -> tuple[Usd.Prim, bool] | None:
