@@ -119,6 +119,7 @@ pub struct Bridge {
     package_dir: Option<PathBuf>,
     strict: bool,
     taxonomy: String,
+    verbose: bool,
 }
 
 impl Bridge {
@@ -132,7 +133,12 @@ impl Bridge {
             .or_else(|| checkout.as_ref().map(|r| r.join(".venv/bin/python")).filter(|p| p.exists()))
             .unwrap_or_else(|| PathBuf::from("python3"));
         let package_dir = checkout.map(|r| r.join("usd_plugin/python")).filter(|p| p.is_dir());
-        Bridge { python, package_dir, strict: false, taxonomy: DEFAULT_TAXONOMY.into() }
+        Bridge { python, package_dir, strict: false, taxonomy: DEFAULT_TAXONOMY.into(), verbose: false }
+    }
+
+    /// With `verbose`, each bridge call is reported on stderr with its time (`-v`).
+    pub fn verbose(self, verbose: bool) -> Bridge {
+        Bridge { verbose, ..self }
     }
 
     /// The UsdSemantics taxonomy annotations are read in (`--taxonomy`), beside
@@ -198,11 +204,22 @@ impl Bridge {
 
     /// Runs `python -m module args`, passing its warnings on to the user.
     fn invoke(&self, module: &str, args: &[std::ffi::OsString]) -> Result<Run, BridgeError> {
+        let started = std::time::Instant::now();
         let output = self
             .module_command(module)
             .args(args)
             .output()
             .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
+        if self.verbose {
+            let shown: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
+            eprintln!(
+                "bridge: {} -m {module} {} (exit {}, {:.2} s)",
+                self.python.display(),
+                shown.join(" "),
+                output.status.code().map_or("signal".to_owned(), |c| c.to_string()),
+                started.elapsed().as_secs_f64()
+            );
+        }
         let stderr = String::from_utf8_lossy(&output.stderr);
         // Warnings reach the user on success and on failure alike, once each: export
         // and author open the same stage and would say the same twice.

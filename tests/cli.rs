@@ -564,3 +564,25 @@ fn version_names_every_embedded_grammar_and_the_usd_core_in_use() {
     // -V stays the short one-liner, with no Python started.
     assert_eq!(stdout(&run(&[&"-V"])), format!("scenegrammar {}\n", env!("CARGO_PKG_VERSION")));
 }
+
+#[test]
+fn quiet_leaves_only_results_and_verbose_names_each_bridge_call() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = tmp.path().join("g.json");
+    let o = run(&[&"-q", &"train", &tiny_bedroom(), &"-o", &g]);
+    assert_success(&o, "train -q");
+    assert_eq!(stderr(&o), "", "no summary line");
+    let o = run(&[&"parse", &tiny_bedroom(), &"--grammar", &g, &"-o", &tmp.path().join("h.json"), &"--quiet"]);
+    assert_success(&o, "parse --quiet");
+    assert_eq!(stderr(&o), "");
+    let o = run(&[&"-q", &"-v", &"grammar", &"show", &g]);
+    assert_eq!(o.status.code(), Some(2), "-q with -v is a usage error");
+    assert!(stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
+    if !bridge_available() {
+        return;
+    }
+    let o = run(&[&"-v", &"describe", &fixture("scenes/library_small_annotated.usda")]);
+    assert_success(&o, "describe -v");
+    let err = stderr(&o);
+    assert!(err.contains("-m scenegrammar.bridge export --manifest=") && err.contains("(exit 0, "), "{err}");
+}

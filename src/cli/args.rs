@@ -30,6 +30,12 @@ pub struct Cli {
     /// beside `semantic:label` and Isaac's legacy `SemanticsAPI` of that semanticType.
     #[arg(long, global = true, value_name = "NAME", default_value = scenegrammar::bridge::DEFAULT_TAXONOMY)]
     pub taxonomy: String,
+    /// Quiet: only results, warnings and errors; no progress or summary lines.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// Verbose: also each usd-core bridge call, with what it ran and how long it took.
+    #[arg(short, long, global = true)]
+    pub verbose: bool,
     #[command(subcommand)]
     pub command: Command,
 }

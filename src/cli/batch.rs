@@ -87,9 +87,6 @@ pub struct BatchArgs {
     /// LocalCluster, through the Python package with the engine in-process.
     #[arg(long, value_name = "ADDRESS")]
     pub dask: Option<String>,
-    /// No progress, only the summary.
-    #[arg(long)]
-    pub quiet: bool,
     /// Outputs that name no input layer (see `parse --self-contained`).
     #[arg(long)]
     pub self_contained: bool,
@@ -221,9 +218,9 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             .concat(),
             memory_ceiling: Some(worker_memory_ceiling(args.limits.max_memory)),
         },
-        progress: if args.quiet { Progress::Quiet } else { Progress::auto() },
+        progress: if super::quiet() { Progress::Quiet } else { Progress::auto() },
     };
-    if !args.quiet {
+    if !super::quiet() {
         eprintln!(
             "batch: {planned}; {} workers × {} threads → {}",
             opts.jobs.min(convert.max(1)),
@@ -278,7 +275,7 @@ fn dask(args: &BatchArgs, address: &str, bridge: &Bridge) -> Result<ExitCode> {
     if let Some(j) = args.jobs {
         cmd.arg("--jobs").arg(j.to_string());
     }
-    if args.quiet {
+    if super::quiet() {
         cmd.arg("--quiet");
     }
     cmd.arg("--");

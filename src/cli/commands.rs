@@ -24,10 +24,10 @@ use super::args::{
     ProtocolArg, RenderArgs, Term, TrainArgs,
 };
 use super::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
-use super::BadInput;
+use super::{note, BadInput};
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
-    let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict).taxonomy(&cli.taxonomy);
+    let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict).taxonomy(&cli.taxonomy).verbose(cli.verbose);
     match cli.command {
         Command::Describe { input, json } => describe(&input, json, &bridge),
         Command::Train(args) => train(args, &bridge),
@@ -79,7 +79,7 @@ fn annotated_only(scenes: Vec<(PathBuf, Scene)>, given: usize, command: &str, br
         );
     }
     if annotated.len() < given {
-        eprintln!("{command}: {} of {given} scenes skipped (--strict refuses them instead)", given - annotated.len());
+        note!("{command}: {} of {given} scenes skipped (--strict refuses them instead)", given - annotated.len());
     }
     if annotated.is_empty() {
         return Err(BadInput(format!("{command}: none of the {given} scenes given is annotated and readable")).into());
@@ -146,7 +146,7 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     let g = grammar::learn(&scenes, args.scene_type.as_deref(), &learn_options(&args.learning))?;
     let id = file::save(&g, &args.output)?;
-    eprintln!(
+    note!(
         "trained grammar {id} ({}{}) on {} scenes: {} labels, {} rules, {} spatial attributes; read {loaded:.2} s, learned {:.2} s → {}",
         g.name(g.axiom),
         if args.flat { ", flat" } else { "" },
@@ -325,7 +325,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             bridge.author(&stage, &hfile, None, &args.output, args.self_contained)?;
         }
     }
-    eprintln!(
+    note!(
         "parsed {} as {} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
         scene.id,
         g.name(g.axiom),
@@ -409,14 +409,14 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         annotated_only(scenes, files.len(), "eval --train", bridge)?
     };
     let started = Instant::now();
-    let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !super::quiet();
     let progress = |done: usize, total: usize| {
         let secs = started.elapsed().as_secs_f64();
         let eta = secs / done as f64 * (total - done) as f64;
         if interactive {
             eprint!("\r  {done}/{total} scenes, {secs:.0} s, ETA {eta:.0} s   ");
         } else if done == total || done % 10 == 0 {
-            eprintln!("  {done}/{total} scenes, {secs:.1} s");
+            note!("  {done}/{total} scenes, {secs:.1} s");
         }
     };
     let results = match (&given, train.is_empty()) {
@@ -490,7 +490,7 @@ fn render(args: RenderArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     check_outputs(&Protected::inputs([&args.scene, &args.hierarchy]), &[&args.output])?;
     bridge.render(&args.scene, &args.hierarchy, &args.output, args.width, args.no_truth)?;
-    eprintln!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
+    note!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -10,6 +10,24 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser};
 
+/// `-q`: no progress or summary lines on stderr.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether `-q` was given.
+pub fn quiet() -> bool {
+    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// A progress or summary line on stderr, unless `-q`.
+macro_rules! note {
+    ($($arg:tt)*) => {
+        if !$crate::cli::quiet() {
+            eprintln!($($arg)*);
+        }
+    };
+}
+pub(crate) use note;
+
 /// A failure caused by the input (a file, a flag value): exit code 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -32,6 +50,7 @@ pub fn main() -> ExitCode {
     } else {
         args::Cli::parse()
     };
+    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     if let Some(threads) = cli.threads {
         // Only fails if a pool already exists, which cannot happen this early.
         let _ = rayon::ThreadPoolBuilder::new().num_threads(threads).build_global();
