@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use crate::grammar::{file, Grammar, GrammarError, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
-use crate::parse::{mark_unknown, parse_with_structure, DpOptions, Parse, ParseError};
-use crate::scene::Scene;
+use crate::parse::{mark_unknown, parse_with_structure, score, DpOptions, Parse, ParseError};
+use crate::scene::{Node, Scene};
 use crate::{baseline, defaults};
 
 /// Where the grammar comes from.
@@ -137,4 +137,12 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
 /// Loads the grammars and runs the job.
 pub fn run(job: &ParseJob, scene: &Scene) -> Result<(Grammar, Parse), JobError> {
     run_with(job, load_grammar(&job.grammar)?, scene)
+}
+
+/// The energy of a given hierarchy of `scene` under `g`, term by term (the `energy`
+/// command and `engine.energy`): the tree must be a valid parse under the grammar.
+pub fn score_hierarchy(g: &Grammar, scene: &Scene, tree: &Node) -> Result<Parse, GrammarError> {
+    let tree = g.parse_node(tree)?;
+    g.validate(&tree, scene.leaves.len())?;
+    Ok(score(g, scene, tree))
 }

@@ -36,6 +36,10 @@ pub struct Cli {
     /// Verbose: also each usd-core bridge call, with what it ran and how long it took.
     #[arg(short, long, global = true)]
     pub verbose: bool,
+    /// Machine-readable: the result, or the error, as one JSON object on stdout (see
+    /// schemas/cli-result.schema.json); warnings and progress stay on stderr.
+    #[arg(long, global = true)]
+    pub json: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -46,9 +50,6 @@ pub enum Command {
     Describe {
         /// A leaves file or USD stage.
         input: PathBuf,
-        /// Print JSON instead of a table.
-        #[arg(long)]
-        json: bool,
     },
     /// Learn a grammar from annotated scenes.
     Train(TrainArgs),
@@ -65,9 +66,6 @@ pub enum Command {
         /// An annotated stage, a leaves file with a true hierarchy, or a leaves file
         /// followed by a hierarchy file.
         inputs: Vec<PathBuf>,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
     },
     /// Parse a scene into a labeled hierarchy.
     Parse(ParseArgs),
@@ -369,9 +367,6 @@ pub struct EvalArgs {
     /// random one, to check that a meaningless hierarchy costs nothing.
     #[arg(long, value_enum, default_value_t = InputHierarchyArg::Ignore)]
     pub input_hierarchy: InputHierarchyArg,
-    /// Print JSON instead of a table.
-    #[arg(long)]
-    pub json: bool,
     #[command(flatten)]
     pub learning: LearningArgs,
 }

@@ -80,9 +80,6 @@ pub struct BatchArgs {
     /// List what would be done, convert nothing.
     #[arg(long)]
     pub dry_run: bool,
-    /// With --dry-run: print the plan as JSON (what the Dask runner reads).
-    #[arg(long)]
-    pub json: bool,
     /// Run on Dask distributed: a scheduler address (tcp://host:8786) or `local` for a
     /// LocalCluster, through the Python package with the engine in-process.
     #[arg(long, value_name = "ADDRESS")]
@@ -173,8 +170,8 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         plan.items.len()
     );
     if args.dry_run {
-        if args.json {
-            println!("{}", serde_json::to_string_pretty(&plan.to_json())?);
+        if super::json() {
+            super::print_json(&plan.to_json())?;
         } else {
             for it in &plan.items {
                 match &it.action {
@@ -240,6 +237,9 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         summary.files_per_sec,
         options.report_path().display()
     );
+    if super::json() {
+        super::print_json(&summary)?;
+    }
     Ok(if summary.failed + summary.quarantined > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
@@ -277,6 +277,9 @@ fn dask(args: &BatchArgs, address: &str, bridge: &Bridge) -> Result<ExitCode> {
     }
     if super::quiet() {
         cmd.arg("--quiet");
+    }
+    if super::json() {
+        cmd.arg("--json");
     }
     cmd.arg("--");
     cmd.args(plan_args(args));

@@ -16,7 +16,7 @@ use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::limits::Limits;
 use scenegrammar::parse::objects::ObjectOptions;
-use scenegrammar::parse::{self, CandidateOptions, DpOptions, RefineOptions};
+use scenegrammar::parse::{CandidateOptions, DpOptions, RefineOptions};
 use scenegrammar::scene::Scene;
 
 use super::args::{
@@ -24,19 +24,24 @@ use super::args::{
     ProtocolArg, RenderArgs, Term, TrainArgs,
 };
 use super::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
-use super::{note, BadInput};
+use super::{json, note, print_json, BadInput};
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
     let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict).taxonomy(&cli.taxonomy).verbose(cli.verbose);
     match cli.command {
-        Command::Describe { input, json } => describe(&input, json, &bridge),
+        Command::Describe { input } => describe(&input, &bridge),
         Command::Train(args) => train(args, &bridge),
         Command::Grammar { command: GrammarCommand::Show { grammar } } => {
             let g = load_grammar_or_default(&grammar)?;
-            print!("{}", grammar::show::render(&g));
+            if json() {
+                // The grammar file itself (schemas/grammar.schema.json), id included.
+                print_json(&file::to_wire(&g))?;
+            } else {
+                print!("{}", grammar::show::render(&g));
+            }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Energy { grammar, inputs, json } => energy(&grammar, &inputs, json, &bridge),
+        Command::Energy { grammar, inputs } => energy(&grammar, &inputs, &bridge),
         Command::Parse(args) => parse_command(args, &bridge),
         Command::Eval(args) => eval_command(args, &bridge),
         Command::Render(args) => render(args, &bridge),
@@ -87,11 +92,11 @@ fn annotated_only(scenes: Vec<(PathBuf, Scene)>, given: usize, command: &str, br
     Ok(annotated.into_iter().map(|(_, s)| s).collect())
 }
 
-fn describe(input: &Path, json: bool, bridge: &Bridge) -> Result<ExitCode> {
+fn describe(input: &Path, bridge: &Bridge) -> Result<ExitCode> {
     let scene = load_one(input, bridge, &[], None)?;
     let samples = sample_scene(&scene, 0);
     let descriptors: Vec<[f64; 21]> = (0..scene.leaves.len()).map(|i| shape_descriptor(&samples, &[i])).collect();
-    if json {
+    if json() {
         let out: Vec<serde_json::Value> = scene
             .leaves
             .iter()
@@ -108,7 +113,7 @@ fn describe(input: &Path, json: bool, bridge: &Bridge) -> Result<ExitCode> {
                 })
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"scene_id": scene.id, "leaves": out}))?);
+        print_json(&serde_json::json!({"scene_id": scene.id, "leaves": out}))?;
     } else {
         println!("{:<40} {:>9} {:>26} {:>26}  {}", "leaf", "area m²", "box min (m)", "box max (m)", SHAPE_FEATURES.join(" "));
         let f = |v: glam::DVec3| format!("{:.3},{:.3},{:.3}", v.x, v.y, v.z);
@@ -146,6 +151,23 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     let g = grammar::learn(&scenes, args.scene_type.as_deref(), &learn_options(&args.learning))?;
     let id = file::save(&g, &args.output)?;
+    let learned = started.elapsed().as_secs_f64() - loaded;
+    if json() {
+        print_json(&serde_json::json!({
+            "grammar_id": id,
+            "output": args.output,
+            "scene_type": g.name(g.axiom),
+            "flat": args.flat,
+            "given": files.len(),
+            "scenes": g.trained_on.len(),
+            "skipped": files.len() - scenes.len(),
+            "labels": g.labels.len(),
+            "rules": g.rules.iter().flatten().count(),
+            "spatial_attributes": g.spatial.len(),
+            "read_secs": loaded,
+            "learn_secs": learned,
+        }))?;
+    }
     note!(
         "trained grammar {id} ({}{}) on {} scenes: {} labels, {} rules, {} spatial attributes; read {loaded:.2} s, learned {:.2} s → {}",
         g.name(g.axiom),
@@ -154,7 +176,7 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
         g.labels.len(),
         g.rules.iter().flatten().count(),
         g.spatial.len(),
-        started.elapsed().as_secs_f64() - loaded,
+        learned,
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)
@@ -181,7 +203,7 @@ fn load_grammar_or_default(name: &str) -> Result<Grammar> {
     Ok(job::load_grammar(&grammar_source(name)).map_err(bad_choice)?.remove(0))
 }
 
-fn energy(grammar: &str, inputs: &[std::path::PathBuf], json: bool, bridge: &Bridge) -> Result<ExitCode> {
+fn energy(grammar: &str, inputs: &[std::path::PathBuf], bridge: &Bridge) -> Result<ExitCode> {
     let g = load_grammar_or_default(grammar)?;
     let (scene, tree) = match inputs {
         [scene] => {
@@ -191,19 +213,15 @@ fn energy(grammar: &str, inputs: &[std::path::PathBuf], json: bool, bridge: &Bri
         }
         [scene, h] => {
             let s = load_one(scene, bridge, &[], None)?;
-            let file = hierarchy::read(h)?;
-            let wire: leaves::NodeWire = serde_json::from_value(strip_extras(serde_json::to_value(&file.root)?))?;
-            let tree = leaves::tree_from_wire(h, &wire, "root", &leaves::id_index(&s), s.leaves.len())?;
+            let root = hierarchy::to_truth(&hierarchy::read(h)?.root);
+            let tree = leaves::tree_from_wire(h, &root, "root", &leaves::id_index(&s), s.leaves.len())?;
             (s, tree)
         }
         _ => return Err(BadInput("energy takes a scene, or a scene and a hierarchy file".into()).into()),
     };
-    let tree = g.parse_node(&tree).map_err(|e| BadInput(format!("{}: {e}", inputs[0].display())))?;
-    g.validate(&tree, scene.leaves.len()).map_err(|e| BadInput(format!("{}: {e}", inputs[0].display())))?;
-    let parse = parse::score(&g, &scene, tree);
-    if json {
-        let h = hierarchy::to_wire(&g, &scene, &parse, "truth", None);
-        println!("{}", serde_json::to_string_pretty(&h)?);
+    let parse = job::score_hierarchy(&g, &scene, &tree).map_err(|e| BadInput(format!("{}: {e}", inputs[0].display())))?;
+    if json() {
+        print_json(&hierarchy::to_wire(&g, &scene, &parse, "truth", None))?;
     } else {
         let mut energies = parse.node_energies.iter();
         print_energies(&g, &parse.tree, 0, &mut energies);
@@ -217,24 +235,6 @@ fn energy(grammar: &str, inputs: &[std::path::PathBuf], json: bool, bridge: &Bri
         );
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Hierarchy nodes carry energy and area extras that plain trees do not have; a node left
-/// `unknown` is scored under the label the grammar gave it.
-fn strip_extras(mut v: serde_json::Value) -> serde_json::Value {
-    if let Some(o) = v.as_object_mut() {
-        o.remove("energy");
-        o.remove("area_share");
-        if let Some(label) = o.remove("parsed_as") {
-            o.insert("label".into(), label);
-        }
-        if let Some(children) = o.get_mut("children").and_then(|c| c.as_array_mut()) {
-            for c in children.iter_mut() {
-                *c = strip_extras(c.take());
-            }
-        }
-    }
-    v
 }
 
 fn print_energies<'a>(g: &Grammar, n: &grammar::ParseNode, depth: usize, it: &mut impl Iterator<Item = &'a grammar::Terms>) {
@@ -316,6 +316,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     let timing =
         args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
     let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), timing);
+    let result = json().then(|| parse_result(&args, &h, &g, read_secs, parse_secs));
     match stage {
         None => hierarchy::write(&args.output, &h)?,
         Some(stage) => {
@@ -336,7 +337,45 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         parse_secs,
         args.output.display()
     );
+    if let Some(r) = result {
+        print_json(&r)?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `parse --json`: what was written and what it holds, objects counted by label.
+fn parse_result(
+    args: &ParseArgs,
+    h: &hierarchy::HierarchyFile,
+    g: &Grammar,
+    read_secs: f64,
+    parse_secs: f64,
+) -> serde_json::Value {
+    fn count(n: &hierarchy::HNode, objects: &mut BTreeMap<String, usize>) {
+        if n.leaves.is_some() {
+            *objects.entry(n.label.clone()).or_default() += 1;
+        }
+        for c in n.children.iter().flatten() {
+            count(c, objects);
+        }
+    }
+    let mut objects = BTreeMap::new();
+    for c in h.root.children.iter().flatten() {
+        count(c, &mut objects);
+    }
+    serde_json::json!({
+        "input": args.input,
+        "output": args.output,
+        "scene_id": h.scene_id,
+        "scene_type": g.name(g.axiom),
+        "grammar_id": h.grammar_id,
+        "method": h.method,
+        "objects": objects,
+        "energy": h.energy,
+        "stats": h.stats,
+        "read_secs": read_secs,
+        "parse_secs": parse_secs,
+    })
 }
 
 pub(super) fn method(m: MethodArg) -> Method {
@@ -428,13 +467,10 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         eprintln!();
     }
     let summaries: Vec<_> = results.iter().map(|r| r.summary(&scene_type)).collect();
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(
-                &serde_json::json!({"scene_type": scene_type, "scenes": scenes.len(), "summaries": summaries, "results": results})
-            )?
-        );
+    if json() {
+        print_json(
+            &serde_json::json!({"scene_type": scene_type, "scenes": scenes.len(), "summaries": summaries, "results": results}),
+        )?;
     } else {
         let o = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
         println!("{scene_type}: {} scenes, {:.1} s", scenes.len(), started.elapsed().as_secs_f64());
@@ -490,6 +526,9 @@ fn render(args: RenderArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     check_outputs(&Protected::inputs([&args.scene, &args.hierarchy]), &[&args.output])?;
     bridge.render(&args.scene, &args.hierarchy, &args.output, args.width, args.no_truth)?;
+    if json() {
+        print_json(&serde_json::json!({"scene": args.scene, "hierarchy": args.hierarchy, "output": args.output}))?;
+    }
     note!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -507,14 +546,20 @@ fn bad_choice(e: JobError) -> anyhow::Error {
 
 fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
     use scenegrammar::bench;
-    print!("{}", bench::descriptors(args.quick));
+    let descriptors = bench::descriptors(args.quick);
+    if !json() {
+        print!("{descriptors}");
+    }
     let sizes: &[usize] = if args.quick { &bench::SIZES[..3] } else { &bench::SIZES };
+    let mut parses = Vec::new();
+    let mut skipped = Vec::new();
     for (name, dir) in [("clean bedrooms", &args.clean), ("over-segmented bedrooms", &args.overseg)] {
         if !dir.exists() {
-            println!(
-                "\n(skipping the parse benchmark on {name}: {} not found; scripts/generate-datasets --out datasets)",
-                dir.display()
-            );
+            let why = format!("{} not found; scripts/generate-datasets --out datasets", dir.display());
+            if !json() {
+                println!("\n(skipping the parse benchmark on {name}: {why})");
+            }
+            skipped.push(serde_json::json!({"name": name, "why": why}));
             continue;
         }
         let mut rooms: Vec<Scene> = load_scenes(&expand(std::slice::from_ref(dir))?, bridge, &[], None, Unreadable::Fail)?
@@ -522,11 +567,21 @@ fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
             .map(|(_, s)| s)
             .collect();
         rooms.truncate(if args.quick { 10 } else { 77 });
-        let mut out = String::new();
-        bench::parse_times(name, &rooms, sizes, &mut out)?;
-        print!("{out}");
+        let figures = bench::parse_times(name, &rooms, sizes)?;
+        if !json() {
+            print!("{figures}");
+        }
+        parses.push(figures);
     }
-    if let Some(mib) = bench::peak_rss_mib() {
+    let peak_rss_mib = bench::peak_rss_mib();
+    if json() {
+        print_json(&serde_json::json!({
+            "descriptors": descriptors,
+            "parse": parses,
+            "skipped": skipped,
+            "peak_rss_mib": peak_rss_mib,
+        }))?;
+    } else if let Some(mib) = peak_rss_mib {
         println!("\npeak resident memory of the whole run: {mib:.0} MiB");
     }
     Ok(ExitCode::SUCCESS)

@@ -10,12 +10,27 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser};
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 /// `-q`: no progress or summary lines on stderr.
-static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static QUIET: AtomicBool = AtomicBool::new(false);
+/// `--json`: the result or the error as one JSON object on stdout.
+static JSON: AtomicBool = AtomicBool::new(false);
 
 /// Whether `-q` was given.
 pub fn quiet() -> bool {
-    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// Whether `--json` was given.
+pub fn json() -> bool {
+    JSON.load(Ordering::Relaxed)
+}
+
+/// Prints a command's `--json` result: one pretty-printed object on stdout.
+pub fn print_json(v: &impl serde::Serialize) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
 }
 
 /// A progress or summary line on stderr, unless `-q`.
@@ -48,9 +63,20 @@ pub fn main() -> ExitCode {
         let command = args::Cli::command().long_version(&*Box::leak(long_version().into_boxed_str()));
         args::Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
     } else {
-        args::Cli::parse()
+        match args::Cli::try_parse() {
+            Ok(cli) => cli,
+            // A usage error is an error like any other under `--json` (clap has not parsed
+            // the flag yet); help and the version print as they always do.
+            Err(e) if e.use_stderr() && std::env::args_os().any(|a| a == "--json") => {
+                let text = e.to_string();
+                let _ = print_json(&error_json(text.lines().next().unwrap_or_default(), 2));
+                e.exit()
+            }
+            Err(e) => e.exit(),
+        }
     };
-    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
+    QUIET.store(cli.quiet, Ordering::Relaxed);
+    JSON.store(cli.json, Ordering::Relaxed);
     if let Some(threads) = cli.threads {
         // Only fails if a pool already exists, which cannot happen this early.
         let _ = rayon::ThreadPoolBuilder::new().num_threads(threads).build_global();
@@ -58,14 +84,23 @@ pub fn main() -> ExitCode {
     match commands::run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {}", scenegrammar::message::one_line(&format!("{e:#}")));
-            if is_bad_input(&e) {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
+            let message = scenegrammar::message::one_line(&format!("{e:#}"));
+            eprintln!("error: {message}");
+            let code = if is_bad_input(&e) { 2 } else { 1 };
+            if json() {
+                let _ = print_json(&error_json(&message, code));
             }
+            ExitCode::from(code)
         }
     }
+}
+
+/// The `--json` form of an error: what went wrong, the exit code, and whose fault it was
+/// (`bad_input`: the input or the flags, exit 2; `failure`: ours or the system's, exit 1).
+fn error_json(message: &str, exit_code: u8) -> serde_json::Value {
+    let message = message.trim().trim_start_matches("error: ").trim();
+    let kind = if exit_code == 2 { "bad_input" } else { "failure" };
+    serde_json::json!({"error": {"message": message, "exit_code": exit_code, "kind": kind}})
 }
 
 /// `--version`: the tool's version, the ids of the embedded grammars (what a parse's

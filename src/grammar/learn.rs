@@ -93,7 +93,10 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
     let scenes: Vec<&Scene> =
         scenes.iter().filter(|s| scene_type.is_none_or(|t| s.truth.as_ref().is_some_and(|r| r.label == t))).collect();
     if scenes.is_empty() {
-        return Err(GrammarError::NoTrainingData(format!("no scene of type {scene_type:?}")));
+        return Err(GrammarError::NoTrainingData(match scene_type {
+            Some(t) => format!("no scene of type {t:?}"),
+            None => "no scenes given".to_owned(),
+        }));
     }
     let types: BTreeSet<&str> = scenes.iter().map(|s| root(s).label.as_str()).collect();
     if types.len() > 1 {

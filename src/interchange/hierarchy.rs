@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::leaves::NodeWire;
 use super::{read_json, write_json_atomic, InterchangeError};
 use crate::grammar::{Grammar, ParseNode, Terms, UNKNOWN};
 use crate::parse::Parse;
@@ -155,6 +156,16 @@ fn node_to_wire(
         energy: Some(own.into()),
         area_share: Some((area / total_area).clamp(0.0, 1.0)),
         parsed_as: unknown.then_some(label),
+    }
+}
+
+/// The plain tree of a hierarchy node, as a leaves file's truth holds it: a node left
+/// `unknown` keeps the label the grammar gave it, whose energy it carries.
+pub fn to_truth(n: &HNode) -> NodeWire {
+    NodeWire {
+        label: n.parsed_as.clone().unwrap_or_else(|| n.label.clone()),
+        children: n.children.as_ref().map(|c| c.iter().map(to_truth).collect()),
+        leaves: n.leaves.clone(),
     }
 }
 

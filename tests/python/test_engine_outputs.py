@@ -19,6 +19,7 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+import referencing
 from conftest import REPO, needs_engine, sg
 from pxr import Usd, UsdGeom, UsdSemantics
 
@@ -36,10 +37,17 @@ def scenegen(*args) -> None:
     assert p.returncode == 0, p.stderr
 
 
-def validator(name: str) -> jsonschema.Draft202012Validator:
-    schema = json.loads((SCHEMAS / name).read_text())
-    jsonschema.Draft202012Validator.check_schema(schema)
-    return jsonschema.Draft202012Validator(schema)
+def validator(name: str, definition: str | None = None) -> jsonschema.Draft202012Validator:
+    """The schema `name` (or one of its `$defs`), its `$ref`s to the other schemas resolved."""
+    schemas = {p.name: json.loads(p.read_text()) for p in SCHEMAS.glob("*.schema.json")}
+    for schema in schemas.values():
+        jsonschema.Draft202012Validator.check_schema(schema)
+    registry = referencing.Registry().with_resources(
+        (s["$id"], referencing.Resource.from_contents(s)) for s in schemas.values())
+    schema = schemas[name]
+    if definition:
+        schema = {"$ref": f"{schema['$id']}#/$defs/{definition}"}
+    return jsonschema.Draft202012Validator(schema, registry=registry)
 
 
 def assert_valid(v: jsonschema.Draft202012Validator, doc: dict, what: str) -> None:
@@ -188,8 +196,6 @@ def test_parse_output_matches_hierarchy_schema(parsed, grammar_file, work):
     assert_valid(v, h, "parse with a trained grammar, with timing")
     assert h["grammar_id"] == json.loads(grammar_file.read_text())["id"]
     assert h["stats"]["missing_true_internal"] is not None, "an annotated input is scored against its truth"
-    energy = sg("energy", "--grammar", grammar_file, "--json", work / "train" / "a.usda")
-    assert_valid(v, json.loads(energy.stdout), "energy --json")
 
 
 def test_exported_leaves_match_leaves_schema(work, tmp_path):
@@ -204,6 +210,72 @@ def test_exported_leaves_match_leaves_schema(work, tmp_path):
         assert (doc.get("truth") is None) == (s.name == "raw.usda")
     for f in sorted((REPO / "tests/fixtures/leaves").glob("*.leaves.json")):
         assert_valid(v, json.loads(f.read_text()), f.name)
+
+
+def json_result(*args, command: str, exit_code: int = 0) -> dict:
+    """`scenegrammar --json ARGS`: exactly one JSON document on stdout, valid as the
+    result of `command` (or as an error) and as a CLI result at all."""
+    p = sg("--json", *args, check=False)
+    assert p.returncode == exit_code, f"{args}: exit {p.returncode}\n{p.stderr}"
+    doc = json.loads(p.stdout)
+    assert_valid(validator("cli-result.schema.json", command), doc, f"--json {command}")
+    assert_valid(validator("cli-result.schema.json"), doc, f"--json {command} as any result")
+    return doc
+
+
+def test_every_subcommand_prints_its_result_as_json(work, grammar_file, tmp_path):
+    a = work / "train" / "a.usda"
+    described = json_result("describe", a, command="describe")
+    assert described["leaves"] and described["scene_id"] == "a"
+
+    trained = json_result("train", work / "train", work / "raw.usda", "-o", tmp_path / "g.json", command="train")
+    assert (trained["given"], trained["scenes"], trained["skipped"]) == (4, 3, 1), "raw.usda is not annotated"
+    assert trained["grammar_id"] == json.loads((tmp_path / "g.json").read_text())["id"]
+
+    shown = json_result("grammar", "show", grammar_file, command="grammar_show")
+    assert shown == json.loads(grammar_file.read_text()), "the grammar file itself"
+
+    json_result("energy", "--grammar", grammar_file, a, command="energy")
+    parsed = json_result("parse", a, "--grammar", grammar_file, "-o", tmp_path / "a.usda", command="parse")
+    assert parsed["grammar_id"] == shown["id"] and parsed["output"] == str(tmp_path / "a.usda")
+    hierarchy = tmp_path / "a.json"
+    sg("parse", a, "--grammar", grammar_file, "-o", hierarchy)
+    labels = [o["label"] for o in iter_objects(json.loads(hierarchy.read_text())["root"])]
+    assert parsed["objects"] == {label: labels.count(label) for label in labels}, "the objects the parse wrote"
+
+    rendered = json_result("render", a, hierarchy, "-o", tmp_path / "a.png", command="render")
+    assert Path(rendered["output"]).is_file()
+
+    evaluated = json_result("eval", work / "train", "--methods", "shape-only", command="eval")
+    assert evaluated["scenes"] == 3 and evaluated["summaries"][0]["method"] == "shape-only"
+
+    bench = json_result("bench", "--quick", "--clean", tmp_path / "none", "--overseg", tmp_path / "none",
+                        command="bench")
+    assert len(bench["skipped"]) == 2 and bench["descriptors"]["leaves_per_sec"] > 0
+
+    plan = json_result("batch", work / "train", "-o", tmp_path / "batch", "--dry-run", command="batch_plan")
+    assert len(plan["items"]) == 3
+    summary = json_result("batch", work / "train", "-o", tmp_path / "batch", "--grammar", grammar_file,
+                          command="batch_summary")
+    assert (summary["done"], summary["failed"]) == (3, 0)
+
+
+def iter_objects(node: dict):
+    if "leaves" in node:
+        yield node
+    for c in node.get("children", []):
+        yield from iter_objects(c)
+
+
+@pytest.mark.parametrize("args,exit_code", [
+    (["parse", "no-such.usda", "-o", "x.usda"], 2),
+    (["parse", "--no-such-flag"], 2),
+    (["grammar", "show", "auto"], 2),
+])
+def test_errors_under_json_are_json_on_stdout(args, exit_code, tmp_path):
+    error = json_result(*args, command="error", exit_code=exit_code)["error"]
+    assert error["exit_code"] == exit_code and error["kind"] == "bad_input"
+    assert "\n" not in error["message"] and not error["message"].startswith("error:")
 
 
 # --- USD in, labeled USD out -----------------------------------------------------------

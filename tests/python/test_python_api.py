@@ -3,6 +3,7 @@ or plain lists, one error hierarchy, the version, the schema warning."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -124,3 +125,41 @@ def test_the_labeled_result_can_go_into_a_layer_the_caller_gives(tmp_path):
         engine.parse_stage(own, None, scene_type="bedroom", layer=own.GetRootLayer())
     with pytest.raises(scenegrammar.InputError, match="give out_path or layer, not both"):
         engine.parse_stage(RAW, tmp_path / "x.usda", layer=layer)
+
+
+ANNOTATED = REPO / "examples" / "raw_bedroom_annotated.usda"
+
+
+@needs_engine
+def test_train_from_python_learns_the_grammar_the_command_line_learns(tmp_path):
+    from scenegrammar import engine
+
+    second = tmp_path / "second_bedroom.usda"
+    second.write_text(ANNOTATED.read_text())
+    sg("train", ANNOTATED, second, "-o", tmp_path / "cli.json")
+    # One scene by path, one live, as a DCC holds it.
+    g = engine.train([ANNOTATED, Usd.Stage.Open(str(second))], tmp_path / "py.json")
+    assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
+    assert g["id"] == json.loads((tmp_path / "cli.json").read_text())["id"]
+    assert g["provenance"]["scenes"] == ["raw_bedroom_annotated", "second_bedroom"]
+    with pytest.raises(scenegrammar.InputError, match="raw_bedroom: not annotated"):
+        engine.train([ANNOTATED, RAW])
+    with pytest.raises(scenegrammar.InputError, match="no scenes given"):
+        engine.train([])
+
+
+@needs_engine
+def test_energy_from_python_scores_as_the_command_line_does(tmp_path):
+    from scenegrammar import engine
+
+    want = json.loads(sg("energy", "--grammar", "bedroom", "--json", ANNOTATED).stdout)
+    assert engine.energy(ANNOTATED, scene_type="bedroom") == want
+    # A parse scored again: its energy is the parse's own.
+    parsed = engine.parse_stage(RAW, None, scene_type="bedroom")
+    scored = engine.energy(Usd.Stage.Open(str(RAW)), parsed, scene_type="bedroom")
+    assert scored["method"] == "truth" and scored["grammar_id"] == parsed["grammar_id"]
+    assert scored["energy"]["total"] == pytest.approx(parsed["energy"]["total"], rel=1e-9)
+    with pytest.raises(scenegrammar.InputError, match="give grammar or scene_type"):
+        engine.energy(ANNOTATED)
+    with pytest.raises(scenegrammar.InputError, match="has no annotated hierarchy"):
+        engine.energy(RAW, scene_type="bedroom")

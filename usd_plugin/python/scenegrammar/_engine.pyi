@@ -2,27 +2,51 @@
 
 from collections.abc import Sequence
 from os import PathLike
+from typing import TypedDict
 
 import numpy as np
 import numpy.typing as npt
 
+class SceneArrays(TypedDict):
+    """One scene as `engine._scene_arrays` builds it from a leaves document."""
+
+    scene_id: str
+    leaf_ids: list[str]
+    points: list[npt.NDArray[np.float64]]
+    triangles: list[npt.NDArray[np.uint32]]
+    truth_json: str | None
+    source_path: str | None
+    meters_per_unit: float
+    up_axis: str
+    time_code: float | None
+    areas: Sequence[float] | None
+
 def parse(
+    scene: SceneArrays,
     *,
-    scene_id: str,
-    leaf_ids: list[str],
-    points: list[npt.NDArray[np.float64]],
-    triangles: list[npt.NDArray[np.uint32]],
     grammar: str | PathLike[str] | None = None,
     scene_type: str | None = None,
     method: str = "hierarchical",
-    truth_json: str | None = None,
-    source_path: str | None = None,
-    meters_per_unit: float = 1.0,
-    up_axis: str = "Z",
-    time_code: float | None = None,
-    areas: Sequence[float] | None = None,
 ) -> str:
     """Parse one scene; returns the hierarchy document (scenegrammar.hierarchy/1) as JSON."""
+
+def train(
+    scenes: list[SceneArrays],
+    *,
+    output: str | PathLike[str] | None = None,
+    scene_type: str | None = None,
+    flat: bool = False,
+) -> str:
+    """Learn a grammar from annotated scenes; returns the grammar file (scenegrammar.grammar/1) as JSON."""
+
+def energy(
+    scene: SceneArrays,
+    *,
+    grammar: str | PathLike[str] | None = None,
+    scene_type: str | None = None,
+    hierarchy_json: str | None = None,
+) -> str:
+    """Score a hierarchy (the scene's truth, or hierarchy_json); returns a hierarchy document of method truth."""
 
 def version() -> str: ...
 def scene_types() -> list[str]: ...

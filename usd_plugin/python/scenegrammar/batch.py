@@ -280,6 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=None, help="with --dask local: worker processes (default: cores)")
     p.add_argument("--timeout", type=float, default=600.0, help="per-file limit in seconds")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the run's summary record on stdout")
     args, plan_args = p.parse_known_args(argv)
     plan_args = [a for a in plan_args if a != "--"]
     if not plan_args:
@@ -293,6 +294,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"batch: {s['done']} done, {s['skipped']} skipped, {s['failed']} failed, {s['quarantined']} quarantined "
           f"of {s['total']} in {s['seconds']:.1f} s ({s['files_per_sec']:.2f} files/s); report {plan['report']}",
           file=sys.stderr)
+    if args.json:
+        print(json.dumps(s))
     return 1 if s["failed"] or s["quarantined"] else 0
 
 

@@ -1,12 +1,12 @@
 """The engine in-process: export a stage, parse it, author the result, with no temporary
-files. Needs the compiled extension (`scripts/build-python-extension`). Errors are
+files; train a grammar and score a hierarchy the same way. Needs the compiled extension (`scripts/build-python-extension`). Errors are
 `scenegrammar.InputError` (refused input) or `scenegrammar.InternalError` (a bug)."""
 
 from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
 import numpy as np
@@ -53,6 +53,42 @@ def _triangles(value: Any, leaf_id: str, n_points: int) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.uint32)
 
 
+def _scene_arrays(doc: dict[str, Any]) -> dict[str, Any]:
+    """A leaves document (as `export_stage` returns it, or built by hand: points as
+    float32 or float64 arrays or lists, triangles as integer arrays or lists) as the
+    compiled engine takes a scene."""
+    try:
+        leaves, source = doc["leaves"], doc["source"]
+        points = [_points(leaf["points"], leaf["id"]) for leaf in leaves]
+        triangles = [_triangles(leaf["triangles"], leaf["id"], len(p)) for leaf, p in zip(leaves, points)]
+        return {
+            "scene_id": doc["scene_id"],
+            "leaf_ids": [leaf["id"] for leaf in leaves],
+            "points": points,
+            "triangles": triangles,
+            "truth_json": json.dumps(doc["truth"]) if doc.get("truth") else None,
+            "source_path": source.get("path"),
+            "meters_per_unit": source["meters_per_unit"],
+            "up_axis": source["up_axis"],
+            "time_code": source.get("time_code"),
+            # The bridge's areas, as the command line reads them from the leaves file.
+            "areas": [float(leaf["area_m2"]) for leaf in leaves] if all("area_m2" in leaf for leaf in leaves) else None,
+        }
+    except KeyError as exc:
+        raise InputError(f"not a leaves document: no {exc.args[0]!r}") from None
+
+
+def _document(scene: str | os.PathLike[str] | Any, *, truth_optional: bool) -> dict[str, Any]:
+    """A scene given as a stage path, a live `Usd.Stage` or a leaves document."""
+    if isinstance(scene, dict):
+        return scene
+    return export_stage(scene, truth_optional=truth_optional)
+
+
+def _fspath(path: str | os.PathLike[str] | None) -> str | None:
+    return os.fspath(path) if path is not None else None
+
+
 def parse_document(
     doc: dict[str, Any],
     *,
@@ -60,28 +96,48 @@ def parse_document(
     scene_type: str | None = None,
     method: str = "hierarchical",
 ) -> dict[str, Any]:
-    """Parses a leaves document (as `export_stage` returns it, or built by hand: points as
-    float32 or float64 arrays or lists, triangles as integer arrays or lists) into a
-    hierarchy document."""
-    leaves = doc["leaves"]
-    points = [_points(leaf["points"], leaf["id"]) for leaf in leaves]
-    triangles = [_triangles(leaf["triangles"], leaf["id"], len(p)) for leaf, p in zip(leaves, points)]
-    text = _engine_call(lambda: _engine.parse(
-        scene_id=doc["scene_id"],
-        leaf_ids=[leaf["id"] for leaf in leaves],
-        points=points,
-        triangles=triangles,
-        grammar=os.fspath(grammar) if grammar is not None else None,
-        scene_type=scene_type,
-        method=method,
-        truth_json=json.dumps(doc["truth"]) if doc.get("truth") else None,
-        source_path=doc["source"].get("path"),
-        meters_per_unit=doc["source"]["meters_per_unit"],
-        up_axis=doc["source"]["up_axis"],
-        time_code=doc["source"].get("time_code"),
-        # The bridge's areas, as the command line reads them from the leaves file.
-        areas=[float(leaf["area_m2"]) for leaf in leaves] if all("area_m2" in leaf for leaf in leaves) else None,
-    ))
+    """Parses a leaves document into a hierarchy document."""
+    arrays = _scene_arrays(doc)
+    text = _engine_call(lambda: _engine.parse(arrays, grammar=_fspath(grammar), scene_type=scene_type, method=method))
+    return json.loads(text)
+
+
+def train(
+    scenes: Iterable[str | os.PathLike[str] | Any],
+    out_path: str | os.PathLike[str] | None = None,
+    *,
+    scene_type: str | None = None,
+    flat: bool = False,
+) -> dict[str, Any]:
+    """Learns a grammar from annotated scenes, as `scenegrammar train` does: each a stage
+    path, a live `Usd.Stage` or a leaves document with a `truth`, labeled in any
+    convention the bridge reads. Returns the grammar document and writes it to
+    `out_path` (atomically) when given; an unannotated scene is refused, naming it."""
+    docs = [_document(s, truth_optional=False) for s in scenes]
+    for d in docs:
+        if not d.get("truth"):
+            raise InputError(f"{d.get('scene_id', '?')}: not annotated (no label in any convention read); "
+                             "train needs annotated scenes")
+    arrays = [_scene_arrays(d) for d in docs]
+    text = _engine_call(lambda: _engine.train(arrays, output=_fspath(out_path), scene_type=scene_type, flat=flat))
+    return json.loads(text)
+
+
+def energy(
+    scene: str | os.PathLike[str] | Any,
+    hierarchy: dict[str, Any] | None = None,
+    *,
+    grammar: str | os.PathLike[str] | None = None,
+    scene_type: str | None = None,
+) -> dict[str, Any]:
+    """The energy of a scene's hierarchy under one grammar, term by term (as
+    `scenegrammar energy --json`): of `hierarchy` (a hierarchy document, as `parse_stage`
+    returns) when given, else of the scene's annotation. The scene is a stage path, a
+    live `Usd.Stage` or a leaves document. Returns a hierarchy document of method
+    `truth` whose nodes carry their energies."""
+    arrays = _scene_arrays(_document(scene, truth_optional=hierarchy is not None))
+    text = _engine_call(lambda: _engine.energy(arrays, grammar=_fspath(grammar), scene_type=scene_type,
+                                               hierarchy_json=json.dumps(hierarchy) if hierarchy is not None else None))
     return json.loads(text)
 
 
