@@ -26,7 +26,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -152,6 +151,7 @@ COUNTS = {"refused by export": 0, "refused by the engine": 0, "authored": 0}
 
 def check(text: str, work: Path) -> None:
     """The contract for one stage; an AssertionError is a finding."""
+    from scenegrammar.bridge.packed import unpack
     from scenegrammar.engine import parse_document  # the compiled engine, in process
 
     stage = work / "stage.usda"
@@ -166,8 +166,8 @@ def check(text: str, work: Path) -> None:
         return
     doc = json.loads(leaves.read_text())
     for leaf in doc["leaves"]:  # as export_stage gives them
-        leaf["points"] = np.asarray(leaf["points"], dtype=np.float64).reshape(-1, 3)
-        leaf["triangles"] = np.asarray(leaf["triangles"], dtype=np.uint32).reshape(-1, 3)
+        leaf["points"] = unpack(leaf["points"], "float64").reshape(-1, 3)
+        leaf["triangles"] = unpack(leaf["triangles"], "uint32").reshape(-1, 3)
     try:
         h = parse_document(doc, scene_type="bedroom")
     except ValueError:

@@ -58,9 +58,11 @@ pub struct LeafWire {
     /// Point-instance index.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub instance_index: Option<u64>,
-    /// Flat x, y, z triples.
+    /// Flat x, y, z triples (read as a list or packed: [`super::packed`]).
+    #[serde(deserialize_with = "super::packed::array")]
     pub points: Vec<f64>,
-    /// Flat index triples.
+    /// Flat index triples (read as a list or packed as uint32).
+    #[serde(deserialize_with = "super::packed::array")]
     pub triangles: Vec<u64>,
     /// Surface area.
     pub area_m2: f64,

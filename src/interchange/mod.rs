@@ -4,6 +4,7 @@
 
 pub mod hierarchy;
 pub mod leaves;
+pub mod packed;
 
 use std::io::Write;
 use std::path::Path;

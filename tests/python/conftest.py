@@ -104,7 +104,9 @@ def leaf_map(doc: dict) -> dict:
 
 
 def world_bounds(leaf: dict) -> np.ndarray:
-    pts = np.asarray(leaf["points"], dtype=np.float64).reshape(-1, 3)
+    from scenegrammar.bridge.packed import unpack
+
+    pts = unpack(leaf["points"], "float64").reshape(-1, 3)
     return np.stack([pts.min(0), pts.max(0)])
 
 

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import (SHOWCASE_LEAVES, add_box, as_json, build_showcase, leaf_map, new_stage,
-                      run_bridge, set_label, world_bounds)
+from conftest import (ENGINE, SHOWCASE_LEAVES, add_box, as_json, build_showcase, leaf_map, new_stage,
+                      run_bridge, set_label, sg, world_bounds)
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdUtils
 
 from scenegrammar.bridge import export_stage, write_json_atomic
@@ -326,3 +326,22 @@ def test_schema_registry_knows_the_api_and_its_attributes():
     assert str(d.GetAttributeDefinition("semantic:energy").GetTypeName()) == "double"
     assert str(d.GetAttributeDefinition("semantic:label").GetTypeName()) == "string"
     assert "Eq. 9" in d.GetAttributeDefinition("semantic:energy").GetDocumentation()
+
+
+@pytest.mark.skipif(not ENGINE.is_file(), reason="needs the built engine")
+def test_a_leaves_file_packs_its_arrays_exactly_and_the_engine_reads_either_form(tmp_path, leaves_schema):
+    from scenegrammar.bridge.packed import unpack
+
+    stage = build_showcase(tmp_path)
+    doc = export_stage(stage)
+    export_to_file(stage, tmp_path / "packed.leaves.json")
+    packed = json.loads((tmp_path / "packed.leaves.json").read_text())
+    leaves_schema.validate(packed)
+    for want, got in zip(doc["leaves"], packed["leaves"]):
+        assert set(got["points"]) == {"dtype", "base64"} and got["triangles"]["dtype"] == "uint32"
+        np.testing.assert_array_equal(unpack(got["points"], "float64"), want["points"].ravel())  # bit for bit
+        np.testing.assert_array_equal(unpack(got["triangles"], "uint32"), want["triangles"].ravel())
+    (tmp_path / "lists.leaves.json").write_text(json.dumps(as_json(doc)))
+    described = [json.loads(sg("--json", "describe", tmp_path / f"{form}.leaves.json").stdout)
+                 for form in ("packed", "lists")]
+    assert described[0] == described[1]

@@ -23,6 +23,7 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
 from . import mesh as geom
+from . import packed
 from .errors import MAX_CHARS, BridgeError, one_line, warn
 from .hierarchy import DEFAULT_TAXONOMY, ChainCache, ChainLink, NodeKey, TruthEntry, build_truth, uncached_ancestors
 
@@ -687,7 +688,7 @@ def _write_document(
     for i, leaf in enumerate(leaves):
         if i:
             f.write(",\n")
-        f.write(_dumps(leaf))
+        f.write(_dumps({k: packed.pack(v, packed.DTYPES[k]) if k in packed.DTYPES else v for k, v in leaf.items()}))
     f.write("]")
     t = truth() if callable(truth) else truth
     f.write(f',"truth":{_dumps(t)}')
