@@ -50,7 +50,7 @@ def test_a_bad_argument_to_the_engine_is_an_input_error():
 
 
 @needs_engine
-def test_float32_arrays_and_plain_lists_parse_as_float64_arrays_do():
+def test_float32_arrays_and_plain_lists_parse_as_float64_arrays_do(tmp_path):
     from scenegrammar import engine
 
     doc = export_stage(RAW, truth_optional=True)
@@ -59,6 +59,14 @@ def test_float32_arrays_and_plain_lists_parse_as_float64_arrays_do():
     lists = dict(doc, leaves=[dict(leaf, points=leaf["points"].tolist(), triangles=leaf["triangles"].tolist())
                               for leaf in doc["leaves"]])
     assert _labels(engine.parse_document(lists, scene_type="bedroom")) == _labels(want)
+    # A leaves file as json.load gives it: arrays packed, or flat lists.
+    from scenegrammar.bridge.export import export_to_file
+
+    export_to_file(RAW, tmp_path / "raw.leaves.json", truth_optional=True)
+    packed = json.loads((tmp_path / "raw.leaves.json").read_text())
+    assert _labels(engine.parse_document(packed, scene_type="bedroom")) == _labels(want)
+    flat = dict(doc, leaves=[dict(leaf, points=leaf["points"].ravel().tolist()) for leaf in doc["leaves"]])
+    assert _labels(engine.parse_document(flat, scene_type="bedroom")) == _labels(want)
     # float32 rounds the points (about 1e-7 relative): the same objects, to the leaf
     assert _labels(engine.parse_document(as32, scene_type="bedroom")) == _labels(want)
 

@@ -1,6 +1,7 @@
 """The engine in-process: export a stage, parse it, author the result, with no temporary
-files; train a grammar and score a hierarchy the same way. Needs the compiled extension (`scripts/build-python-extension`). Errors are
-`scenegrammar.InputError` (refused input) or `scenegrammar.InternalError` (a bug)."""
+files; train a grammar and score a hierarchy the same way. Needs the compiled extension
+(`scripts/build-python-extension`). Errors are `scenegrammar.InputError` (refused input)
+or `scenegrammar.InternalError` (a bug)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 
 from . import _engine
 from .bridge import author_into_layer, author_stage, export_stage
+from .bridge.packed import unpack
 from .errors import InputError, InternalError
 
 T = TypeVar("T")
@@ -30,19 +32,26 @@ def _engine_call(call: Callable[[], T]) -> T:
 
 
 def _points(value: Any, leaf_id: str) -> np.ndarray:
-    """(N, 3) float64 from any array-like of numbers (float32 or float64 arrays, lists)."""
+    """(N, 3) float64 from any array-like of numbers: float32 or float64 arrays, nested
+    lists, or a leaves file's flat list or packed form."""
     try:
-        a = np.ascontiguousarray(value, dtype=np.float64)
+        a = np.ascontiguousarray(unpack(value, "float64") if isinstance(value, dict) else value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise InputError(f"leaf {leaf_id!r}: points are not numbers: {exc}") from None
+    if a.ndim == 1 and a.size % 3 == 0:
+        a = a.reshape(-1, 3)
     if a.ndim != 2 or a.shape[1] != 3:
         raise InputError(f"leaf {leaf_id!r}: points must be (N, 3), found shape {a.shape}")
     return a
 
 
 def _triangles(value: Any, leaf_id: str, n_points: int) -> np.ndarray:
-    """(T, 3) uint32 from any array-like of integers, each a vertex of the leaf."""
-    a = np.asarray(value)
+    """(T, 3) uint32 from any array-like of integers (or a leaves file's packed form),
+    each a vertex of the leaf."""
+    try:
+        a = np.asarray(unpack(value, "uint32") if isinstance(value, dict) else value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"leaf {leaf_id!r}: triangles are not integers: {exc}") from None
     if a.size and not np.issubdtype(a.dtype, np.integer):
         raise InputError(f"leaf {leaf_id!r}: triangles must be integers, found {a.dtype}")
     if a.size % 3 or (a.ndim == 2 and a.shape[1] != 3) or a.ndim > 2:
