@@ -9,26 +9,33 @@ use serde::Serialize;
 use crate::grammar::{STRUCTURE, UNKNOWN};
 use crate::scene::{Content, Node, Scene};
 
-/// The annotation guide's look-alike labels (⚠), per scene type: only context separates them.
+/// The annotation guide's look-alike labels per scene type: in `docs/vocabulary.md`, each
+/// label marked ⚠ and the labels it is marked with (only context separates them). Read
+/// from that file, the one the dataset generator's vocabulary is checked against, so the
+/// two cannot drift apart.
 pub fn lookalikes(scene_type: &str) -> &'static [&'static str] {
-    match scene_type {
-        "bedroom" => &[
-            "bed_frame",
-            "sofa",
-            "nightstand",
-            "cabinet",
-            "dresser",
-            "table_lamp",
-            "desk_lamp",
-            "desk",
-            "coffee_table",
-            "desk_chair",
-            "armchair",
-        ],
-        "classroom" => &["teacher_desk", "student_desk", "teacher_chair", "student_chair"],
-        "library" => &["study_desk", "meeting_table", "short_bookshelf", "study_chair", "meeting_chair"],
-        _ => &[],
+    static BY_TYPE: std::sync::OnceLock<BTreeMap<&'static str, Vec<&'static str>>> = std::sync::OnceLock::new();
+    BY_TYPE.get_or_init(|| guide_lookalikes(include_str!("../docs/vocabulary.md"))).get(scene_type).map_or(&[], |v| v)
+}
+
+/// The look-alikes of every tree (a ```-fenced block whose first line is `<type>/`) of an
+/// annotation guide: per scene type, the marked labels and their marks, sorted.
+fn guide_lookalikes(guide: &str) -> BTreeMap<&str, Vec<&str>> {
+    let mut out = BTreeMap::new();
+    for block in guide.split("```").skip(1).step_by(2) {
+        let mut lines = block.lines().map(str::trim).filter(|l| !l.is_empty());
+        let Some(scene_type) = lines.next().and_then(|l| l.strip_suffix('/')) else { continue };
+        let mut labels = BTreeSet::new();
+        for line in lines {
+            let Some((marked, looks)) = line.split_once('⚠') else { continue };
+            let marked = marked.split_whitespace().next().unwrap_or_default().trim_end_matches('/');
+            let looks = looks.split('(').next().unwrap_or_default();
+            labels.insert(marked);
+            labels.extend(looks.split(',').map(str::trim).filter(|l| !l.is_empty()));
+        }
+        out.insert(scene_type, labels.into_iter().collect());
     }
+    out
 }
 
 /// A tree with its labels mapped (labels the map does not name are kept).
@@ -334,6 +341,20 @@ impl Score {
 mod tests {
     use super::*;
     use crate::grammar::learn::tests::{group, obj, tiny_collection};
+
+    #[test]
+    fn lookalikes_are_the_guides_marks_both_ways() {
+        let guide = "text\n```\nbedroom/\n  sleeping_area/ [1]\n    bed_frame [1]   ⚠ sofa, mattress\n    \
+                     table_lamp [0-1] ⚠ desk_lamp (same shapes)\n    pillow [1-4]\n```\nmore\n```\nkitchen/\n  \
+                     stove [1] ⚠ dishwasher\n```\n";
+        let found = guide_lookalikes(guide);
+        assert_eq!(found["bedroom"], ["bed_frame", "desk_lamp", "mattress", "sofa", "table_lamp"]);
+        assert_eq!(found["kitchen"], ["dishwasher", "stove"]);
+        // The project's guide: the bedroom's as the paper's look-alikes, mattress included.
+        assert!(lookalikes("bedroom").contains(&"mattress") && lookalikes("bedroom").contains(&"coffee_table"));
+        assert_eq!(lookalikes("classroom"), ["student_chair", "student_desk", "teacher_chair", "teacher_desk"]);
+        assert!(lookalikes("no_such_type").is_empty());
+    }
 
     #[test]
     fn a_perfect_parse_scores_one() {
