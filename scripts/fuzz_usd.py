@@ -151,7 +151,7 @@ COUNTS = {"refused by export": 0, "refused by the engine": 0, "authored": 0}
 
 def check(text: str, work: Path) -> None:
     """The contract for one stage; an AssertionError is a finding."""
-    from scenegrammar.bridge.packed import unpack
+    from scenegrammar.bridge.packed import leaf_arrays
     from scenegrammar.engine import parse_document  # the compiled engine, in process
 
     stage = work / "stage.usda"
@@ -166,8 +166,7 @@ def check(text: str, work: Path) -> None:
         return
     doc = json.loads(leaves.read_text())
     for leaf in doc["leaves"]:  # as export_stage gives them
-        leaf["points"] = unpack(leaf["points"], "float64").reshape(-1, 3)
-        leaf["triangles"] = unpack(leaf["triangles"], "uint32").reshape(-1, 3)
+        leaf["points"], leaf["triangles"] = leaf_arrays(leaf)
     try:
         h = parse_document(doc, scene_type="bedroom")
     except ValueError:

@@ -104,9 +104,9 @@ def leaf_map(doc: dict) -> dict:
 
 
 def world_bounds(leaf: dict) -> np.ndarray:
-    from scenegrammar.bridge.packed import unpack
+    from scenegrammar.bridge.packed import leaf_arrays
 
-    pts = unpack(leaf["points"], "float64").reshape(-1, 3)
+    pts, _ = leaf_arrays(leaf)
     return np.stack([pts.min(0), pts.max(0)])
 
 

@@ -34,7 +34,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .bridge.errors import BridgeError, report_internal
 from .bridge.hierarchy import read_json, validate_hierarchy
-from .bridge.packed import unpack
+from .bridge.packed import leaf_arrays
 
 LEAVES_FORMAT = "scenegrammar.leaves/1"
 WIDTH_RANGE_PX = (200, 10_000)
@@ -107,8 +107,8 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
     leaves = []
     try:
         for leaf in doc["leaves"]:
-            pts = unpack(leaf["points"], "float64").reshape(-1, 3)
-            tris = unpack(leaf["triangles"], "uint32").astype(np.int64).reshape(-1, 3)
+            pts, tris = leaf_arrays(leaf)
+            tris = tris.astype(np.int64)
             if len(tris) and (tris.max() >= len(pts) or tris.min() < 0):
                 raise RenderError(p, f"leaf {leaf['id']}: triangle index out of range")
             leaves.append(Leaf(str(leaf["id"]), pts, tris, float(leaf.get("area_m2", 0.0))))

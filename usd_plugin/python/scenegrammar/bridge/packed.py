@@ -28,3 +28,10 @@ def unpack(value: Any, dtype: str) -> np.ndarray:
         raw = base64.b64decode(value["base64"], validate=True)
         return np.frombuffer(raw, dtype=np.dtype(dtype).newbyteorder("<")).astype(dtype)
     return np.asarray(value, dtype=dtype)
+
+
+def leaf_arrays(leaf: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """A leaves file's leaf as `export_stage` gives it: (N, 3) float64 points and (T, 3)
+    uint32 triangles, from either form."""
+    return (unpack(leaf["points"], DTYPES["points"]).reshape(-1, 3),
+            unpack(leaf["triangles"], DTYPES["triangles"]).reshape(-1, 3))
