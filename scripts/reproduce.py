@@ -78,6 +78,7 @@ class Ctx:
     reuse: bool = False
     procthor: Path | None = None
     exe_hash: str = ""
+    realistic_runs: dict[str, dict] = field(default_factory=dict)
     runs: list[dict[str, Any]] = field(default_factory=list)
     env: dict[str, str] = field(default_factory=lambda: dict(os.environ))
 
@@ -107,12 +108,16 @@ def protocol_args(ctx: Ctx, protocol: str, test_share: float | None = None) -> l
         return ["--protocol", "split", "--test-share", "0.5"]
     if protocol == "loo":
         return ["--protocol", "loo"]
+    if protocol == "kfold":
+        return ["--protocol", "kfold", "--folds", "5"]
     return ["--protocol", "split", "--test-share", str(test_share)]
 
 
 def protocol_text(args: list[str]) -> str:
     if "loo" in args:
         return "leave-one-out"
+    if "kfold" in args:
+        return f"{args[args.index('--folds') + 1]}-fold cross-validation"
     share = float(args[args.index("--test-share") + 1])
     return f"seeded split, {share:.0%} of scenes parsed, the rest trains"
 
@@ -648,6 +653,7 @@ def realistic(ctx: Ctx) -> Section:
         folder = root / name.replace(" ", "_")
         r = run_eval(ctx, f"realistic_{folder.name}", str(folder), ["--grammar", scene_type],
                      methods=["hierarchical", "shape-only"])
+        ctx.realistic_runs[name] = r
         for m in ("hierarchical", "shape-only"):
             s = summary(r, m)
             leaves = [sc["leaves"] for sc in method_result(r, m)["per_scene"]] if m == "hierarchical" else []
@@ -670,6 +676,57 @@ def realistic(ctx: Ctx) -> Section:
     body += table(["rooms", "method", "scenes", "meshes", "object F1 %", "object instance F1 %",
                    "group instance F1 %", "unknown %", "precision %", "wrongly %", "s / room", "labels at F1 0"], rows)
     return Section("Realistic rooms, embedded grammars", body)
+
+
+def confidence(ctx: Ctx, main: dict[str, dict]) -> Section:
+    """Per-node confidence (confidence issue): calibration and discrimination of object
+    and group nodes' confidence on held-out parses, and a reliability diagram."""
+    plt = _plt()
+    overseg_proto = protocol_args(ctx, "kfold")
+    over = run_eval(ctx, "confidence-overseg", OVERSEG, overseg_proto, methods=["hierarchical"])
+    runs = [(d, protocol_text(protocol_args(ctx, "loo")), main[d]) for d in SMALL + CLEAN + HARD]
+    runs.append((OVERSEG, protocol_text(overseg_proto), over))
+    runs += [(f"realistic {name.replace('_', ' ')}", "embedded grammar", r) for name, r in ctx.realistic_runs.items()]
+    rows = []
+    for name, proto, r in runs:
+        c = summary(r).get("confidence")
+        if not c:
+            continue
+        own = fmt(c["object_ece_own"], pct=False) if "embedded" in proto else "–"
+        ok = (c["object_ece"] is not None and c["object_ece"] <= 0.05
+              and c["object_auroc"] is not None and c["object_auroc"] >= 0.80)
+        rows.append([name, proto, str(c["objects"]), fmt(c["object_accuracy"]), fmt(c["object_ece_uncalibrated"], pct=False),
+                     fmt(c["object_ece"], pct=False), own, fmt(c["object_auroc"], pct=False), str(c["groups"]),
+                     fmt(c["group_ece"], pct=False), fmt(c["group_auroc"], pct=False), "yes" if ok else "**no**"])
+    fig, ax = plt.subplots(figsize=(4.6, 4.2))
+    ax.plot([0, 1], [0, 1], color="#999", lw=0.8, ls="--", label="perfect calibration")
+    for name, _, r in runs:
+        if name not in ("bedroom", "bedroom-hard", OVERSEG, "realistic bedroom"):
+            continue
+        c = summary(r).get("confidence") or {}
+        bins = [b for b in c.get("object_reliability", []) if b["count"] > 0]
+        ax.plot([b["confidence"] for b in bins], [b["accuracy"] for b in bins], marker="o", ms=3, lw=1, label=name)
+    ax.set_xlabel("confidence (10 bins)")
+    ax.set_ylabel("share of object nodes right")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title("Reliability of object-node confidence", fontsize=9)
+    png = _save(ctx, fig, "confidence_reliability.png")
+    body = ("Every object and group node of a parse carries a confidence: the probability that its label (and a "
+            "group's membership) is right, from the energy gaps of changing that node alone, at a temperature and "
+            "through an isotonic map fitted on held-out training scenes (`docs/algorithm.md`, \"Confidence\"). "
+            "Here the temperatures and maps are cross-fitted over each set's held-out parses (fitted on every "
+            "other parsed scene, applied to the rest, and the other way round), so no node's confidence was "
+            "fitted on its own scene; 'ECE own' is the embedded grammar's own calibration, fitted when it was "
+            "trained. ECE is the expected calibration error over 10 equal-width bins; AUROC the probability "
+            "that a right node is more confident than a wrong one. The issue's bars (object nodes): ECE ≤ 0.05 "
+            "and AUROC ≥ 0.80.\n\n")
+    body += table(["set", "protocol", "object nodes", "right %", "ECE uncalibrated", "ECE", "ECE own", "AUROC",
+                   "group nodes", "group ECE", "group AUROC", "bars met"], rows)
+    body += f"\n\n![Reliability diagram]({png})"
+    return Section("Confidence", body)
 
 
 def examples(ctx: Ctx) -> Section:
@@ -831,6 +888,7 @@ def run(ctx: Ctx) -> list[str]:
     sections = [s6, s7, fig8(ctx, over), fig9(ctx), examples(ctx), fig11(ctx), fig12(ctx), fig13(ctx, main, over),
                 fig14(ctx, main, over)]
     sections.append(realistic(ctx))
+    sections.append(confidence(ctx, main))
     if ctx.procthor is not None:
         sections.append(real_data(ctx))
     gt, misses = goals(main, over)

@@ -73,5 +73,6 @@ pub fn shape_only(g: &Grammar, scene: &Scene) -> Parse {
         node_energies,
         stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() },
         unknown: Vec::new(),
+        confidence: Vec::new(),
     }
 }

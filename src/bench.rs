@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::descriptor::{shape_descriptor, LeafSamples};
 use crate::grammar::{learn, LearnOptions};
 use crate::mesh::primitives::tessellated_cuboid;
-use crate::parse::{parse_scene, DpOptions};
+use crate::parse::{mark_confidence, parse_scene, DpOptions};
 use crate::scene::{Leaf, Scene, Source};
 
 /// Leaf counts of the parse benchmark.
@@ -122,6 +122,8 @@ pub struct ParseRow {
     pub one_thread_secs: f64,
     /// Parse seconds on all threads.
     pub all_threads_secs: f64,
+    /// Seconds of the parse's per-node confidence (`parse/confidence.rs`), one thread.
+    pub confidence_secs: f64,
     /// Peak DP state, MiB.
     pub dp_state_mib: f64,
     /// Energy of the parse.
@@ -134,14 +136,14 @@ impl std::fmt::Display for ParseFigures {
         let all = format!("{} threads s", self.threads);
         writeln!(
             f,
-            "{:>7} {:>11} {:>12} {all:>13} {:>14} {:>12}",
-            "leaves", "candidates", "1 thread s", "DP state MiB", "energy"
+            "{:>7} {:>11} {:>12} {all:>13} {:>13} {:>14} {:>12}",
+            "leaves", "candidates", "1 thread s", "confidence s", "DP state MiB", "energy"
         )?;
         for r in &self.rows {
             writeln!(
                 f,
-                "{:>7} {:>11} {:>12.3} {:>13.3} {:>14.1} {:>12.2}",
-                r.leaves, r.candidates, r.one_thread_secs, r.all_threads_secs, r.dp_state_mib, r.energy
+                "{:>7} {:>11} {:>12.3} {:>13.3} {:>13.4} {:>14.1} {:>12.2}",
+                r.leaves, r.candidates, r.one_thread_secs, r.all_threads_secs, r.confidence_secs, r.dp_state_mib, r.energy
             )?;
         }
         Ok(())
@@ -158,8 +160,11 @@ pub fn parse_times(name: &str, rooms: &[Scene], sizes: &[usize]) -> anyhow::Resu
         // Warm-up: tabulates the layout densities this scene reaches (done once per grammar).
         parse_scene(&g, &scene, &DpOptions::default())?;
         let started = Instant::now();
-        let p = one.install(|| parse_scene(&g, &scene, &DpOptions::default()))?;
+        let mut p = one.install(|| parse_scene(&g, &scene, &DpOptions::default()))?;
         let one_thread_secs = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        one.install(|| mark_confidence(&g, &scene, &mut p, None));
+        let confidence_secs = started.elapsed().as_secs_f64();
         let started = Instant::now();
         let q = parse_scene(&g, &scene, &DpOptions::default())?;
         let all_threads_secs = started.elapsed().as_secs_f64();
@@ -169,6 +174,7 @@ pub fn parse_times(name: &str, rooms: &[Scene], sizes: &[usize]) -> anyhow::Resu
             candidates: p.stats.candidates,
             one_thread_secs,
             all_threads_secs,
+            confidence_secs,
             dp_state_mib: p.stats.peak_state_bytes as f64 / (1 << 20) as f64,
             energy: p.energy.total(),
         });

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::baseline;
+use crate::calibrate::{ConfidenceSummary, Judged};
 use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
@@ -129,6 +130,10 @@ pub struct MethodResult {
     /// training scenes holding it that any test scene holding it was parsed with. A label
     /// at F1 0 with a count of 2 or more vanished although it was taught.
     pub trained_on: BTreeMap<String, usize>,
+    /// Per parsed scene, its object and group nodes with their confidence evidence, judged
+    /// against the truth (hierarchical and flat methods).
+    #[serde(skip)]
+    pub judged: Vec<Vec<Judged>>,
 }
 
 /// What one method gave on one scene.
@@ -183,6 +188,8 @@ pub struct Summary {
     pub scenes: usize,
     /// Scenes that failed.
     pub failures: usize,
+    /// How well confidence is calibrated (hierarchical and flat methods).
+    pub confidence: Option<ConfidenceSummary>,
 }
 
 impl MethodResult {
@@ -210,6 +217,7 @@ impl MethodResult {
             ),
             scenes: self.score.scenes,
             failures: self.failures.len(),
+            confidence: crate::calibrate::cross_fitted(&self.judged),
         }
     }
 }
@@ -225,6 +233,7 @@ struct MethodOutcome {
     /// (parse energy, truth energy), when the grammar can score the truth.
     energies: Option<(f64, f64)>,
     secs: f64,
+    judged: Option<Vec<Judged>>,
 }
 
 /// What one test scene gave for each method.
@@ -320,6 +329,8 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
                 energy: parse.energy.total(),
                 energies,
                 secs,
+                judged: matches!(m, Method::Hierarchical | Method::Flat)
+                    .then(|| crate::calibrate::judge(g, test, &eval::map_labels(&true_tree, &map), &parse.tree)),
             })
         })
         .collect();
@@ -504,6 +515,7 @@ fn collect(e: &Experiment, scenes: &[Scene], outcomes: Vec<(usize, SceneOutcome)
                     r.missing_true_internal.extend(o.missing_true_internal);
                     r.energies.extend(o.energies);
                     r.timings.push((scenes[i].leaves.len(), o.secs));
+                    r.judged.extend(o.judged);
                 }
                 Err(why) => r.failures.push((scenes[i].id.clone(), why)),
             }

@@ -4,10 +4,10 @@
 
 use std::path::PathBuf;
 
-use crate::grammar::{file, Grammar, GrammarError, TermMask};
+use crate::grammar::{self, file, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
-use crate::parse::{mark_unknown, parse_with_structure, score, DpOptions, Parse, ParseError};
+use crate::parse::{mark_confidence, mark_unknown, parse_with_structure, score, DpOptions, Parse, ParseError};
 use crate::scene::{Node, Scene};
 use crate::{baseline, defaults};
 
@@ -80,6 +80,8 @@ pub struct ParseJob {
     pub terms: TermMask,
     /// Per-file limits; the parse holds at most `limits.max_memory`.
     pub limits: Limits,
+    /// Nodes less confident than this are written `unknown` (`parse/confidence.rs`).
+    pub min_confidence: Option<f64>,
 }
 
 impl Default for ParseJob {
@@ -90,6 +92,7 @@ impl Default for ParseJob {
             dp: DpOptions::default(),
             terms: TermMask::default(),
             limits: Limits::default(),
+            min_confidence: None,
         }
     }
 }
@@ -131,7 +134,33 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
     }
     let (g, mut p) = best.ok_or_else(|| JobError::BadGrammarChoice("no grammar to parse with".into()))?;
     mark_unknown(&g, scene, &mut p, job.dp.unknown);
+    mark_confidence(&g, scene, &mut p, job.min_confidence);
     Ok((g, p))
+}
+
+/// Learns a grammar from annotated scenes (the `train` command and `engine.train`): the
+/// flat baseline's from the annotations flattened, and with `calibrate` its confidence
+/// calibrated on held-out training scenes (`calibrate.rs`) when there are at least two.
+pub fn train(
+    scenes: &[Scene],
+    scene_type: Option<&str>,
+    flat: bool,
+    options: &LearnOptions,
+    calibrate: bool,
+) -> Result<Grammar, GrammarError> {
+    let flattened: Vec<Scene>;
+    let scenes = if flat {
+        flattened = scenes.iter().map(baseline::flatten_scene).collect();
+        &flattened
+    } else {
+        scenes
+    };
+    let mut g = grammar::learn(scenes, scene_type, options)?;
+    let used: Vec<&Scene> = scenes.iter().filter(|s| g.trained_on.contains(&s.id)).collect();
+    if calibrate && used.len() >= 2 {
+        g.calibration = Some(crate::calibrate::calibrate(&used, options, &DpOptions::default())?);
+    }
+    Ok(g)
 }
 
 /// Loads the grammars and runs the job.

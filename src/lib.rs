@@ -11,6 +11,7 @@ pub mod baseline;
 pub mod batch;
 pub mod bench;
 pub mod bridge;
+pub mod calibrate;
 pub mod defaults;
 pub mod density;
 pub mod descriptor;

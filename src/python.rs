@@ -8,8 +8,7 @@ use numpy::PyReadonlyArray2;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::baseline;
-use crate::grammar::{file, learn, GrammarError, LearnOptions};
+use crate::grammar::{file, GrammarError, LearnOptions};
 use crate::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWire};
 use crate::interchange::{hierarchy, InterchangeError};
 use crate::job::{self, GrammarSource, JobError, Method, ParseJob};
@@ -110,18 +109,23 @@ fn grammar_source(grammar: Option<PathBuf>, scene_type: Option<String>) -> Gramm
     }
 }
 
-/// Parses one scene; returns the hierarchy document as JSON text.
+/// Parses one scene; returns the hierarchy document as JSON text. Nodes less confident
+/// than `min_confidence` are written `unknown`.
 #[pyfunction]
-#[pyo3(signature = (scene, *, grammar=None, scene_type=None, method="hierarchical"))]
+#[pyo3(signature = (scene, *, grammar=None, scene_type=None, method="hierarchical", min_confidence=None))]
 fn parse(
     py: Python<'_>,
     scene: SceneArrays<'_>,
     grammar: Option<PathBuf>,
     scene_type: Option<String>,
     method: &str,
+    min_confidence: Option<f64>,
 ) -> PyResult<String> {
     let method = Method::from_name(method).ok_or_else(|| PyValueError::new_err(format!("unknown method {method:?}")))?;
-    let job = ParseJob { grammar: grammar_source(grammar, scene_type), method, ..ParseJob::default() };
+    if let Some(p) = min_confidence.filter(|p| !(0.0..=1.0).contains(p)) {
+        return Err(PyValueError::new_err(format!("min_confidence {p} is not a probability in [0, 1]")));
+    }
+    let job = ParseJob { grammar: grammar_source(grammar, scene_type), method, min_confidence, ..ParseJob::default() };
     let scene = scene.scene()?;
     py.detach(move || {
         let (g, p) = job::run(&job, &scene).map_err(job_err)?;
@@ -131,23 +135,23 @@ fn parse(
 }
 
 /// Learns a grammar from annotated scenes (as `scenegrammar train`, default learning
-/// constants); returns the grammar file as JSON text, and writes it to `output` (atomically)
-/// when given.
+/// constants, confidence calibrated unless `calibrate` is false); returns the grammar file
+/// as JSON text, and writes it to `output` (atomically) when given.
 #[pyfunction]
-#[pyo3(signature = (scenes, *, output=None, scene_type=None, flat=false))]
+#[pyo3(signature = (scenes, *, output=None, scene_type=None, flat=false, calibrate=true))]
 fn train(
     py: Python<'_>,
     scenes: Vec<SceneArrays<'_>>,
     output: Option<PathBuf>,
     scene_type: Option<String>,
     flat: bool,
+    calibrate: bool,
 ) -> PyResult<String> {
     let scenes: Vec<Scene> = scenes.into_iter().map(SceneArrays::scene).collect::<PyResult<_>>()?;
     // Every grammar error is the caller's: the scenes, their labels or the output path.
     let bad = |e: GrammarError| to_py_err(e, true);
     py.detach(move || {
-        let scenes: Vec<Scene> = if flat { scenes.iter().map(baseline::flatten_scene).collect() } else { scenes };
-        let g = learn(&scenes, scene_type.as_deref(), &LearnOptions::default()).map_err(bad)?;
+        let g = job::train(&scenes, scene_type.as_deref(), flat, &LearnOptions::default(), calibrate).map_err(bad)?;
         if let Some(path) = &output {
             file::save(&g, path).map_err(bad)?;
         }

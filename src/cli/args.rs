@@ -109,6 +109,11 @@ pub struct TrainArgs {
     /// Learn the flat baseline grammar (annotations flattened to axiom → objects).
     #[arg(long)]
     pub flat: bool,
+    /// Do not calibrate confidence: by default every training scene is parsed once by a
+    /// grammar learned from the others (five folds), and the temperatures that make its
+    /// nodes' confidences right are stored in the grammar.
+    #[arg(long)]
+    pub no_calibrate: bool,
     #[command(flatten)]
     pub learning: LearningArgs,
 }
@@ -225,6 +230,10 @@ pub struct ParseArgs {
     /// training scenes), `off`, or a number.
     #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
     pub unknown_threshold: UnknownThreshold,
+    /// Write every node whose confidence (the probability that its label, and a group's
+    /// membership, is right) is below P as `unknown`, its meshes kept where they are.
+    #[arg(long, value_name = "P", value_parser = parse_probability)]
+    pub min_confidence: Option<f64>,
     /// Switch an energy term off (ablation).
     #[arg(long, value_enum)]
     pub disable_term: Vec<Term>,
@@ -397,6 +406,14 @@ fn parse_unknown_threshold(v: &str) -> Result<UnknownThreshold, String> {
             Ok(t) if t.is_finite() => Ok(UnknownThreshold::At(t)),
             _ => Err(format!("{v:?} is not `learned`, `off` or a finite number")),
         },
+    }
+}
+
+/// A probability in [0, 1].
+fn parse_probability(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        _ => Err(format!("{v:?} is not a probability in [0, 1]")),
     }
 }
 

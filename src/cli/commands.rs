@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use scenegrammar::baseline;
+
 use scenegrammar::bridge::{is_usd, Bridge};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
 use scenegrammar::experiment::{self, Experiment, InputHierarchy, Protocol};
@@ -144,12 +144,12 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
     let started = Instant::now();
     let files = expand(&args.inputs)?;
     let scenes = load_scenes(&files, bridge, &[&args.output], None, Unreadable::in_library(&files, bridge))?;
-    let mut scenes = annotated_only(scenes, files.len(), "train", bridge)?;
+    let scenes = annotated_only(scenes, files.len(), "train", bridge)?;
     let loaded = started.elapsed().as_secs_f64();
-    if args.flat {
-        scenes = scenes.iter().map(baseline::flatten_scene).collect();
+    let g = job::train(&scenes, args.scene_type.as_deref(), args.flat, &learn_options(&args.learning), !args.no_calibrate)?;
+    if !args.no_calibrate && g.calibration.is_none() {
+        note!("confidence is not calibrated: calibration holds scenes out, and one scene was given");
     }
-    let g = grammar::learn(&scenes, args.scene_type.as_deref(), &learn_options(&args.learning))?;
     let id = file::save(&g, &args.output)?;
     let learned = started.elapsed().as_secs_f64() - loaded;
     if json() {
@@ -164,6 +164,7 @@ fn train(args: TrainArgs, bridge: &Bridge) -> Result<ExitCode> {
             "labels": g.labels.len(),
             "rules": g.rules.iter().flatten().count(),
             "spatial_attributes": g.spatial.len(),
+            "calibration": g.calibration,
             "read_secs": loaded,
             "learn_secs": learned,
         }))?;
@@ -290,6 +291,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         },
         terms: term_mask(&args.disable_term),
         limits: args.limits.limits(),
+        min_confidence: args.min_confidence,
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     let started = Instant::now();

@@ -213,28 +213,31 @@ impl Grammar {
 
     fn node_energies(&self, samples: &[LeafSamples], node: &ParseNode, out: &mut Vec<Terms>, total: &mut Terms) {
         let descriptor = shape_descriptor(samples, &node.leaves);
-        let terms = if node.children.is_empty() {
-            self.leaf_energy(node.label, &descriptor)
-        } else {
-            let rule = self.rules[node.label].as_ref().expect("validated parse");
-            let mut counts = vec![0usize; rule.rhs.len()];
-            let children: Vec<(usize, Aabb)> = node
-                .children
-                .iter()
-                .map(|c| {
-                    let p = rule.position(c.label).expect("validated parse");
-                    counts[p] += 1;
-                    (p, union_box(samples, &c.leaves))
-                })
-                .collect();
-            let pair_sum = self.spatial_pair_sum(node.label, &children);
-            self.internal_energy(node.label, &descriptor, children.len(), &counts, pair_sum)
-        };
+        let children: Vec<(LabelId, Aabb)> = node.children.iter().map(|c| (c.label, union_box(samples, &c.leaves))).collect();
+        let terms = self.node_energy(node.label, &descriptor, &children).expect("validated parse");
         out.push(terms);
         *total += terms;
         for c in &node.children {
             self.node_energies(samples, c, out, total);
         }
+    }
+
+    /// E(x) of one node from its label, its shape descriptor and its children's labels and
+    /// boxes (none for a leaf node); `None` when a child's label is not on the label's rule.
+    pub fn node_energy(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS], children: &[(LabelId, Aabb)]) -> Option<Terms> {
+        if children.is_empty() {
+            return Some(self.leaf_energy(label, descriptor));
+        }
+        let rule = self.rules[label].as_ref()?;
+        let mut counts = vec![0usize; rule.rhs.len()];
+        let mut placed = Vec::with_capacity(children.len());
+        for &(l, b) in children {
+            let p = rule.position(l)?;
+            counts[p] += 1;
+            placed.push((p, b));
+        }
+        let pair_sum = self.spatial_pair_sum(label, &placed);
+        Some(self.internal_energy(label, descriptor, children.len(), &counts, pair_sum))
     }
 
     /// Turns a labeled tree over leaves (an annotation or a parse read from a file) into a

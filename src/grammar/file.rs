@@ -12,7 +12,7 @@ use crate::descriptor::{LAYOUT_DIMS, SHAPE_DIMS};
 use crate::interchange::{parse_json, read_json, write_json_atomic};
 
 use super::learn::LearnOptions;
-use super::model::{Grammar, Label, LabelId, LabelKind, NullModel, Rule, SpatialModel};
+use super::model::{Calibration, Grammar, Label, LabelId, LabelKind, NullModel, Rule, SpatialModel};
 use super::{GrammarError, UNKNOWN};
 
 /// The `format` value this build reads and writes.
@@ -43,6 +43,9 @@ pub struct GrammarFile {
     /// The null model of `unknown`; absent in files that predate it (nothing is unknown).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub null_model: Option<NullModelWire>,
+    /// Confidence temperatures; absent when the grammar was not calibrated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Calibration>,
 }
 
 /// The null model of `unknown` (`grammar/null.rs`).
@@ -206,6 +209,7 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
                 })
                 .collect(),
         }),
+        calibration: g.calibration.clone(),
     };
     file.id = content_id(&file);
     file
@@ -369,6 +373,20 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
     check_not_recursive(&rules, &labels).map_err(bad)?;
     let mut g = Grammar::assemble(w.id, axiom, labels, rules, geometry, spatial, w.options, w.provenance.scenes);
     g.null = null;
+    if let Some(c) = &w.calibration {
+        let positive = |t: f64| t.is_finite() && t > 0.0;
+        let monotone = |m: &[[f64; 2]]| {
+            m.iter().all(|q| q.iter().all(|v| (0.0..=1.0).contains(v)))
+                && m.windows(2).all(|w| w[0][0] <= w[1][0] && w[0][1] <= w[1][1])
+        };
+        if !(positive(c.object_temperature) && positive(c.group_temperature)) {
+            return Err(bad("calibration: temperatures must be finite and positive".into()));
+        }
+        if !(monotone(&c.object_map) && monotone(&c.group_map)) {
+            return Err(bad("calibration: a map's points must lie in [0, 1] and be non-decreasing".into()));
+        }
+    }
+    g.calibration = w.calibration;
     Ok(g)
 }
 

@@ -11,7 +11,7 @@ pub mod show;
 
 pub use energy::{ParseNode, Terms};
 pub use learn::{learn, LearnOptions};
-pub use model::{Grammar, LabelId, LabelKind, NullModel, TermMask};
+pub use model::{Calibration, Grammar, LabelId, LabelKind, NullModel, TermMask};
 
 /// The label of an object outside the grammar's vocabulary: written by the parser where
 /// the grammar explains a shape worse than its null model, and used by annotators for
@@ -57,6 +57,9 @@ pub enum GrammarError {
         /// What is inconsistent.
         problem: String,
     },
+    /// Calibration holds scenes out, so it needs at least two.
+    #[error("calibrating confidence needs at least two annotated scenes, one held out at a time (got {0})")]
+    TooFewToCalibrate(usize),
     /// A hierarchy is not a valid parse under the grammar.
     #[error("not a valid parse: {0}")]
     InvalidParse(String),

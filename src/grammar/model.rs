@@ -156,6 +156,28 @@ impl NullModel {
     }
 }
 
+/// How a node's energy gaps become a calibrated confidence (`parse/confidence.rs`), fitted
+/// on held-out training scenes (`calibrate.rs`): per kind of node, the temperature of
+/// maximum likelihood of whether each node was right, then an isotonic map of the
+/// tempered probability onto the share of nodes that were right.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// Temperature of object nodes' label gaps, nats.
+    pub object_temperature: f64,
+    /// Temperature of group nodes' label and membership gaps, nats.
+    pub group_temperature: f64,
+    /// The isotonic map of object nodes: (tempered probability, calibrated probability)
+    /// points, both non-decreasing, interpolated linearly.
+    pub object_map: Vec<[f64; 2]>,
+    /// The isotonic map of group nodes.
+    pub group_map: Vec<[f64; 2]>,
+    /// Held-out object nodes it was fitted on.
+    pub objects: usize,
+    /// Held-out group nodes it was fitted on.
+    pub groups: usize,
+}
+
 /// A learned grammar, ready to score and parse.
 #[derive(Debug, Clone)]
 pub struct Grammar {
@@ -179,6 +201,9 @@ pub struct Grammar {
     pub terms: TermMask,
     /// The null model of `unknown`; `None` in grammar files that predate it.
     pub null: Option<NullModel>,
+    /// How energy gaps become confidences (`parse/confidence.rs`); `None` when not
+    /// calibrated (temperature 1).
+    pub calibration: Option<Calibration>,
     by_name: HashMap<String, LabelId>,
 }
 
@@ -219,6 +244,7 @@ impl Grammar {
             trained_on,
             terms: TermMask::default(),
             null: None,
+            calibration: None,
             by_name,
         }
     }

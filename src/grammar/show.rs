@@ -35,6 +35,14 @@ pub fn render(g: &Grammar) -> String {
         ),
         None => writeln!(out, "unknown: no null model (a grammar from before it): nothing is left unknown"),
     };
+    let _ = match &g.calibration {
+        Some(c) => writeln!(
+            out,
+            "confidence: calibrated on {} object and {} group nodes of held-out training scenes, temperatures {:.3} and {:.3} nats",
+            c.objects, c.groups, c.object_temperature, c.group_temperature
+        ),
+        None => writeln!(out, "confidence: not calibrated (temperature 1)"),
+    };
     out
 }
 

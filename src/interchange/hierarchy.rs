@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::leaves::NodeWire;
 use super::{read_json, write_json_atomic, InterchangeError};
 use crate::grammar::{Grammar, ParseNode, Terms, UNKNOWN};
-use crate::parse::Parse;
+use crate::parse::{NodeConfidence, Parse};
 use crate::scene::Scene;
 
 /// The `format` value this build reads and writes.
@@ -61,6 +61,23 @@ pub struct HNode {
     /// For a node labeled `unknown`, the label the grammar gave it, whose energy it carries.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parsed_as: Option<String>,
+    /// The probability that the node's label (as parsed: `parsed_as` on a node left
+    /// `unknown`), and a group's membership, is right (`parse/confidence.rs`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
+    /// The most likely other labels, with their probabilities, most likely first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alternatives: Option<Vec<AlternativeWire>>,
+}
+
+/// Another label a node could have had.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AlternativeWire {
+    /// The label.
+    pub label: String,
+    /// Its probability.
+    pub p: f64,
 }
 
 /// Energy terms.
@@ -106,8 +123,13 @@ pub struct StatsWire {
 pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: Option<BTreeMap<String, f64>>) -> HierarchyFile {
     let total_area = scene.area_m2().max(f64::MIN_POSITIVE);
     let unknown = parse.unknown.iter().copied().chain(std::iter::repeat(false));
-    let mut energies = parse.node_energies.iter().copied().zip(unknown);
-    let root = node_to_wire(g, scene, &parse.tree, &mut energies, total_area);
+    let confidence = parse.confidence.iter().map(Some).chain(std::iter::repeat(None));
+    let mut per_node = parse.node_energies.iter().zip(unknown).zip(confidence).map(|((&terms, unknown), c)| PerNode {
+        terms,
+        unknown,
+        confidence: c.and_then(|c| c.as_ref()),
+    });
+    let root = node_to_wire(g, scene, &parse.tree, &mut per_node, total_area);
     let s = &parse.stats;
     HierarchyFile {
         format: FORMAT.into(),
@@ -128,25 +150,33 @@ pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: 
     }
 }
 
-/// A node and those below it; `energies` gives each node's own terms and whether it is
-/// left unknown, in pre-order.
-fn node_to_wire(
+/// What the parse holds for one node, in pre-order.
+struct PerNode<'a> {
+    terms: Terms,
+    unknown: bool,
+    confidence: Option<&'a NodeConfidence>,
+}
+
+/// A node and those below it; `per_node` gives each node's own terms, whether it is left
+/// unknown and its confidence, in pre-order.
+fn node_to_wire<'a>(
     g: &Grammar,
     scene: &Scene,
     n: &ParseNode,
-    energies: &mut impl Iterator<Item = (Terms, bool)>,
+    per_node: &mut impl Iterator<Item = PerNode<'a>>,
     total_area: f64,
 ) -> HNode {
-    let (mut own, unknown) = energies.next().unwrap_or_default();
+    let this = per_node.next();
+    let (mut own, unknown, confidence) = this.map(|p| (p.terms, p.unknown, p.confidence)).unwrap_or_default();
     let area: f64 = n.leaves.iter().map(|&l| scene.leaves[l].area_m2).sum();
     let (children, leaves) = if g.is_object_node(n) {
         // Part children fold into their object; their energies join the object's.
         for _ in &n.children {
-            own += energies.next().unwrap_or_default().0;
+            own += per_node.next().map(|p| p.terms).unwrap_or_default();
         }
         (None, Some(n.leaves.iter().map(|&l| scene.leaves[l].id.clone()).collect()))
     } else {
-        (Some(n.children.iter().map(|c| node_to_wire(g, scene, c, energies, total_area)).collect()), None)
+        (Some(n.children.iter().map(|c| node_to_wire(g, scene, c, per_node, total_area)).collect()), None)
     };
     let label = g.name(n.label).to_owned();
     HNode {
@@ -156,6 +186,9 @@ fn node_to_wire(
         energy: Some(own.into()),
         area_share: Some((area / total_area).clamp(0.0, 1.0)),
         parsed_as: unknown.then_some(label),
+        confidence: confidence.map(|c| c.p),
+        alternatives: confidence
+            .map(|c| c.alternatives.iter().map(|&(l, p)| AlternativeWire { label: g.name(l).to_owned(), p }).collect()),
     }
 }
 

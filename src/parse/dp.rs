@@ -380,7 +380,7 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
         peak_state_bytes: states.iter().map(States::bytes).sum(),
         search_energy: states[root as usize].q(g.axiom).map(|f| f.q),
     };
-    Ok(Parse { tree, energy, node_energies, stats, unknown: Vec::new() })
+    Ok(Parse { tree, energy, node_energies, stats, unknown: Vec::new(), confidence: Vec::new() })
 }
 
 fn rebuild(states: &[States], leaves: &[Vec<u32>], x: CandId, label: LabelId) -> ParseNode {

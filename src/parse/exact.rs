@@ -170,6 +170,7 @@ pub fn exact_parse(g: &Grammar, scene: &Scene) -> Result<Parse, ParseError> {
             ..ParseStats::default()
         },
         unknown: Vec::new(),
+        confidence: Vec::new(),
     })
 }
 

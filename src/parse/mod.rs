@@ -3,6 +3,7 @@
 //! ([`dp`]); [`exact`] searches every hierarchy of small scenes for comparison.
 
 pub mod candidates;
+pub mod confidence;
 pub mod dp;
 pub mod exact;
 pub mod objects;
@@ -14,6 +15,7 @@ use crate::grammar::{Grammar, ParseNode, Terms};
 use crate::scene::{Node, Scene};
 
 pub use candidates::{CandidateOptions, Candidates};
+pub use confidence::NodeConfidence;
 pub use dp::{parse_scene, DpOptions};
 pub use refine::RefineOptions;
 pub use structure::parse_with_structure;
@@ -77,6 +79,9 @@ pub struct Parse {
     /// Per node in pre-order, whether it is an object left `unknown` ([`unknown`]); empty
     /// when not decided.
     pub unknown: Vec<bool>,
+    /// Per node in pre-order, its confidence ([`confidence`]); `None` for part nodes, and
+    /// empty when not computed.
+    pub confidence: Vec<Option<NodeConfidence>>,
 }
 
 /// Search statistics of one parse.
@@ -120,6 +125,19 @@ pub fn missing_true_internal(truth: &Node, candidates: &Candidates) -> f64 {
     }
 }
 
+/// Sets `parse.confidence` under `g`'s calibration, and with `min_confidence`, marks every
+/// node less sure than it `unknown` (its leaves stay where the parse put them).
+pub fn mark_confidence(g: &Grammar, scene: &Scene, parse: &mut Parse, min_confidence: Option<f64>) {
+    let samples = crate::descriptor::sample_scene(scene, g.options.sample_seed);
+    parse.confidence = confidence::confidences(g, &samples, &parse.tree);
+    if let Some(min) = min_confidence {
+        parse.unknown.resize(parse.confidence.len(), false);
+        for (u, c) in parse.unknown.iter_mut().zip(&parse.confidence) {
+            *u |= c.as_ref().is_some_and(|c| c.p < min);
+        }
+    }
+}
+
 /// Energy and node energies of a tree, with the statistics left empty: for baselines and
 /// for scoring a given hierarchy.
 pub fn score(grammar: &Grammar, scene: &Scene, tree: ParseNode) -> Parse {
@@ -131,5 +149,6 @@ pub fn score(grammar: &Grammar, scene: &Scene, tree: ParseNode) -> Parse {
         node_energies,
         stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() },
         unknown: Vec::new(),
+        confidence: Vec::new(),
     }
 }

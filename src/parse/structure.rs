@@ -40,7 +40,14 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     let tree = refine(g, &samples, &parse.tree, &pieces, &refine_options, options.unknown.under(g));
     // Scored on the samples already drawn, not drawn a third time.
     let (energy, node_energies) = g.tree_energy(&samples, &tree);
-    Ok(Parse { tree, energy, node_energies, stats: ParseStats { search_energy: None, ..parse.stats }, unknown: Vec::new() })
+    Ok(Parse {
+        tree,
+        energy,
+        node_energies,
+        stats: ParseStats { search_energy: None, ..parse.stats },
+        unknown: Vec::new(),
+        confidence: Vec::new(),
+    })
 }
 
 fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {

@@ -321,7 +321,8 @@ def test_schema_registry_knows_the_api_and_its_attributes():
     d = U.SchemaRegistry().FindAppliedAPIPrimDefinition("ScenegrammarNodeAPI")
     assert d is not None
     assert set(d.GetPropertyNames()) == {"semantic:label", "semantic:energy", "semantic:areaShare", "semantic:parsedAs",
-                                         "semantic:sourcePath"}
+                                         "semantic:confidence", "semantic:sourcePath"}
+    assert str(d.GetAttributeDefinition("semantic:confidence").GetTypeName()) == "float"
     assert "unknown" in d.GetAttributeDefinition("semantic:parsedAs").GetDocumentation()
     assert str(d.GetAttributeDefinition("semantic:energy").GetTypeName()) == "double"
     assert str(d.GetAttributeDefinition("semantic:label").GetTypeName()) == "string"

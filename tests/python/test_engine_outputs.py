@@ -18,6 +18,7 @@ from decimal import Decimal
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 import referencing
 from conftest import REPO, needs_engine, sg
@@ -196,6 +197,64 @@ def test_parse_output_matches_hierarchy_schema(parsed, grammar_file, work):
     assert_valid(v, h, "parse with a trained grammar, with timing")
     assert h["grammar_id"] == json.loads(grammar_file.read_text())["id"]
     assert h["stats"]["missing_true_internal"] is not None, "an annotated input is scored against its truth"
+
+
+# --- confidence -----------------------------------------------------------------------
+
+
+def _nodes(node: dict):
+    yield node
+    for c in node.get("children", []):
+        yield from _nodes(c)
+
+
+def _leaf_ids(node: dict) -> list[str]:
+    return sorted(leaf for n in _nodes(node) for leaf in n.get("leaves", []))
+
+
+def test_every_labeled_node_of_a_parse_carries_its_confidence_in_the_file_and_in_usd(parsed):
+    nodes = list(_nodes(parsed["hierarchy"]["root"]))
+    assert all(0 <= n["confidence"] <= 1 for n in nodes), "every node, in the hierarchy file"
+    assert all(len(n["alternatives"]) <= 3 and all(a["label"] != n["label"] for a in n["alternatives"])
+               for n in nodes)
+    stage = Usd.Stage.Open(str(parsed["out"]))
+    labeled = [p for p in stage.Traverse() if p.GetAttribute("semantic:label").HasAuthoredValue()
+               and p.GetAttribute("semantic:energy").HasAuthoredValue()]
+    assert len(labeled) == len(nodes), "one labeled prim per node"
+    from_usd = sorted((p.GetAttribute("semantic:label").Get(), round(p.GetAttribute("semantic:confidence").Get(), 5))
+                      for p in labeled)
+    from_file = sorted((n["label"], round(float(np.float32(n["confidence"])), 5)) for n in nodes)
+    assert from_usd == from_file
+    assert labeled[0].GetAttribute("semantic:confidence").GetTypeName() == "float"
+
+
+def test_min_confidence_writes_unsure_nodes_unknown_and_keeps_their_meshes(parsed, work):
+    before = parsed["hierarchy"]["root"]
+    bar = sorted(n["confidence"] for n in _nodes(before))[len(list(_nodes(before))) // 3]
+    out = work / "unsure.json"
+    sg("parse", parsed["raw"], "--scene-type", "bedroom", "--min-confidence", str(bar), "-o", out)
+    h = json.loads(out.read_text())
+    assert_valid(validator("hierarchy.schema.json"), h, "parse with --min-confidence")
+    assert _leaf_ids(h["root"]) == _leaf_ids(before), "every mesh kept, where it was"
+    unsure = [n for n in _nodes(h["root"]) if n["confidence"] < bar]
+    assert unsure, f"some node below {bar}"
+    assert all(n["label"] == "unknown" and n["parsed_as"] for n in unsure)
+    assert all(n["label"] != "unknown" or "parsed_as" in n for n in _nodes(h["root"]))
+    bad = sg("parse", parsed["raw"], "--min-confidence", "1.5", "-o", work / "x.json", check=False)
+    assert bad.returncode == 2 and "not a probability" in bad.stderr
+
+
+def test_train_calibrates_confidence_on_held_out_scenes_unless_told_not_to(work, grammar_file, tmp_path):
+    g = json.loads(grammar_file.read_text())
+    c = g["calibration"]
+    assert c["objects"] > 0 and c["object_temperature"] > 0 and c["group_temperature"] > 0
+    plain = tmp_path / "plain.json"
+    sg("train", *sorted((work / "train").glob("*.usda")), "-o", plain, "--no-calibrate")
+    p = json.loads(plain.read_text())
+    assert "calibration" not in p
+    assert_valid(validator("grammar.schema.json"), p, "uncalibrated grammar")
+    one = sg("train", work / "train" / "a.usda", "-o", tmp_path / "one.json")
+    assert "not calibrated" in one.stderr and "calibration" not in json.loads((tmp_path / "one.json").read_text())
 
 
 def test_exported_leaves_match_leaves_schema(work, tmp_path):

@@ -171,3 +171,23 @@ def test_energy_from_python_scores_as_the_command_line_does(tmp_path):
         engine.energy(ANNOTATED)
     with pytest.raises(scenegrammar.InputError, match="has no annotated hierarchy"):
         engine.energy(RAW, scene_type="bedroom")
+
+
+@needs_engine
+def test_min_confidence_from_python_leaves_the_unsure_nodes_unknown_as_the_command_line_does(tmp_path):
+    from scenegrammar import engine
+    from scenegrammar.errors import InputError
+
+    def nodes(n):
+        yield n
+        for c in n.get("children", []):
+            yield from nodes(c)
+
+    sure = engine.parse_stage(RAW, None, scene_type="bedroom")
+    bar = sorted(n["confidence"] for n in nodes(sure["root"]))[len(list(nodes(sure["root"]))) // 3]
+    unsure = engine.parse_stage(RAW, None, scene_type="bedroom", min_confidence=bar)
+    sg("parse", RAW, "--scene-type", "bedroom", "--min-confidence", str(bar), "-o", tmp_path / "cli.json")
+    assert _labels(unsure) == _labels(json.loads((tmp_path / "cli.json").read_text()))
+    assert all(n["label"] == "unknown" for n in nodes(unsure["root"]) if n["confidence"] < bar)
+    with pytest.raises(InputError, match="not a probability"):
+        engine.parse_stage(RAW, None, scene_type="bedroom", min_confidence=2.0)

@@ -27,8 +27,10 @@ def parse(
     grammar: str | PathLike[str] | None = None,
     scene_type: str | None = None,
     method: str = "hierarchical",
+    min_confidence: float | None = None,
 ) -> str:
-    """Parse one scene; returns the hierarchy document (scenegrammar.hierarchy/1) as JSON."""
+    """Parse one scene; returns the hierarchy document (scenegrammar.hierarchy/1) as JSON. Nodes
+    less confident than `min_confidence` are written `unknown`."""
 
 def train(
     scenes: list[SceneArrays],
@@ -36,8 +38,10 @@ def train(
     output: str | PathLike[str] | None = None,
     scene_type: str | None = None,
     flat: bool = False,
+    calibrate: bool = True,
 ) -> str:
-    """Learn a grammar from annotated scenes; returns the grammar file (scenegrammar.grammar/1) as JSON."""
+    """Learn a grammar from annotated scenes (its confidence calibrated on held-out scenes unless
+    `calibrate` is false); returns the grammar file (scenegrammar.grammar/1) as JSON."""
 
 def energy(
     scene: SceneArrays,

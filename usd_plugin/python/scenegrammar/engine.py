@@ -104,10 +104,13 @@ def parse_document(
     grammar: str | os.PathLike[str] | None = None,
     scene_type: str | None = None,
     method: str = "hierarchical",
+    min_confidence: float | None = None,
 ) -> dict[str, Any]:
-    """Parses a leaves document into a hierarchy document."""
+    """Parses a leaves document into a hierarchy document; nodes less confident than
+    `min_confidence` are written `unknown` (`parsed_as` naming the label they were given)."""
     arrays = _scene_arrays(doc)
-    text = _engine_call(lambda: _engine.parse(arrays, grammar=_fspath(grammar), scene_type=scene_type, method=method))
+    text = _engine_call(lambda: _engine.parse(arrays, grammar=_fspath(grammar), scene_type=scene_type, method=method,
+                                              min_confidence=min_confidence))
     return json.loads(text)
 
 
@@ -117,18 +120,21 @@ def train(
     *,
     scene_type: str | None = None,
     flat: bool = False,
+    calibrate: bool = True,
 ) -> dict[str, Any]:
     """Learns a grammar from annotated scenes, as `scenegrammar train` does: each a stage
     path, a live `Usd.Stage` or a leaves document with a `truth`, labeled in any
-    convention the bridge reads. Returns the grammar document and writes it to
-    `out_path` (atomically) when given; an unannotated scene is refused, naming it."""
+    convention the bridge reads; its confidence calibrated on held-out scenes unless
+    `calibrate` is false. Returns the grammar document and writes it to `out_path`
+    (atomically) when given; an unannotated scene is refused, naming it."""
     docs = [_document(s, truth_optional=False) for s in scenes]
     for d in docs:
         if not d.get("truth"):
             raise InputError(f"{d.get('scene_id', '?')}: not annotated (no label in any convention read); "
                              "train needs annotated scenes")
     arrays = [_scene_arrays(d) for d in docs]
-    text = _engine_call(lambda: _engine.train(arrays, output=_fspath(out_path), scene_type=scene_type, flat=flat))
+    text = _engine_call(lambda: _engine.train(arrays, output=_fspath(out_path), scene_type=scene_type, flat=flat,
+                                                        calibrate=calibrate))
     return json.loads(text)
 
 
@@ -158,6 +164,7 @@ def parse_stage(
     scene_type: str | None = None,
     method: str = "hierarchical",
     layer: Any = None,
+    min_confidence: float | None = None,
 ) -> dict[str, Any]:
     """Parses a stage, given by path or live (a `Usd.Stage`, as a DCC holds it), and
     writes the labeled stage to `out_path`, or into `layer` (an `Sdf.Layer`, its content
@@ -167,7 +174,8 @@ def parse_stage(
     if out_path is not None and layer is not None:
         raise InputError("give out_path or layer, not both")
     doc = export_stage(stage, truth_optional=True)
-    hierarchy = parse_document(doc, grammar=grammar, scene_type=scene_type, method=method)
+    hierarchy = parse_document(doc, grammar=grammar, scene_type=scene_type, method=method,
+                               min_confidence=min_confidence)
     if out_path is not None:
         author_stage(_saved_path(stage), hierarchy, out_path, leaves_doc=doc)
     elif layer is not None:

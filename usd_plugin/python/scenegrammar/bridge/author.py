@@ -32,7 +32,7 @@ from . import naming
 from .errors import BridgeError, warn
 from .export import DEFAULT_PURPOSES, LeafSource, collect_leaves, composition_text, open_stage, stage_frame
 from .hierarchy import is_label_attribute, label_of, leaf_ids, read_json, validate_hierarchy
-from .schema import API_NAME, AREA_SHARE_ATTR, ENERGY_ATTR, LABEL_ATTR, PARSED_AS_ATTR, SOURCE_PATH_ATTR
+from .schema import API_NAME, AREA_SHARE_ATTR, CONFIDENCE_ATTR, ENERGY_ATTR, LABEL_ATTR, PARSED_AS_ATTR, SOURCE_PATH_ATTR
 
 OBJECT_TAXONOMY = "class"
 GROUP_TAXONOMY = "scenegrammar_group"
@@ -82,6 +82,8 @@ def _set_label(prim: Usd.Prim, node: dict[str, Any], taxonomy: str) -> None:
         prim.CreateAttribute(AREA_SHARE_ATTR, Sdf.ValueTypeNames.Double).Set(float(node["area_share"]))
     if "parsed_as" in node:
         prim.CreateAttribute(PARSED_AS_ATTR, Sdf.ValueTypeNames.String).Set(str(node["parsed_as"]))
+    if "confidence" in node:
+        prim.CreateAttribute(CONFIDENCE_ATTR, Sdf.ValueTypeNames.Float).Set(float(node["confidence"]))
     UsdSemantics.LabelsAPI.Apply(prim, taxonomy).CreateLabelsAttr([label])
 
 

@@ -332,3 +332,6 @@ def validate_node(node: Any, where: str, path: str) -> None:
     parsed_as = node.get("parsed_as")
     if parsed_as is not None and not (isinstance(parsed_as, str) and parsed_as):
         raise BridgeError(path, f"{where}.parsed_as: must be a non-empty string")
+    confidence = node.get("confidence")
+    if confidence is not None and not (_is_number(confidence) and 0 <= confidence <= 1):
+        raise BridgeError(path, f"{where}.confidence: must be a number in [0, 1]")

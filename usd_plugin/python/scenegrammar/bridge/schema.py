@@ -1,6 +1,6 @@
 """Registers the codeless USD schema of the attributes the bridge authors.
 
-`ScenegrammarNodeAPI` (schemas/usd/schema.usda) documents `semantic:label`,
+`ScenegrammarNodeAPI` (schemas/usd/schema.usda) documents `semantic:label`, `semantic:confidence`,
 `semantic:energy`, `semantic:areaShare` and `semantic:sourcePath`. usd-core builds its
 schema registry once, on first use, so the plugin must be registered before any stage
 is opened: importing `scenegrammar.bridge` does it. If the registry was built before
@@ -22,6 +22,7 @@ ENERGY_ATTR = "semantic:energy"
 AREA_SHARE_ATTR = "semantic:areaShare"
 SOURCE_PATH_ATTR = "semantic:sourcePath"
 PARSED_AS_ATTR = "semantic:parsedAs"
+CONFIDENCE_ATTR = "semantic:confidence"
 
 ENV_DIR = "SCENEGRAMMAR_USD_SCHEMA_DIR"
 
