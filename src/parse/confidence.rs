@@ -514,38 +514,44 @@ fn level_moves(g: &Grammar, samples: &[LeafSamples], parent: &Parent, p_node: &P
             } else {
                 vec![(moved.label, 0.0)]
             };
+            // Group h's energy before and after it loses the moved node (`None`) or gains
+            // it under a label, and its new box.
+            let resized = |h: usize, gained: Option<LabelId>| -> Option<(f64, f64, (usize, Aabb))> {
+                let mut kids: Vec<(LabelId, &[usize])> =
+                    p_node.children[h].children.iter().map(|c| (c.label, c.leaves.as_slice())).collect();
+                match gained {
+                    Some(label) => kids.push((label, &moved.leaves)),
+                    None => {
+                        kids.remove(k);
+                    }
+                }
+                let (e1, b) = group_energy(g, samples, p_node.children[h].label, &kids)?;
+                Some((group_here[h]?, e1, (h, b)))
+            };
+            // The group it leaves is the same whatever it becomes.
+            let left = match from {
+                Place::Parent => None,
+                Place::Group(h) => match resized(h, None) {
+                    Some(r) => Some(r),
+                    None => continue,
+                },
+            };
             for &to in &places {
                 if to == from || to == Place::Group(k) && from == Place::Parent {
                     continue;
                 }
                 for &(label, own_gap) in relabels.iter().filter(|(a, _)| allows(to, *a)) {
-                    // The places' new children, their energies and boxes.
-                    let mut before = parent_here;
-                    let mut changed = Vec::new();
-                    let mut after = 0.0;
-                    let mut ok = true;
-                    for (place, add) in [(from, false), (to, true)] {
-                        let Place::Group(h) = place else { continue };
-                        let mut kids: Vec<(LabelId, &[usize])> =
-                            p_node.children[h].children.iter().map(|c| (c.label, c.leaves.as_slice())).collect();
-                        if add {
-                            kids.push((label, &moved.leaves));
-                        } else {
-                            kids.remove(k);
-                        }
-                        let e1 = group_energy(g, samples, p_node.children[h].label, &kids);
-                        match (group_here[h], e1) {
-                            (Some(e0), Some((e1, b))) => {
-                                before += e0;
-                                after += e1;
-                                changed.push((h, b));
-                            }
-                            _ => ok = false,
-                        }
-                    }
-                    if !ok {
-                        continue;
-                    }
+                    let entered = match to {
+                        Place::Parent => None,
+                        Place::Group(h) => match resized(h, Some(label)) {
+                            Some(r) => Some(r),
+                            None => continue,
+                        },
+                    };
+                    let places_changed = left.iter().chain(entered.iter());
+                    let before = places_changed.clone().fold(parent_here, |e, r| e + r.0);
+                    let after = places_changed.clone().fold(0.0, |e, r| e + r.1);
+                    let changed: Vec<(usize, Aabb)> = places_changed.map(|r| r.2).collect();
                     let added = (to == Place::Parent).then(|| (label, union_box(samples, &moved.leaves)));
                     let removed = (from == Place::Parent).then_some(k);
                     let Some(parent_after) = parent.energy_after(&changed, removed, added) else { continue };
