@@ -319,6 +319,26 @@ impl Bridge {
         Ok(())
     }
 
+    /// Writes the review page over `inputs` (`python -m scenegrammar.review`); returns what
+    /// it printed: `{"output", "scenes", "nodes", "bytes"}`.
+    pub fn review(
+        &self,
+        inputs: &[PathBuf],
+        scenes: &[PathBuf],
+        out: &Path,
+        title: Option<&str>,
+        max_triangles: u64,
+    ) -> Result<serde_json::Value, BridgeError> {
+        let max_triangles = max_triangles.to_string();
+        let mut opts = vec![("--output", out.as_os_str()), ("--max-triangles", max_triangles.as_ref())];
+        opts.extend(scenes.iter().map(|d| ("--scenes", d.as_os_str())));
+        if let Some(t) = title {
+            opts.push(("--title", t.as_ref()));
+        }
+        let stdout = self.run_module("scenegrammar.review", &command_line("", &opts, inputs))?;
+        serde_json::from_str(stdout.trim()).map_err(|e| BridgeError::Failed(format!("review printed {stdout:?}: {e}")))
+    }
+
     /// Authors a new labeled stage from `stage` and a hierarchy file, at the time code
     /// recorded in the leaves file the hierarchy was parsed from, if given (as the
     /// in-process `engine.parse_stage` does). The output sublayers `stage`, or with

@@ -75,6 +75,10 @@ pub enum Command {
     /// label, with group outlines, and the hierarchy as a tree (wrong labels in red when
     /// the scene is annotated).
     Render(RenderArgs),
+    /// Write one self-contained HTML page over parsed stages or hierarchy files: a 3D view
+    /// coloured by label, the hierarchy as a tree, and every node least confident first
+    /// (see docs/pipeline.md, "Review").
+    Review(ReviewArgs),
     /// Print speed and memory figures of the descriptors and the parser.
     Bench(BenchArgs),
     /// Convert many stages into labeled stages, resumably (see docs/batch.md).
@@ -395,6 +399,27 @@ pub struct RenderArgs {
     /// Do not mark wrong labels red, even when the scene is annotated.
     #[arg(long)]
     pub no_truth: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReviewArgs {
+    /// Parsed stages (USD outputs of `parse` or `batch`), hierarchy files (`parse -o
+    /// h.json`), or folders searched for both.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output page (.html).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// A folder holding the stages or leaves files the hierarchy files were parsed from
+    /// (found by scene id; the hierarchy file's own folder is searched first).
+    #[arg(long, value_name = "DIR")]
+    pub scenes: Vec<PathBuf>,
+    /// The page's title.
+    #[arg(long)]
+    pub title: Option<String>,
+    /// Simplify the geometry shown (vertex clustering) above this many triangles in all.
+    #[arg(long, default_value_t = 500_000)]
+    pub max_triangles: u64,
 }
 
 /// `learned`, `off` or a finite number of nats.

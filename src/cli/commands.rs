@@ -21,7 +21,7 @@ use scenegrammar::scene::Scene;
 
 use super::args::{
     BenchArgs, Cli, Command, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg, ParseArgs,
-    ProtocolArg, RenderArgs, Term, TrainArgs,
+    ProtocolArg, RenderArgs, ReviewArgs, Term, TrainArgs,
 };
 use super::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
 use super::{json, note, print_json, BadInput};
@@ -45,6 +45,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Parse(args) => parse_command(args, &bridge),
         Command::Eval(args) => eval_command(args, &bridge),
         Command::Render(args) => render(args, &bridge),
+        Command::Review(args) => review(args, &bridge),
         Command::Bench(args) => bench(args, &bridge),
         Command::Batch(args) => super::batch::batch(args, &bridge, cli.python.as_deref()),
         Command::BatchWorker(args) => super::batch::worker(args, &bridge),
@@ -532,6 +533,31 @@ fn render(args: RenderArgs, bridge: &Bridge) -> Result<ExitCode> {
         print_json(&serde_json::json!({"scene": args.scene, "hierarchy": args.hierarchy, "output": args.output}))?;
     }
     note!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn review(args: ReviewArgs, bridge: &Bridge) -> Result<ExitCode> {
+    for input in args.inputs.iter().chain(&args.scenes) {
+        if !input.exists() {
+            return Err(BadInput(format!("{}: no such file or folder", input.display())).into());
+        }
+    }
+    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("html")) {
+        return Err(BadInput(format!("{}: output must be an .html file", args.output.display())).into());
+    }
+    check_outputs(&Protected::inputs(args.inputs.iter().chain(&args.scenes)), &[&args.output])?;
+    let page = bridge.review(&args.inputs, &args.scenes, &args.output, args.title.as_deref(), args.max_triangles)?;
+    if json() {
+        print_json(&page)?;
+    }
+    let scenes = page["scenes"].as_u64().unwrap_or(0);
+    note!(
+        "review page of {scenes} scene{}, {} nodes → {} ({:.1} MB)",
+        if scenes == 1 { "" } else { "s" },
+        page["nodes"],
+        args.output.display(),
+        page["bytes"].as_f64().unwrap_or(0.0) / 1e6
+    );
     Ok(ExitCode::SUCCESS)
 }
 

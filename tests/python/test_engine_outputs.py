@@ -304,6 +304,8 @@ def test_every_subcommand_prints_its_result_as_json(work, grammar_file, tmp_path
 
     rendered = json_result("render", a, hierarchy, "-o", tmp_path / "a.png", command="render")
     assert Path(rendered["output"]).is_file()
+    reviewed = json_result("review", tmp_path / "a.usda", "-o", tmp_path / "a.html", command="review")
+    assert reviewed["scenes"] == 1 and reviewed["bytes"] == (tmp_path / "a.html").stat().st_size
 
     evaluated = json_result("eval", work / "train", "--methods", "shape-only", command="eval")
     assert evaluated["scenes"] == 3 and evaluated["summaries"][0]["method"] == "shape-only"

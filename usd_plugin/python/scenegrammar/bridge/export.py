@@ -604,10 +604,10 @@ class _Export:
         if not self.kept:
             raise BridgeError(self.path, "no renderable meshes (every mesh is empty)")
 
-    def truth(self) -> dict[str, Any] | None:
+    def truth(self, prims: bool = False) -> dict[str, Any] | None:
         if not self.with_truth:
             return None
-        truth, _ = build_truth(self._entries(self.kept), path=self.path, lenient=True)
+        truth, _ = build_truth(self._entries(self.kept), path=self.path, lenient=True, prims=prims)
         return truth
 
 
@@ -620,18 +620,20 @@ def export_stage(
     lenient: bool = False,
     truth_optional: bool = False,
     taxonomy: str = DEFAULT_TAXONOMY,
+    truth_prims: bool = False,
 ) -> dict[str, Any]:
     """The leaves document of the stage at `path`, or of a live `Usd.Stage`. Leaves carry `points` as (N, 3)
     float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
     them as the flat lists of schemas/leaves.schema.json. With `truth_optional` an
     annotation that breaks the convention is ignored with a warning, not refused (a parse
     needs no annotation, so its conventions must not stop one). Labels are read in every
-    convention (`hierarchy.label_attributes`), UsdSemantics' in `taxonomy`."""
+    convention (`hierarchy.label_attributes`), UsdSemantics' in `taxonomy`. With
+    `truth_prims` each truth node names its prim (`"prim"`), outside the leaves schema."""
     ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient,
                  truth_optional=truth_optional, taxonomy=taxonomy)
     doc = ex.header()
     doc["leaves"] = list(ex.leaves())
-    doc["truth"] = ex.truth()
+    doc["truth"] = ex.truth(prims=truth_prims)
     return doc
 
 

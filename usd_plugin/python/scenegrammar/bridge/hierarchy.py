@@ -191,9 +191,11 @@ def _fmt(key: NodeKey) -> str:
 
 
 def build_truth(
-    entries: Sequence[TruthEntry], *, path: str, lenient: bool = False
+    entries: Sequence[TruthEntry], *, path: str, lenient: bool = False, prims: bool = False
 ) -> tuple[dict[str, Any] | None, set[str]]:
     """The true hierarchy over `entries`, and the ids of leaves dropped in lenient mode.
+    With `prims` each node also names its prim (`"prim"`, not in the leaves schema: for
+    readers in memory, such as the review page, that read more of the prim).
 
     Returns (None, set()) when no leaf has a labeled ancestor (an unannotated stage).
     Raises BridgeError for a stage with several topmost labeled prims, for unlabeled
@@ -225,6 +227,12 @@ def build_truth(
         raise BridgeError(path, f"several topmost labeled prims ({names}); a scene has one root")
 
     def convert(node: _Node) -> dict[str, Any] | None:
+        out = convert_bare(node)
+        if out is not None and prims:
+            out["prim"] = _fmt(node.key)
+        return out
+
+    def convert_bare(node: _Node) -> dict[str, Any] | None:
         if node.own_leaf is not None:
             if node.children:
                 raise BridgeError(path, f"labeled mesh {_fmt(node.key)} has labeled prims below it")
