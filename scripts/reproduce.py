@@ -729,6 +729,52 @@ def confidence(ctx: Ctx, main: dict[str, dict]) -> Section:
     return Section("Confidence", body)
 
 
+CORRECTION_SET = "bathroom-overseg"
+
+
+def correction_loop(ctx: Ctx) -> Section | None:
+    """The correction loop (confidence issue, item 4): `scripts/correction_loop.py`, which
+    drives parse, correct, train and eval, cached by its command line and the engine."""
+    if ctx.quick:
+        return None
+    args = ["--dataset", str(ctx.datasets / CORRECTION_SET), "--seed-scenes", "10", "--pool", "12", "--splits", "3",
+            "--random-repeats", "3", "--work", str(ctx.work / "correction-loop")]
+    cmd = [str(REPO / ".venv" / "bin" / "python"), str(REPO / "scripts" / "correction_loop.py"), *args]
+    shown = (f"scripts/correction_loop.py --dataset datasets/{CORRECTION_SET} --seed-scenes 10 --pool 12 --splits 3 "
+             "--random-repeats 3")
+    cache = ctx.work / "correction-loop.json"
+    stored = json.loads(cache.read_text()) if cache.exists() and not ctx.fresh else {}
+    if stored.get("cmd") == cmd and stored.get("exe") == ctx.exe_hash:
+        result, secs = stored["result"], stored["secs"]
+        ctx.runs.append({"key": "correction-loop", "command": shown, "secs": secs, "cached": True})
+    else:
+        log(f"correction-loop: {shown}")
+        started = time.monotonic()
+        out = ctx.work / "correction-loop.result.json"
+        proc = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True,
+                              env=dict(ctx.env, SCENEGRAMMAR_BIN=str(ctx.exe)))
+        secs = time.monotonic() - started
+        if proc.returncode != 0:
+            raise SystemExit(f"reproduce: {shown} failed (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
+        result = json.loads(out.read_text())
+        _atomic_write(cache, json.dumps({"cmd": cmd, "exe": ctx.exe_hash, "secs": secs, "result": result}))
+        ctx.runs.append({"key": "correction-loop", "command": shown, "secs": secs, "cached": False})
+    split = result["splits"][0]
+    wins = ", ".join(f"k = {k}: {n} of {len(result['splits'])}" for k, n in result["least_wins"].items())
+    body = (f"Asset-library cleanup as a loop (`docs/pipeline.md`, \"Corrections\"), on `{CORRECTION_SET}`: per split, "
+            f"{split['seed_scenes']} annotated seed scenes train a grammar that parses a pool of {split['pool']} raw "
+            f"stages (`parse`, USD out); a simulated curator looks at k nodes per pool scene, in the order of "
+            f"the review page's queue (least confident in the label written first: a node left `unknown` by the "
+            f"confidence of the label it was parsed as) or k at random, and fixes the label of each that is wrong and that a label can fix "
+            f"(`correct`; a fragment of an object has no right label, `scripts/correction_loop.py`); `train` "
+            f"re-learns from the seed scenes and the pool's outputs, and `eval --grammar` scores that grammar on "
+            f"the remaining {split['test']} scenes. Means over {len(result['splits'])} splits (random: also over "
+            f"{result['random_repeats']} draws each); 'labels changed' is the corrections made in the whole pool. "
+            f"Least confident beat random on object F1 in {wins} splits.\n\n")
+    body += result["table"]
+    return Section("Correction loop", body)
+
+
 def examples(ctx: Ctx) -> Section:
     """A few held-out parses drawn by `scenegrammar render`."""
     picks = [("bedroom", 4), (OVERSEG, 4), ("classroom", 1), ("library", 2), ("library-hard", 1)]
@@ -889,6 +935,9 @@ def run(ctx: Ctx) -> list[str]:
                 fig14(ctx, main, over)]
     sections.append(realistic(ctx))
     sections.append(confidence(ctx, main))
+    loop = correction_loop(ctx)
+    if loop is not None:
+        sections.append(loop)
     if ctx.procthor is not None:
         sections.append(real_data(ctx))
     gt, misses = goals(main, over)

@@ -339,6 +339,24 @@ impl Bridge {
         serde_json::from_str(stdout.trim()).map_err(|e| BridgeError::Failed(format!("review printed {stdout:?}: {e}")))
     }
 
+    /// Writes `out`: the labeled `stage` with the labels of `corrections` (a JSON object
+    /// of prim paths to labels) applied; returns `{"out", "corrected", "changed"}`.
+    pub fn correct(
+        &self,
+        stage: &Path,
+        corrections: &Path,
+        out: &Path,
+        self_contained: bool,
+    ) -> Result<serde_json::Value, BridgeError> {
+        let mut opts = vec![("--output", out.as_os_str())];
+        if self_contained {
+            opts.push(("--self-contained", "".as_ref()));
+        }
+        opts.extend(self.strictness());
+        let stdout = self.run(&command_line("correct", &opts, &[stage, corrections]))?;
+        serde_json::from_str(stdout.trim()).map_err(|e| BridgeError::Failed(format!("correct printed {stdout:?}: {e}")))
+    }
+
     /// Authors a new labeled stage from `stage` and a hierarchy file, at the time code
     /// recorded in the leaves file the hierarchy was parsed from, if given (as the
     /// in-process `engine.parse_stage` does). The output sublayers `stage`, or with

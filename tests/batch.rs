@@ -19,6 +19,7 @@ fn options(out: &Path) -> BatchOptions {
         report: None,
         items: None,
         self_contained: false,
+        min_confidence: None,
         max_attempts: 3,
     }
 }
@@ -174,6 +175,12 @@ fn keys_change_with_the_input_bytes_and_the_options() {
     let mut o = options(&out);
     o.self_contained = true;
     assert_ne!(k0, key(&o), "a self-contained output is another output");
+    let mut o = options(&out);
+    o.min_confidence = Some(0.5);
+    let k5 = key(&o);
+    assert_ne!(k0, k5, "unsure nodes written unknown: another output");
+    o.min_confidence = Some(0.6);
+    assert_ne!(k5, key(&o));
     std::fs::write(inp.join("a/x.usda"), "changed").unwrap();
     assert_ne!(k0, key(&options(&out)));
 }

@@ -66,6 +66,8 @@ pub struct BatchOptions {
     pub items: Option<Vec<(usize, usize)>>,
     /// Outputs name no input layer (`--self-contained`).
     pub self_contained: bool,
+    /// Nodes below this confidence are written `unknown` (`--min-confidence`).
+    pub min_confidence: Option<f64>,
     /// A file whose conversion failed this many times with the same job key (the same
     /// input bytes and options) is quarantined: not tried again (`--max-attempts`; 0: no
     /// limit).
@@ -295,6 +297,11 @@ pub fn job_key(input_sha256: &str, input: &Path, output: &Path, options: &BatchO
         options.method.name(),
         options.self_contained,
     );
+    // Only when set, so that the keys of batches run before the option existed still match.
+    let text = match options.min_confidence {
+        Some(p) => format!("{text}min_confidence={p}\n"),
+        None => text,
+    };
     hex(&sha2::Sha256::digest(text.as_bytes()))[..32].to_owned()
 }
 

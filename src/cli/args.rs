@@ -75,6 +75,9 @@ pub enum Command {
     /// label, with group outlines, and the hierarchy as a tree (wrong labels in red when
     /// the scene is annotated).
     Render(RenderArgs),
+    /// Fix labels of a parsed stage: `{prim path: label}` corrections applied to a new
+    /// stage, which `train` learns from like any annotated stage.
+    Correct(CorrectArgs),
     /// Write one self-contained HTML page over parsed stages or hierarchy files: a 3D view
     /// coloured by label, the hierarchy as a tree, and every node least confident first
     /// (see docs/pipeline.md, "Review").
@@ -402,6 +405,20 @@ pub struct RenderArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct CorrectArgs {
+    /// A parsed stage (the USD output of `parse` or `batch`, or of an earlier `correct`).
+    pub stage: PathBuf,
+    /// A JSON object of prim paths to their right labels (schemas/corrections.schema.json).
+    pub corrections: PathBuf,
+    /// Output stage (.usda, .usdc, .usd); it sublayers the input.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Write the composed result flattened, naming no input layer.
+    #[arg(long)]
+    pub self_contained: bool,
+}
+
+#[derive(Debug, Args)]
 pub struct ReviewArgs {
     /// Parsed stages (USD outputs of `parse` or `batch`), hierarchy files (`parse -o
     /// h.json`), or folders searched for both.
@@ -435,7 +452,7 @@ fn parse_unknown_threshold(v: &str) -> Result<UnknownThreshold, String> {
 }
 
 /// A probability in [0, 1].
-fn parse_probability(v: &str) -> Result<f64, String> {
+pub(super) fn parse_probability(v: &str) -> Result<f64, String> {
     match v.parse::<f64>() {
         Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
         _ => Err(format!("{v:?} is not a probability in [0, 1]")),

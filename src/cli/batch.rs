@@ -18,7 +18,7 @@ use scenegrammar::job::{self, GrammarSource, ParseJob};
 
 use scenegrammar::limits::parse_bytes;
 
-use super::args::{LimitArgs, Method as MethodArg};
+use super::args::{parse_probability, LimitArgs, Method as MethodArg};
 use super::commands::method;
 use super::BadInput;
 
@@ -87,6 +87,9 @@ pub struct BatchArgs {
     /// Outputs that name no input layer (see `parse --self-contained`).
     #[arg(long)]
     pub self_contained: bool,
+    /// As `parse --min-confidence`: every node below P is written `unknown`.
+    #[arg(long, value_name = "P", value_parser = parse_probability)]
+    pub min_confidence: Option<f64>,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -106,6 +109,9 @@ pub struct WorkerArgs {
     /// As `batch --self-contained`.
     #[arg(long)]
     pub self_contained: bool,
+    /// As `batch --min-confidence`.
+    #[arg(long, value_name = "P", value_parser = parse_probability)]
+    pub min_confidence: Option<f64>,
     #[command(flatten)]
     pub limits: LimitArgs,
 }
@@ -151,14 +157,18 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         report: args.report.clone(),
         items: args.items.as_deref().map(parse_items).transpose().map_err(bad)?,
         self_contained: args.self_contained,
+        min_confidence: args.min_confidence,
         max_attempts: args.max_attempts,
     };
     if let Some(address) = &args.dask {
         if args.dry_run {
             return Err(BadInput("--dask and --dry-run: the plan is the same; drop --dask".into()).into());
         }
-        if args.self_contained || bridge.is_strict() {
-            return Err(BadInput("--dask runs neither --self-contained nor --strict yet; use the local runner".into()).into());
+        if args.self_contained || bridge.is_strict() || args.min_confidence.is_some() {
+            return Err(BadInput(
+                "--dask runs none of --self-contained, --strict and --min-confidence yet; use the local runner".into(),
+            )
+            .into());
         }
         return dask(&args, address, bridge);
     }
@@ -210,6 +220,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             job_args: [
                 vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
                 args.self_contained.then(|| "--self-contained".into()).into_iter().collect(),
+                args.min_confidence.map(|p| vec!["--min-confidence".into(), p.to_string().into()]).unwrap_or_default(),
                 args.limits.limits().flags().into_iter().map(OsString::from).collect(),
             ]
             .concat(),
@@ -331,6 +342,7 @@ pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
         grammar: grammar_source(&args.grammar),
         method: method(args.method),
         limits: args.limits.limits(),
+        min_confidence: args.min_confidence,
         ..ParseJob::default()
     };
     let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;

@@ -20,8 +20,8 @@ use scenegrammar::parse::{CandidateOptions, DpOptions, RefineOptions};
 use scenegrammar::scene::Scene;
 
 use super::args::{
-    BenchArgs, Cli, Command, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg, ParseArgs,
-    ProtocolArg, RenderArgs, ReviewArgs, Term, TrainArgs,
+    BenchArgs, Cli, Command, CorrectArgs, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg,
+    ParseArgs, ProtocolArg, RenderArgs, ReviewArgs, Term, TrainArgs,
 };
 use super::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
 use super::{json, note, print_json, BadInput};
@@ -46,6 +46,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Eval(args) => eval_command(args, &bridge),
         Command::Render(args) => render(args, &bridge),
         Command::Review(args) => review(args, &bridge),
+        Command::Correct(args) => correct(args, &bridge),
         Command::Bench(args) => bench(args, &bridge),
         Command::Batch(args) => super::batch::batch(args, &bridge, cli.python.as_deref()),
         Command::BatchWorker(args) => super::batch::worker(args, &bridge),
@@ -533,6 +534,30 @@ fn render(args: RenderArgs, bridge: &Bridge) -> Result<ExitCode> {
         print_json(&serde_json::json!({"scene": args.scene, "hierarchy": args.hierarchy, "output": args.output}))?;
     }
     note!("rendered {} over {} → {}", args.hierarchy.display(), args.scene.display(), args.output.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn correct(args: CorrectArgs, bridge: &Bridge) -> Result<ExitCode> {
+    for input in [&args.stage, &args.corrections] {
+        if !input.exists() {
+            return Err(BadInput(format!("{}: no such file", input.display())).into());
+        }
+    }
+    check_outputs(&Protected::inputs([&args.stage, &args.corrections]), &[&args.output])?;
+    let done = bridge.correct(&args.stage, &args.corrections, &args.output, args.self_contained)?;
+    if json() {
+        print_json(&serde_json::json!({
+            "stage": args.stage, "corrections": args.corrections, "output": args.output,
+            "corrected": done["corrected"], "changed": done["changed"],
+        }))?;
+    }
+    note!(
+        "corrected {} labels of {} ({} changed) → {}",
+        done["corrected"],
+        args.stage.display(),
+        done["changed"],
+        args.output.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 

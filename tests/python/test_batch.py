@@ -189,6 +189,19 @@ def test_dry_run_lists_the_plan_and_converts_nothing(scenes, tmp_path):
     assert len(plan["items"]) == GOOD // 2 and all(i["action"] == "convert" for i in plan["items"])
 
 
+def test_min_confidence_writes_unsure_nodes_unknown_and_is_part_of_the_job(scenes, tmp_path):
+    room = scenes["in"] / "a" / "room_01.usda"
+    out = tmp_path / "o"
+    batch(room, "--out", out, "--grammar", "bedroom", "--min-confidence", "0.999")
+    stage = Usd.Stage.Open(str(out / "room_01.usda"))
+    unsure = [p for p in stage.Traverse() if p.GetAttribute("semantic:label").Get() == "unknown"]
+    assert unsure and all(p.GetAttribute("semantic:parsedAs").Get() for p in unsure)
+    again = batch(room, "--out", out, "--grammar", "bedroom", "--min-confidence", "0.5")
+    assert "1 to convert" in again.stderr, "another P is another job"
+    p = batch(room, "--out", tmp_path / "d", "--dask", "local", "--min-confidence", "0.5", check_rc=2)
+    assert "--min-confidence" in p.stderr
+
+
 def test_size_limit_fails_a_file_without_opening_it(scenes, tmp_path):
     p = batch(scenes["in"] / "b" / "room_00.usda", "--out", tmp_path, "--max-size", "100", check_rc=1)
     r = records(tmp_path)[0]

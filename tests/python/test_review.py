@@ -178,13 +178,16 @@ def test_page_works_in_headless_chromium(parsed, tmp_path, browser):
     owner = nodes[hit["owner"]]
     assert owner["label"] in info and nodes[0]["label"] in info and "mesh " in info
 
-    # the queue's first entry is the least confident node; clicking it selects it
+    # the queue: most likely wrong first (a node left unknown by its parsed-as label's
+    # confidence, any other by one minus its own); clicking an entry selects it
     first = page.locator("#queue li").first
     least = int(first.get_attribute("data-node"))
     first.click()
     assert root.get_attribute("data-selected") == str(least)
-    shown = [float(t) for t in page.locator("#queue li .conf").all_inner_texts()]
-    assert shown == sorted(shown)
+    order = [int(i) for i in page.eval_on_selector_all("#queue li", "els => els.map(e => e.dataset.node)")]
+    doubts = [nodes[i]["doubt"] for i in order]
+    assert doubts == sorted(doubts, reverse=True) and len(order) == len(nodes)
+    assert nodes[least]["doubt"] == max(n["doubt"] for n in nodes)
 
     # another scene from the picker
     page.select_option("#scene-select", "1")

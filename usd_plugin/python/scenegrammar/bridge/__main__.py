@@ -63,7 +63,12 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--time", type=float, default=None, metavar="T")
     a.add_argument("--purpose", default="default,render", metavar="LIST")
     a.add_argument("--self-contained", action="store_true", help="write the composed result flattened: the output names no input layer")
-    for cmd in (e, a):
+    c = sub.add_parser("correct", help="a labeled stage and {prim path: label} corrections to a new stage")
+    c.add_argument("stage", metavar="STAGE")
+    c.add_argument("corrections", metavar="CORRECTIONS.json")
+    c.add_argument("-o", "--output", required=True, metavar="OUT.usda")
+    c.add_argument("--self-contained", action="store_true", help="write the composed result flattened")
+    for cmd in (e, a, c):
         cmd.add_argument("--strict", action="store_true", help="a warning about the input is an error (exit 2)")
     d = sub.add_parser("deps", help="list the files each stage depends on, as JSON lines")
     d.add_argument("stages", nargs="+", metavar="STAGE")
@@ -178,6 +183,23 @@ def _author(args: argparse.Namespace) -> int:
     return 0
 
 
+def _correct(args: argparse.Namespace) -> int:
+    from .correct import correct_stage, load_corrections
+    from .errors import BridgeError
+
+    try:
+        done = correct_stage(args.stage, load_corrections(args.corrections), args.output,
+                             corrections_path=args.corrections, self_contained=args.self_contained)
+    except BridgeError as exc:
+        report_bad_input(exc)
+        return 2
+    except Exception as exc:
+        report_internal(args.stage, exc)
+        return 1
+    print(json.dumps(done))
+    return 0
+
+
 def _check() -> int:
     from pxr import Usd
 
@@ -200,6 +222,8 @@ def main(argv: list[str] | None = None) -> int:
         return _export(args)
     if args.command == "author":
         return _author(args)
+    if args.command == "correct":
+        return _correct(args)
     if args.command == "deps":
         return _deps(args)
     return _check()

@@ -46,12 +46,17 @@
     return e;
   };
   const badge = (c) => el("span", "conf " + confClass(c), confText(c));
+  // A node left `unknown` carries the confidence of the label it was parsed as; `unknown`
+  // is wrong when that label is right, so the confidence shown for what is written is one
+  // minus it, and the queue ranks by the chance that the label written is wrong.
+  const written = (n) => (n.confidence === null ? null : n.label === "unknown" && n.parsedAs ? 1 - n.confidence : n.confidence);
+  const doubt = (n) => 1 - written(n);
   const chain = (node) => {
     const out = [];
     for (let n = node; n; n = n.parent) out.unshift(n);
     return out;
   };
-  const labelOf = (n) => n.label + (n.parsedAs ? " (parsed as " + n.parsedAs + ")" : "");
+  const labelOf = (n) => n.label + (n.parsedAs ? " (parsed as " + n.parsedAs + " " + confText(n.confidence) + ")" : "");
 
   // --- 3D view -----------------------------------------------------------------------
   const host = $("canvas-host");
@@ -176,8 +181,8 @@
     sw.style.background = colorOf(node.label);
     const name = el("span", "name", node.label);
     row.append(twisty, sw, name);
-    if (node.parsedAs) row.append(el("span", "was", "was " + node.parsedAs));
-    row.append(badge(node.confidence));
+    if (node.parsedAs) row.append(el("span", "was", "was " + node.parsedAs + " " + confText(node.confidence)));
+    row.append(badge(written(node)));
     if (node.isObject) row.append(el("small", "count", node.meshes.length > 1 ? "×" + node.meshes.length : ""));
     row.addEventListener("click", () => select(node));
     twisty.addEventListener("click", (e) => {
@@ -247,7 +252,7 @@
     const ol = el("ol", "chain");
     for (const n of chain(node)) {
       const li = el("li", "", labelOf(n) + " ");
-      li.append(badge(n.confidence));
+      li.append(badge(written(n)));
       ol.append(li);
     }
     info.append(ol);
@@ -258,14 +263,15 @@
     if (node.prim) info.append(el("div", "prim", node.prim));
   }
 
-  // --- the collection's queue, least confident first -----------------------------------
+  // --- the collection's queue, least confident in the label written first --------------
   const sure = nodes.filter((n) => n.confidence !== null);
-  sure.sort((a, b) => a.confidence - b.confidence || a.id - b.id);
+  sure.sort((a, b) => doubt(b) - doubt(a) || a.id - b.id);
   const queue = $("queue");
   for (const n of sure.slice(0, QUEUE_SHOWN)) {
     const li = el("li");
     li.dataset.node = n.id;
-    li.append(badge(n.confidence), " " + labelOf(n));
+    li.dataset.doubt = doubt(n).toFixed(4);
+    li.append(badge(written(n)), " " + labelOf(n));
     li.append(el("small", "", data.scenes[n.scene].name + " · " + chain(n).map((c) => c.label).join(" › ")));
     li.addEventListener("click", () => select(n));
     queue.append(li);
@@ -284,7 +290,7 @@
 
   // --- for tests and scripts ---------------------------------------------------------
   window.scenegrammarReview = {
-    nodes: () => nodes.map((n) => ({ id: n.id, scene: n.scene, label: n.label, meshes: n.meshes.length })),
+    nodes: () => nodes.map((n) => ({ id: n.id, scene: n.scene, label: n.label, meshes: n.meshes.length, doubt: n.confidence === null ? null : doubt(n) })),
     ownerOf: (mesh) => { const o = data.scenes[current].owner[mesh]; return o ? o.id : null; },
     // A point in client pixels where mesh `i` of the scene shown is the first hit, or null.
     pointOn(i) {
