@@ -304,6 +304,12 @@ def test_every_subcommand_prints_its_result_as_json(work, grammar_file, tmp_path
 
     rendered = json_result("render", a, hierarchy, "-o", tmp_path / "a.png", command="render")
     assert Path(rendered["output"]).is_file()
+    labeled = Usd.Stage.Open(str(tmp_path / "a.usda"))
+    root = next(p for p in labeled.Traverse() if p.GetAttribute("semantic:label").Get() == parsed["scene_type"])
+    (tmp_path / "fix.json").write_text(json.dumps({str(root.GetPath()): parsed["scene_type"]}))
+    fixed = json_result("correct", tmp_path / "a.usda", tmp_path / "fix.json", "-o", tmp_path / "fixed.usda",
+                        command="correct")
+    assert (fixed["corrected"], fixed["changed"]) == (1, 0)
     reviewed = json_result("review", tmp_path / "a.usda", "-o", tmp_path / "a.html", command="review")
     assert reviewed["scenes"] == 1 and reviewed["bytes"] == (tmp_path / "a.html").stat().st_size
 
