@@ -144,6 +144,25 @@ def choose(nodes: list[dict], k: int, how: str, rng: random.Random) -> list[dict
     return rng.sample(nodes, min(k, len(nodes)))
 
 
+def errors_found(nodes: dict, truths: dict, ks: list[int]) -> dict:
+    """Per k, the fixable errors among the first k nodes of each pool scene: in the queue's
+    order, by the stored confidence alone (every `unknown` first), and at random (mean of
+    20 draws)."""
+    def found(pick) -> float:
+        return sum(1 for s in nodes for n in pick(s) if (lab := right_label(n, truths[s])) and lab != n["label"])
+
+    out = {}
+    for k in ks:
+        draws = [found(lambda s, r=r: random.Random(1000 * k + r).sample(nodes[s], min(k, len(nodes[s]))))
+                 for r in range(20)]
+        out[str(k)] = {
+            "queue": found(lambda s: choose(nodes[s], k, "least", random.Random(0))),
+            "stored_confidence": found(lambda s: sorted(nodes[s], key=lambda n: (n["confidence"], n["prim"]))[:k]),
+            "random": sum(draws) / len(draws),
+        }
+    return out
+
+
 def object_f1(grammar: Path, test: list[Path]) -> dict:
     doc = sg("eval", *test, "--grammar", grammar, "--methods", "hierarchical")
     s = doc["summaries"][0]
@@ -168,6 +187,9 @@ def run_split(args: argparse.Namespace, split: int) -> dict:
         sg("parse", raws[s], "--grammar", g0, "-o", parsed[s])
     nodes = {s: parsed_nodes(parsed[s], raws[s]) for s in pool}
     truths = {s: truth_of(s) for s in pool}
+    found = errors_found(nodes, truths, args.k)
+    if args.found_only:
+        return {"split": split, "found": found}
 
     def relearn(name: str, stages: list[Path]) -> dict:
         g = work / f"{name}.grammar.json"
@@ -200,7 +222,7 @@ def run_split(args: argparse.Namespace, split: int) -> dict:
                 runs.append({"fixed": fixed, **relearn(f"{how}-k{k}-r{r}", stages)})
             rows.append({"strategy": "least confident" if how == "least" else "random", "k": k,
                          **_mean(runs), "runs": runs})
-    return {"split": split, "seed_scenes": len(seed), "pool": len(pool), "test": len(test),
+    return {"split": split, "found": found, "seed_scenes": len(seed), "pool": len(pool), "test": len(test),
             "pool_nodes": sum(len(nodes[s]) for s in pool),
             "pool_wrong_nodes": sum(n["label"] != right_label(n, truths[s]) for s in pool for n in nodes[s]),
             "rows": rows}
@@ -214,6 +236,8 @@ def run(args: argparse.Namespace) -> dict:
     """Every split, and the rows averaged over them."""
     started = time.perf_counter()
     splits = [run_split(args, split) for split in range(args.splits)]
+    if args.found_only:
+        return {"dataset": str(args.dataset), "splits": splits, "seconds": time.perf_counter() - started}
     rows = []
     for i, row in enumerate(splits[0]["rows"]):
         same = [s["rows"][i] for s in splits]
@@ -251,9 +275,17 @@ def main() -> int:
     p.add_argument("--splits", type=int, default=3, help="splits of the dataset, seeded 0, 1, ...")
     p.add_argument("--work", type=Path, default=None)
     p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--found-only", action="store_true",
+                   help="only count the fixable errors among each pool scene's first k nodes, per order (no re-learning)")
     args = p.parse_args()
     args.work = args.work or args.dataset.parent / ".reproduce" / f"correction-loop-{args.dataset.name}"
     result = run(args)
+    if args.found_only:
+        for split in result["splits"]:
+            print(f"split {split['split']}: fixable errors in the first k nodes per scene: " + "; ".join(
+                f"k = {k}: queue {f['queue']}, stored confidence {f['stored_confidence']}, random {f['random']:.1f}"
+                for k, f in split["found"].items()))
+        return 0
     result["table"] = table(result)
     print(result["table"])
     wrong = sum(s["pool_wrong_nodes"] for s in result["splits"])

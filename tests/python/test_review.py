@@ -11,17 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, needs_engine, sg
+from conftest import REPO, add_box, needs_engine, new_stage, set_label, sg
+from pxr import UsdGeom
 
 from scenegrammar import review
 
 pytestmark = needs_engine
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = [
-    "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-    "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update",
-    "--disable-sync",
-]
 
 
 @pytest.fixture(scope="module")
@@ -139,7 +135,7 @@ def browser():
     if not CHROMIUM.exists():
         pytest.skip(f"no headless Chromium at {CHROMIUM}: scripts/setup installs Debian's chromium where it can")
     with playwright.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_FLAGS)
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=list(review.HEADLESS_CHROMIUM_FLAGS))
         yield b
         b.close()
 
@@ -192,4 +188,42 @@ def test_page_works_in_headless_chromium(parsed, tmp_path, browser):
     # another scene from the picker
     page.select_option("#scene-select", "1")
     assert root.get_attribute("data-scene") == "1" and root.get_attribute("data-selected") == ""
+    assert errors == [], errors
+
+
+def test_walls_and_ceiling_do_not_hide_the_room(tmp_path, browser):
+    """A room seen from outside: the ceiling hidden, walls faint and passed through by a
+    click, both drawn in full on request; an annotated stage reviews like a parsed one."""
+    stage = new_stage(tmp_path / "room.usda", root="bedroom")
+    set_label(stage.GetPrimAtPath("/bedroom"), "bedroom")
+    set_label(UsdGeom.Xform.Define(stage, "/bedroom/structure").GetPrim(), "structure")
+    add_box(stage, "/bedroom/structure/ceiling", size=(4, 4, 0.1), offset=(0, 0, 2.5), label="ceiling")
+    for i, (size, offset) in enumerate([((4, 0.1, 2.5), (0, -0.1, 0)), ((0.1, 4, 2.5), (-0.1, 0, 0)),
+                                        ((4, 0.1, 2.5), (0, 4, 0)), ((0.1, 4, 2.5), (4, 0, 0))]):
+        add_box(stage, f"/bedroom/structure/wall_{i}", size=size, offset=offset, label="wall")
+    add_box(stage, "/bedroom/bed", size=(2, 1.6, 0.5), offset=(1, 1, 0), label="bed")
+    stage.Save()
+    out = tmp_path / "review.html"
+    sg("review", tmp_path / "room.usda", "-o", out)
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(out.as_uri())
+    api = "window.scenegrammarReview"
+    labels = [page.evaluate(f"{api}.nodes()[{api}.ownerOf({i})].label") for i in range(6)]
+    state = [page.evaluate(f"{api}.meshState({i})") for i in range(6)]
+    for label, s in zip(labels, state):
+        if label == "ceiling":
+            assert not s["visible"]
+        elif label == "wall":
+            assert s["visible"] and s["opacity"] < 0.1
+        else:
+            assert s["visible"] and s["opacity"] == 1
+    bed = labels.index("bed")
+    hit = page.evaluate(f"{api}.pointOn({bed})")
+    assert hit is not None, "the bed is hidden behind the walls"
+    page.mouse.click(hit["x"], hit["y"])
+    assert page.evaluate(f"{api}.nodes()[Number(document.getElementById('review').dataset.selected)].label") == "bed"
+    page.check("#show-architecture")
+    assert all(page.evaluate(f"{api}.meshState({i})")["visible"] for i in range(6))
     assert errors == [], errors

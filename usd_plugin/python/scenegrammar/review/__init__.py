@@ -50,6 +50,13 @@ DEFAULT_MAX_TRIANGLES = 500_000
 inlined (base64 float32 points, uint32 indices), about 15 MB, what a browser opens in a
 second or two."""
 UNKNOWN_RGB = (0.62, 0.62, 0.62)
+HEADLESS_CHROMIUM_FLAGS = (
+    "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+    "--disable-sync",
+)
+"""How the tests and `scripts/screenshot-review` open a page in Debian's Chromium on a
+machine with no GPU and no network: WebGL through SwiftShader, no background requests."""
 HERE = Path(__file__).resolve().parent
 
 

@@ -8,6 +8,9 @@
   const data = JSON.parse(document.getElementById("review-data").textContent);
   const $ = (id) => document.getElementById(id);
   const QUEUE_SHOWN = 500;
+  // Architecture that hides the room from a camera outside it: faint (the ceiling hidden)
+  // unless asked for, or selected.
+  const ENCLOSING = new Set(["wall", "door", "window", "ceiling"]);
 
   // --- the collection's nodes, numbered in tree order across scenes -------------------
   const nodes = [];
@@ -123,6 +126,7 @@
       });
       const mesh = new THREE.Mesh(geometry, material);
       mesh.userData.index = i;
+      mesh.userData.enclosing = !!owner && ENCLOSING.has(owner.label) ? owner.label : null;
       group.add(mesh);
       return mesh;
     });
@@ -140,12 +144,16 @@
   }
 
   function light(set) {
+    const architecture = $("show-architecture").checked;
     meshes.forEach((m, i) => {
-      const on = !set || set.has(i);
+      const selected = !!set && set.has(i);
+      const faint = m.userData.enclosing && !architecture && !selected;
+      const on = !faint && (!set || selected);
+      m.visible = !(faint && m.userData.enclosing === "ceiling");
       m.material.transparent = !on;
-      m.material.opacity = on ? 1 : 0.12;
+      m.material.opacity = on ? 1 : faint ? 0.06 : 0.12;
       m.material.depthWrite = on;
-      m.material.emissive.setHex(set && on ? 0x3a3a3a : 0x000000);
+      m.material.emissive.setHex(selected ? 0x3a3a3a : 0x000000);
     });
     draw();
   }
@@ -156,7 +164,7 @@
     const rect = renderer.domElement.getBoundingClientRect();
     pointer.set(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
     raycaster.setFromCamera(pointer, camera);
-    const hits = raycaster.intersectObjects(meshes.filter((m) => !m.material.transparent), false);
+    const hits = raycaster.intersectObjects(meshes.filter((m) => m.visible && !m.material.transparent), false);
     return hits.length ? hits[0].object.userData.index : null;
   }
   if (renderer) {
@@ -283,6 +291,7 @@
   const picker = $("scene-select");
   data.scenes.forEach((scene, s) => picker.append(new Option(scene.name, String(s))));
   picker.addEventListener("change", () => { showScene(Number(picker.value)); select(null); });
+  $("show-architecture").addEventListener("change", () => { if (renderer) light(selected ? new Set(selected.meshes) : null); });
   if (data.triangles.shown < data.triangles.source) {
     $("notice").textContent = "geometry simplified for display: " + data.triangles.shown + " of " +
       data.triangles.source + " triangles";
@@ -291,6 +300,7 @@
   // --- for tests and scripts ---------------------------------------------------------
   window.scenegrammarReview = {
     nodes: () => nodes.map((n) => ({ id: n.id, scene: n.scene, label: n.label, meshes: n.meshes.length, doubt: n.confidence === null ? null : doubt(n) })),
+    meshState: (mesh) => ({ visible: meshes[mesh].visible, opacity: meshes[mesh].material.opacity }),
     ownerOf: (mesh) => { const o = data.scenes[current].owner[mesh]; return o ? o.id : null; },
     // A point in client pixels where mesh `i` of the scene shown is the first hit, or null.
     pointOn(i) {
