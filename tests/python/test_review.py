@@ -5,6 +5,7 @@ a page (loads without console errors, counts match, clicks select and highlight)
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 from pathlib import Path
@@ -227,3 +228,12 @@ def test_walls_and_ceiling_do_not_hide_the_room(tmp_path, browser):
     page.check("#show-architecture")
     assert all(page.evaluate(f"{api}.meshState({i})")["visible"] for i in range(6))
     assert errors == [], errors
+
+
+def test_the_page_has_the_mode_a_plain_file_would_have(parsed, tmp_path):
+    """Written through mkstemp (0600) and renamed: the umask's mode, as for any output."""
+    out = tmp_path / "review.html"
+    sg("review", parsed["stage"], "-o", out)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -33,6 +33,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from .bridge.errors import BridgeError, report_internal
+from .bridge.export import default_mode
 from .bridge.hierarchy import read_json, validate_hierarchy
 from .bridge.packed import leaf_arrays
 
@@ -430,6 +431,7 @@ def render(scene_path: str | os.PathLike[str], hierarchy_path: str | os.PathLike
         fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp", dir=directory)
         os.close(fd)
         img.save(tmp, format="PNG", optimize=True)
+        default_mode(tmp)
         os.replace(tmp, out_path)
         tmp = None
     except OSError as e:  # a read-only or full folder: the user's to fix, so bad input

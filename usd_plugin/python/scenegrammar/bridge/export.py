@@ -697,6 +697,14 @@ def _write_document(
     f.write("}\n")
 
 
+def default_mode(path: str | os.PathLike[str]) -> None:
+    """Give a file made by `tempfile.mkstemp` (mode 0600) the mode a plain `open` would
+    have given it under the umask, before it is renamed into place as an output."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 def _atomic_text(out: str | os.PathLike[str], body: Callable[[IO[str]], None]) -> None:
     out_path = Path(out)
     directory = out_path.parent if str(out_path.parent) else Path(".")
@@ -706,6 +714,7 @@ def _atomic_text(out: str | os.PathLike[str], body: Callable[[IO[str]], None]) -
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             body(f)
+        default_mode(tmp)
         os.replace(tmp, out_path)
     except BaseException:
         try:

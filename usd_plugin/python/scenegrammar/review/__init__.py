@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from ..bridge.errors import BridgeError, warn
+from ..bridge.export import default_mode
 from ..bridge.hierarchy import leaf_ids, read_json, validate_hierarchy
 from ..bridge.schema import CONFIDENCE_ATTR, PARSED_AS_ATTR
 from ..render import LEAVES_FORMAT, label_color, load_scene
@@ -367,9 +368,7 @@ def review(
         fd, tmp = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp", dir=out_path.parent)
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide the page from a web server
+        default_mode(tmp)
         os.replace(tmp, out_path)
         tmp = None
     except OSError as e:
