@@ -715,8 +715,9 @@ def confidence(ctx: Ctx, main: dict[str, dict]) -> Section:
     ax.set_title("Reliability of object-node confidence", fontsize=9)
     png = _save(ctx, fig, "confidence_reliability.png")
     body = ("Every object and group node of a parse carries a confidence: the probability that its label (and a "
-            "group's membership) is right, from the energy gaps of changing that node alone, at a temperature and "
-            "through an isotonic map fitted on held-out training scenes (`docs/algorithm.md`, \"Confidence\"). "
+            "group's membership) is right, from the energy gaps of changing that node (or a group and its objects "
+            "together), at a temperature and through an isotonic map fitted on held-out training scenes "
+            "(`docs/algorithm.md`, \"Confidence\"). "
             "Here the temperatures and maps are cross-fitted over each set's held-out parses (fitted on every "
             "other parsed scene, applied to the rest, and the other way round), so no node's confidence was "
             "fitted on its own scene; 'ECE own' is the embedded grammar's own calibration, fitted when it was "

@@ -121,7 +121,9 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
     }
     let dp = DpOptions { max_memory: Some(job.limits.max_memory), ..job.dp };
     let mut best: Option<(Grammar, Parse)> = None;
-    for mut g in grammars {
+    let n = grammars.len();
+    for (i, mut g) in grammars.into_iter().enumerate() {
+        crate::progress::phase(&if n > 1 { format!("parsing as {} ({}/{n})", g.name(g.axiom), i + 1) } else { "parsing".into() });
         g.terms = job.terms;
         let p = match job.method {
             Method::ShapeOnly => baseline::shape_only(&g, scene),
@@ -133,6 +135,7 @@ pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result
         }
     }
     let (g, mut p) = best.ok_or_else(|| JobError::BadGrammarChoice("no grammar to parse with".into()))?;
+    crate::progress::stage("confidence", 0);
     mark_unknown(&g, scene, &mut p, job.dp.unknown);
     mark_confidence(&g, scene, &mut p, job.min_confidence);
     Ok((g, p))

@@ -114,6 +114,12 @@ fn assert_success(o: &Output, what: &str) {
 }
 
 /// The usd-core bridge of the checkout, if `scripts/setup` has made it.
+/// An executable found on PATH.
+fn which(name: &str) -> Result<PathBuf, ()> {
+    let path = std::env::var_os("PATH").ok_or(())?;
+    std::env::split_paths(&path).map(|d| d.join(name)).find(|p| p.is_file()).ok_or(())
+}
+
 fn bridge_available() -> bool {
     let ok = repo().join(".venv/bin/python").is_file();
     if !ok {
@@ -563,6 +569,40 @@ fn version_names_every_embedded_grammar_and_the_usd_core_in_use() {
     assert!(stdout(&o).lines().last().unwrap().starts_with("bridge unavailable: "), "{}", stdout(&o));
     // -V stays the short one-liner, with no Python started.
     assert_eq!(stdout(&run(&[&"-V"])), format!("scenegrammar {}\n", env!("CARGO_PKG_VERSION")));
+}
+
+#[test]
+fn a_long_parse_draws_a_progress_bar_on_a_terminal_and_none_on_a_pipe() {
+    if !bridge_available() {
+        return;
+    }
+    let Ok(script) = which("script") else {
+        eprintln!("skipped: no `script` (util-linux) to give the parse a terminal");
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let input = fixture("scenes/bedroom_overseg.usda");
+    let out = tmp.path().join("h.json");
+    // On a pipe (stderr here): the summary line only, no carriage return or escape.
+    let o = run(&[&"parse", &input, &"--scene-type", &"bedroom", &"-o", &out]);
+    assert_success(&o, "parse on a pipe");
+    let err = stderr(&o);
+    assert!(err.starts_with("parsed ") && !err.contains('\r') && !err.contains('\x1b'), "{err:?}");
+    // On a terminal (a pseudo-terminal from `script`), a parse of more than a second (the
+    // stage read through usd-core, then the over-segmented room) draws its phases in
+    // place, and clears them before the summary line.
+    let quote = |p: &std::path::Path| format!("'{}'", p.display());
+    let command = format!(
+        "{} parse {} --scene-type bedroom -o {}",
+        quote(Path::new(env!("CARGO_BIN_EXE_scenegrammar"))),
+        quote(&input),
+        quote(&out)
+    );
+    let o = Command::new(script).args(["-qec", &command, "/dev/null"]).current_dir(repo()).output().unwrap();
+    assert_success(&o, "parse on a terminal");
+    let shown = stdout(&o);
+    assert!(shown.contains('\r') && (shown.contains("reading ") || shown.contains("parsing")), "{shown:?}");
+    assert!(shown.trim_end().lines().last().unwrap().contains("parsed "), "{shown:?}");
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 mod common;
 
-use scenegrammar::descriptor::sample_scene;
+use scenegrammar::descriptor::{sample_scene, shape_descriptor};
 use scenegrammar::grammar::{file, Grammar, LabelKind, LearnOptions, ParseNode, UNKNOWN};
 use scenegrammar::parse::confidence::{evidence, Evidence};
 use scenegrammar::parse::{labeled_tree, mark_confidence, parse_with_structure, DpOptions, Parse};
@@ -58,7 +58,7 @@ fn every_object_and_group_of_a_parse_carries_a_confidence_in_0_1() {
             assert!(c.alternatives.len() <= 3);
             assert!(c.alternatives.windows(2).all(|w| w[0].1 >= w[1].1), "most likely first");
             assert!(c.alternatives.iter().all(|a| a.0 != n.label && (0.0..=1.0).contains(&a.1)));
-            assert!(c.p + c.alternatives.iter().map(|a| a.1).sum::<f64>() <= 1.0 + 1e-9);
+            assert!(c.p + c.alternatives.iter().map(|a| a.1).sum::<f64>() <= 1.0 + 1e-9, "{}: {c:?}", g.name(n.label));
         }
     }
 }
@@ -131,6 +131,80 @@ fn a_membership_gap_is_the_energy_change_of_the_parse_with_the_move_made() {
         }
     }
     assert!(checked > 5, "{checked}");
+}
+
+#[test]
+fn a_regrouping_gap_is_the_energy_change_of_the_parse_with_the_group_taken_apart() {
+    let g = grammar(false);
+    let mut checked = 0;
+    let mut relabeled = 0;
+    for seed in 0..10 {
+        let (scene, p) = parsed(&g, 7400 + seed);
+        let samples = sample_scene(&scene, g.options.sample_seed);
+        let base = energy(&g, &scene, &p.tree);
+        let ev = evidence(&g, &samples, &p.tree);
+        // Each group of single-mesh objects under the room taken apart, its objects moved
+        // to the room or into another group, each as the label that place allows that fits
+        // its shape best.
+        for (gi, group) in p.tree.children.iter().enumerate() {
+            let single = group.children.iter().all(|c| c.children.is_empty() && g.labels[c.label].kind == LabelKind::Object);
+            if g.labels[group.label].kind != LabelKind::Group || group.children.is_empty() || !single {
+                continue;
+            }
+            let targets = std::iter::once(None).chain((0..p.tree.children.len()).filter(|&h| h != gi).map(Some));
+            for target in targets {
+                let at = target.map_or(p.tree.label, |h| p.tree.children[h].label);
+                if target.is_some_and(|h| p.tree.children[h].children.is_empty() || g.labels[at].kind != LabelKind::Group) {
+                    continue;
+                }
+                let rule = g.rules[at].as_ref().unwrap();
+                let best = |c: &ParseNode| {
+                    let d = shape_descriptor(&samples, &c.leaves);
+                    let energy = |l: usize| g.leaf_energy(l, &d).total();
+                    rule.rhs
+                        .iter()
+                        .copied()
+                        .filter(|&l| g.labels[l].kind == LabelKind::Object)
+                        .min_by(|&a, &b| energy(a).total_cmp(&energy(b)))
+                };
+                let Some(kids) =
+                    group.children.iter().map(|c| Some(ParseNode { label: best(c)?, ..c.clone() })).collect::<Option<Vec<_>>>()
+                else {
+                    continue;
+                };
+                let mut children: Vec<ParseNode> = Vec::new();
+                for (h, c) in p.tree.children.iter().enumerate() {
+                    match h {
+                        _ if h == gi => {}
+                        _ if Some(h) == target => {
+                            children.push(with_leaves(c.label, c.children.iter().cloned().chain(kids.iter().cloned()).collect()))
+                        }
+                        _ => children.push(c.clone()),
+                    }
+                }
+                if target.is_none() {
+                    children.extend(kids.iter().cloned());
+                }
+                let gap = energy(&g, &scene, &with_leaves(p.tree.label, children)) - base;
+                if !gap.is_finite() {
+                    continue;
+                }
+                let group_ev = node_evidence(&ev, &p.tree, &group.leaves, group.label);
+                assert!(
+                    group_ev.moves.iter().any(|m| m.changing.iter().any(|&d| close(d, gap))),
+                    "{gap} not among the group's changes {:?}",
+                    group_ev.moves
+                );
+                for (c, k) in group.children.iter().zip(&kids).filter(|(c, k)| c.label != k.label) {
+                    let child_ev = node_evidence(&ev, &p.tree, &c.leaves, c.label);
+                    assert!(child_ev.labels.iter().any(|&(l, d)| l == k.label && close(d, gap)), "{gap}: {:?}", child_ev.labels);
+                    relabeled += 1;
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 10 && relabeled > 5, "{checked} changes, {relabeled} relabeled objects");
 }
 
 /// The evidence of the node of `tree` over `leaves` with `label`.

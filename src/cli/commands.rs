@@ -297,6 +297,8 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     let started = Instant::now();
+    let progress = super::progress::Progress::start();
+    scenegrammar::progress::phase(&format!("reading {}", args.input.display()));
     let scene = load_one(&args.input, bridge, &[&args.output], Some(&job.limits))?;
     // A USD output is authored over the stage the scene came from: never over that stage.
     let stage = if out_is_usd && is_usd(&args.input) {
@@ -321,6 +323,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
     let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), timing);
     let result = json().then(|| parse_result(&args, &h, &g, read_secs, parse_secs));
+    scenegrammar::progress::phase(&format!("writing {}", args.output.display()));
     match stage {
         None => hierarchy::write(&args.output, &h)?,
         Some(stage) => {
@@ -330,6 +333,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             bridge.author(&stage, &hfile, None, &args.output, args.self_contained)?;
         }
     }
+    drop(progress);
     note!(
         "parsed {} as {} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
         scene.id,

@@ -5,6 +5,7 @@ mod args;
 mod batch;
 mod commands;
 mod inputs;
+mod progress;
 
 use std::process::ExitCode;
 

@@ -1,17 +1,23 @@
 //! Per-node confidence (confidence issue, item 1): how sure the grammar is of each node of
 //! a parse, from the energy it minimises. For every object and group node, the parse is
-//! changed at that node alone, the rest held fixed, and each change's energy gap ΔE (Eq.
-//! 9, nats) is recorded ([`Evidence`]):
+//! changed at that node (or at a group and its objects together), the rest held fixed,
+//! and each change's energy gap ΔE (Eq. 9, nats) is recorded ([`Evidence`]):
 //! - an object: every other object label its parent's rule allows (an object over parts
 //!   takes the new label's part label for its parts);
 //! - a group: every other group label its parent allows over the same children, and, for
 //!   its membership, each child moved to a sibling group or up to the parent, where their
-//!   rules allow it.
+//!   rules allow it;
+//! - a group of objects and its objects at once: the group taken apart, its objects moved
+//!   into one place of its level, or the group moved whole to another place under another
+//!   label, its objects relabeled as the new rule needs ([`level_regroupings`]): the
+//!   changes that reach errors of structure, a teacher's desk and chair parsed as a
+//!   student's pair.
 //!
 //! A node's confidence is then a Boltzmann probability at temperature T: for its label,
 //! `1 / (1 + Σ_a exp(−ΔE_a / T))` over the alternatives a; for a group, times each child's
 //! probability of staying. T, one per kind of node, is fitted on held-out training scenes
-//! ([`fit_temperature`], stored in the grammar as its [`Calibration`]); without one, T = 1.
+//! ([`fit_temperature`], then an [`isotonic`] map; stored in the grammar as its
+//! [`Calibration`]); without one, T = 1.
 //! Holding the rest fixed makes each gap an upper bound on the gap to the best parse that
 //! changes the node, and the calibration is what turns these gaps into probabilities.
 
@@ -118,9 +124,14 @@ pub fn calibrated(e: &Evidence, calibration: Option<&Calibration>) -> NodeConfid
     };
     let mut c = e.confidence(t);
     let p = apply_map(map, c.p);
-    let rest = (1.0 - c.p).max(f64::MIN_POSITIVE);
+    let (rest, budget) = ((1.0 - c.p).max(f64::MIN_POSITIVE), 1.0 - p);
     for a in &mut c.alternatives {
-        a.1 = (a.1 / rest * (1.0 - p)).clamp(0.0, 1.0);
+        a.1 = (a.1 / rest * budget).clamp(0.0, 1.0);
+    }
+    // 1 − p of a confident node is inexact in floating point: never list more than it.
+    let listed: f64 = c.alternatives.iter().map(|a| a.1).sum();
+    if listed > budget {
+        c.alternatives.iter_mut().for_each(|a| a.1 *= budget / listed);
     }
     c.p = p;
     c
@@ -132,33 +143,51 @@ pub fn confidences(g: &Grammar, samples: &[LeafSamples], tree: &ParseNode) -> Ve
     evidence(g, samples, tree).into_iter().map(|e| e.map(|e| calibrated(&e, g.calibration.as_ref()))).collect()
 }
 
-/// An isotonic map applied to `p`: linear between its points, flat beyond them; the
-/// identity when empty.
+/// An isotonic map applied to `p`: linear between its points, and beyond them linear to
+/// (0, 0) and to (1, 1), so that it is strictly increasing: a more confident node stays
+/// more confident (the review queue's order, AUROC), the least confident most of all;
+/// the identity when empty.
 pub fn apply_map(map: &[[f64; 2]], p: f64) -> f64 {
-    let (Some(first), Some(last)) = (map.first(), map.last()) else { return p };
+    let (Some(&first), Some(&last)) = (map.first(), map.last()) else { return p };
+    // Through a and b, or at `at`'s value where they share their first coordinate.
+    let line = |a: [f64; 2], b: [f64; 2], at: [f64; 2]| {
+        if b[0] - a[0] <= 0.0 {
+            at[1]
+        } else {
+            a[1] + (b[1] - a[1]) * (p - a[0]) / (b[0] - a[0])
+        }
+    };
     if p <= first[0] {
-        return first[1];
+        return line([0.0, 0.0], first, first);
     }
     if p >= last[0] {
-        return last[1];
+        return line(last, [1.0, 1.0], last);
     }
     let k = map.partition_point(|q| q[0] <= p);
-    let (a, b) = (map[k - 1], map[k]);
-    if b[0] - a[0] <= 0.0 {
-        return b[1];
-    }
-    a[1] + (b[1] - a[1]) * (p - a[0]) / (b[0] - a[0])
+    line(map[k - 1], map[k], map[k])
 }
 
-/// The isotonic regression of `right` on `p` (pool adjacent violators): one point per
-/// block of the fit, at its mean probability and its share right.
+/// Smoothed targets for fitting probabilities to outcomes: a right node counts as
+/// (N₊ + ½) / (N₊ + 1) right, a wrong one as ½ / (N₋ + 1) (the posterior mean under
+/// Jeffreys' prior, as Platt 1999 smooths with a uniform one). A fit on nodes that were all
+/// right then stays short of certainty, instead of driving the temperature to zero and
+/// every confidence to exactly 1, which would leave nothing to rank.
+fn targets(right: impl Iterator<Item = bool> + Clone) -> (f64, f64) {
+    let n_right = right.clone().filter(|&r| r).count() as f64;
+    let n_wrong = right.filter(|&r| !r).count() as f64;
+    ((n_right + 0.5) / (n_right + 1.0), 0.5 / (n_wrong + 1.0))
+}
+
+/// The isotonic regression of `right` (as smoothed [`targets`]) on `p` (pool adjacent
+/// violators): one point per block of the fit, at its mean probability and its share right.
 pub fn isotonic(nodes: &[(f64, bool)]) -> Vec<[f64; 2]> {
+    let (t_right, t_wrong) = targets(nodes.iter().map(|n| n.1));
     let mut sorted: Vec<(f64, bool)> = nodes.to_vec();
     sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // Blocks of (Σ p, Σ right, count).
+    // Blocks of (Σ p, Σ target, count).
     let mut blocks: Vec<(f64, f64, f64)> = Vec::new();
     for (p, right) in sorted {
-        blocks.push((p, f64::from(u8::from(right)), 1.0));
+        blocks.push((p, if right { t_right } else { t_wrong }, 1.0));
         while blocks.len() >= 2 {
             let (b, a) = (blocks[blocks.len() - 1], blocks[blocks.len() - 2]);
             if a.1 / a.2 < b.1 / b.2 {
@@ -175,50 +204,80 @@ pub fn isotonic(nodes: &[(f64, bool)]) -> Vec<[f64; 2]> {
 pub fn evidence(g: &Grammar, samples: &[LeafSamples], tree: &ParseNode) -> Vec<Option<Evidence>> {
     let mut out = Vec::new();
     out.push(Some(Evidence { role: Role::Root, label: tree.label, labels: Vec::new(), moves: Vec::new() }));
-    visit_children(g, samples, tree, &[], &mut out);
+    visit_children(g, samples, tree, Vec::new(), &mut out);
     out
 }
 
-/// Visits the children of `parent`; `moved` are the relabelings of those children that
-/// changes one level up imply (moving out of `parent`, `parent` relabeled): child index,
-/// new label, ΔE.
+/// What a change made elsewhere implies for one node below the level being visited, named
+/// by its path from there (child indices): a label it would take, or a change of a group's
+/// membership.
+#[derive(Debug, Clone)]
+enum Implied {
+    Label(LabelId, f64),
+    Membership(Membership),
+}
+
+/// Visits the children of `parent`; `implied` holds what changes made above imply for the
+/// nodes below it, each by its path from `parent`.
 fn visit_children(
     g: &Grammar,
     samples: &[LeafSamples],
     parent: &ParseNode,
-    moved: &[(usize, LabelId, f64)],
+    implied: Vec<(Vec<usize>, Implied)>,
     out: &mut Vec<Option<Evidence>>,
 ) {
     if parent.children.is_empty() {
         return;
     }
     let ctx = Parent::new(g, samples, parent);
-    let moves = level_moves(g, samples, &ctx, parent);
+    let level = Level::new(g, samples, parent);
+    let moves = level_moves(g, samples, &ctx, &level);
+    let mut implied = implied;
+    implied.extend(moves.iter().filter_map(|m| {
+        let path = match m.from {
+            Place::Parent => vec![m.k],
+            Place::Group(h) => vec![h, m.k],
+        };
+        (m.label != level.children_of(m.from)[m.k].label).then_some((path, Implied::Label(m.label, m.gap)))
+    }));
+    implied.extend(level_regroupings(g, samples, &ctx, &level));
     for (i, c) in parent.children.iter().enumerate() {
-        let mut below: Vec<(usize, LabelId, f64)> = moves
-            .iter()
-            .filter(|m| m.from == Place::Group(i) && m.label != c.children[m.k].label)
-            .map(|m| (m.k, m.label, m.gap))
-            .collect();
+        let mut here = Vec::new();
+        let mut below = Vec::new();
+        for (path, what) in implied.iter().filter(|(path, _)| path[0] == i) {
+            if path.len() == 1 {
+                here.push(what.clone());
+            } else {
+                below.push((path[1..].to_vec(), what.clone()));
+            }
+        }
         let e = match g.labels[c.label].kind {
             LabelKind::Object => {
-                // Changes elsewhere that relabel this object: one level up and at this one.
-                let relabeled = moved.iter().filter(|m| m.0 == i).map(|m| (m.1, m.2)).chain(
-                    moves.iter().filter(|m| m.from == Place::Parent && m.k == i && m.label != c.label).map(|m| (m.label, m.gap)),
-                );
                 let mut e = object_evidence(g, samples, &ctx, i, c);
-                e.labels.extend(relabeled);
+                e.labels.extend(here.into_iter().filter_map(|w| match w {
+                    Implied::Label(l, d) => (l != c.label).then_some((l, d)),
+                    Implied::Membership(_) => None,
+                }));
                 Some(e)
             }
             LabelKind::Group | LabelKind::Axiom => {
-                let (e, children) = group_evidence(g, samples, &ctx, i, c, membership(&moves, i));
-                below.extend(children);
+                let mut memberships = membership(&moves, i);
+                let mut labels = Vec::new();
+                for w in here {
+                    match w {
+                        Implied::Membership(m) => memberships.push(m),
+                        Implied::Label(l, d) => labels.push((l, d)),
+                    }
+                }
+                let (mut e, children) = group_evidence(g, samples, &ctx, i, c, memberships);
+                e.labels.extend(labels);
+                below.extend(children.into_iter().map(|(k, l, d)| (vec![k], Implied::Label(l, d))));
                 Some(e)
             }
             LabelKind::Part => None,
         };
         out.push(e);
-        visit_children(g, samples, c, &below, out);
+        visit_children(g, samples, c, below, out);
     }
 }
 
@@ -288,15 +347,15 @@ impl<'a> Parent<'a> {
         self.g.internal_energy_given_geometry(self.label, self.log_geometry, n, &self.counts, self.pair_sum).total()
     }
 
-    /// The parent's energy with some children's boxes `changed`, child `removed` gone and a
-    /// child `added` (label, box), or `None` where its rule does not allow the added label.
+    /// The parent's energy with some children's boxes `changed`, children `removed` gone and
+    /// children `added` (label, box), or `None` where its rule does not allow an added label.
     /// Its descriptor is the same (the leaves below it do not change), and only the pairs
     /// holding a changed child are scored again: O(changed × children), so a level of
     /// hundreds of nodes stays cheap.
-    fn energy_after(&self, changed: &[(usize, Aabb)], removed: Option<usize>, added: Option<(LabelId, Aabb)>) -> Option<f64> {
+    fn energy_after(&self, changed: &[(usize, Aabb)], removed: &[usize], added: &[(LabelId, Aabb)]) -> Option<f64> {
         let rule = self.g.rules[self.label].as_ref()?;
         let ls = |a: &(usize, Aabb), b: &(usize, Aabb)| self.g.log_spatial(self.label, a.0, b.0, &a.1, &b.1);
-        let is_touched = |j: usize| removed == Some(j) || changed.iter().any(|c| c.0 == j);
+        let is_touched = |j: usize| removed.contains(&j) || changed.iter().any(|c| c.0 == j);
         let untouched: Vec<(usize, Aabb)> =
             (0..self.children.len()).filter(|&j| !is_touched(j)).map(|j| (self.positions[j], self.children[j].1)).collect();
         // Σ over ordered pairs holding at least one of `touched`, the rest being `untouched`.
@@ -310,17 +369,18 @@ impl<'a> Parent<'a> {
         };
         let before: Vec<(usize, Aabb)> = changed
             .iter()
-            .map(|&(i, _)| (self.positions[i], self.children[i].1))
-            .chain(removed.map(|r| (self.positions[r], self.children[r].1)))
+            .map(|&(i, _)| i)
+            .chain(removed.iter().copied())
+            .map(|i| (self.positions[i], self.children[i].1))
             .collect();
         let mut after: Vec<(usize, Aabb)> = changed.iter().map(|&(i, b)| (self.positions[i], b)).collect();
         let mut counts = self.counts.clone();
         let mut n = self.children.len();
-        if let Some(r) = removed {
+        for &r in removed {
             counts[self.positions[r]] -= 1;
             n -= 1;
         }
-        if let Some((label, b)) = added {
+        for &(label, b) in added {
             let p = rule.position(label)?;
             counts[p] += 1;
             n += 1;
@@ -365,6 +425,22 @@ fn object_evidence(g: &Grammar, samples: &[LeafSamples], parent: &Parent, i: usi
     Evidence { role: Role::Object, label: node.label, labels, moves: Vec::new() }
 }
 
+/// An object node's energy under each label (`None` for labels that are not objects' and
+/// where it has parts and the label has no part label).
+fn object_energies(g: &Grammar, samples: &[LeafSamples], node: &ParseNode) -> Vec<Option<f64>> {
+    let d = shape_descriptor(samples, &node.leaves);
+    (0..g.labels.len())
+        .map(|b| (g.labels[b].kind == LabelKind::Object).then(|| object_energy(g, samples, node, &d, b)).flatten())
+        .collect()
+}
+
+/// Of the labels `allowed`, the one of least energy in `energies`, with its energy change
+/// from `current`.
+fn best_allowed(energies: &[Option<f64>], current: LabelId, allowed: impl Fn(LabelId) -> bool) -> Option<(LabelId, f64)> {
+    let now = energies[current]?;
+    (0..energies.len()).filter(|&b| allowed(b)).filter_map(|b| Some((b, energies[b]? - now))).min_by(|x, y| x.1.total_cmp(&y.1))
+}
+
 /// A group's evidence, and the relabelings of its children its own alternatives imply
 /// (child index, new label, ΔE of the whole change).
 fn group_evidence(
@@ -385,14 +461,7 @@ fn group_evidence(
     let object_energies: Vec<Option<Vec<Option<f64>>>> = node
         .children
         .iter()
-        .map(|c| {
-            (g.labels[c.label].kind == LabelKind::Object).then(|| {
-                let d = shape_descriptor(samples, &c.leaves);
-                (0..g.labels.len())
-                    .map(|b| (g.labels[b].kind == LabelKind::Object).then(|| object_energy(g, samples, c, &d, b)).flatten())
-                    .collect()
-            })
-        })
+        .map(|c| (g.labels[c.label].kind == LabelKind::Object).then(|| object_energies(g, samples, c)))
         .collect();
     let mut labels = Vec::new();
     let mut children_relabeled = Vec::new();
@@ -406,14 +475,7 @@ fn group_evidence(
             if rule.position(c.label).is_some() {
                 continue;
             }
-            let best = object_energies[k].as_ref().and_then(|e| {
-                let now = e[c.label]?;
-                (0..e.len())
-                    .filter(|&b| rule.position(b).is_some())
-                    .filter_map(|b| Some((b, e[b]? - now)))
-                    .min_by(|x, y| x.1.total_cmp(&y.1))
-            });
-            match best {
+            match object_energies[k].as_ref().and_then(|e| best_allowed(e, c.label, |b| rule.position(b).is_some())) {
                 Some((b, d)) => {
                     relabeled[k].0 = b;
                     change += d;
@@ -459,43 +521,69 @@ fn group_energy(g: &Grammar, samples: &[LeafSamples], label: LabelId, children: 
     Some((e, union_box(samples, &leaves)))
 }
 
+/// One level of a parse: a parent's children and its groups' children, the places a node
+/// may move between, and each group's energy as it is.
+struct Level<'a> {
+    g: &'a Grammar,
+    node: &'a ParseNode,
+    /// The parent itself, then each of its groups that has children.
+    places: Vec<Place>,
+    /// Per child of the parent, its energy where it is a group among `places`.
+    group_here: Vec<Option<f64>>,
+}
+
+impl<'a> Level<'a> {
+    fn new(g: &'a Grammar, samples: &[LeafSamples], node: &'a ParseNode) -> Level<'a> {
+        let groups: Vec<usize> = (0..node.children.len())
+            .filter(|&h| g.labels[node.children[h].label].kind == LabelKind::Group && !node.children[h].children.is_empty())
+            .collect();
+        let group_here = (0..node.children.len())
+            .map(|h| {
+                let c = &node.children[h];
+                groups.contains(&h).then(|| group_energy(g, samples, c.label, &kids_of(c)).map(|e| e.0)).flatten()
+            })
+            .collect();
+        let places = std::iter::once(Place::Parent).chain(groups.iter().map(|&h| Place::Group(h))).collect();
+        Level { g, node, places, group_here }
+    }
+
+    fn children_of(&self, place: Place) -> &'a [ParseNode] {
+        match place {
+            Place::Parent => &self.node.children,
+            Place::Group(h) => &self.node.children[h].children,
+        }
+    }
+
+    fn allows(&self, place: Place, label: LabelId) -> bool {
+        let at = match place {
+            Place::Parent => self.node.label,
+            Place::Group(h) => self.node.children[h].label,
+        };
+        self.g.rules[at].as_ref().is_some_and(|r| r.position(label).is_some())
+    }
+}
+
+/// The children of a node as (label, leaves), as [`group_energy`] takes them.
+fn kids_of(node: &ParseNode) -> Vec<(LabelId, &[usize])> {
+    node.children.iter().map(|c| (c.label, c.leaves.as_slice())).collect()
+}
+
 /// Every single move at the level below `parent`: each child of the parent and each child
 /// of its groups moved to any other of those places whose rule allows its label (a group
 /// never into itself, and never emptied), with the ΔE of the nodes it changes: the two
 /// places and the parent (whose children's boxes change).
-fn level_moves(g: &Grammar, samples: &[LeafSamples], parent: &Parent, p_node: &ParseNode) -> Vec<Move> {
-    let groups: Vec<usize> = (0..p_node.children.len())
-        .filter(|&h| g.labels[p_node.children[h].label].kind == LabelKind::Group && !p_node.children[h].children.is_empty())
-        .collect();
-    if groups.is_empty() {
+fn level_moves(g: &Grammar, samples: &[LeafSamples], parent: &Parent, level: &Level) -> Vec<Move> {
+    if level.places.len() < 2 {
         return Vec::new();
     }
+    let p_node = level.node;
     let parent_here = parent.energy();
-    let group_here: Vec<Option<f64>> = p_node
-        .children
-        .iter()
-        .enumerate()
-        .map(|(h, c)| {
-            let kids: Vec<(LabelId, &[usize])> = c.children.iter().map(|c| (c.label, c.leaves.as_slice())).collect();
-            groups.contains(&h).then(|| group_energy(g, samples, c.label, &kids).map(|e| e.0)).flatten()
-        })
-        .collect();
-    let children_of = |place: Place| -> &[ParseNode] {
-        match place {
-            Place::Parent => &p_node.children,
-            Place::Group(h) => &p_node.children[h].children,
-        }
-    };
-    let allows = |place: Place, label: LabelId| -> bool {
-        let at = match place {
-            Place::Parent => p_node.label,
-            Place::Group(h) => p_node.children[h].label,
-        };
-        g.rules[at].as_ref().is_some_and(|r| r.position(label).is_some())
-    };
-    let places: Vec<Place> = std::iter::once(Place::Parent).chain(groups.iter().map(|&h| Place::Group(h))).collect();
+    let group_here = &level.group_here;
+    let children_of = |place: Place| level.children_of(place);
+    let allows = |place: Place, label: LabelId| level.allows(place, label);
+    let places = &level.places;
     let mut moves = Vec::new();
-    for &from in &places {
+    for &from in places {
         for (k, moved) in children_of(from).iter().enumerate() {
             if matches!(from, Place::Group(_)) && children_of(from).len() < 2 {
                 continue;
@@ -536,7 +624,7 @@ fn level_moves(g: &Grammar, samples: &[LeafSamples], parent: &Parent, p_node: &P
                     None => continue,
                 },
             };
-            for &to in &places {
+            for &to in places {
                 if to == from || to == Place::Group(k) && from == Place::Parent {
                     continue;
                 }
@@ -552,9 +640,10 @@ fn level_moves(g: &Grammar, samples: &[LeafSamples], parent: &Parent, p_node: &P
                     let before = places_changed.clone().fold(parent_here, |e, r| e + r.0);
                     let after = places_changed.clone().fold(0.0, |e, r| e + r.1);
                     let changed: Vec<(usize, Aabb)> = places_changed.map(|r| r.2).collect();
-                    let added = (to == Place::Parent).then(|| (label, union_box(samples, &moved.leaves)));
-                    let removed = (from == Place::Parent).then_some(k);
-                    let Some(parent_after) = parent.energy_after(&changed, removed, added) else { continue };
+                    let added: Vec<(LabelId, Aabb)> =
+                        (to == Place::Parent).then(|| (label, union_box(samples, &moved.leaves))).into_iter().collect();
+                    let removed: Vec<usize> = (from == Place::Parent).then_some(k).into_iter().collect();
+                    let Some(parent_after) = parent.energy_after(&changed, &removed, &added) else { continue };
                     let gap = after + parent_after - before + own_gap;
                     if gap.is_finite() {
                         moves.push(Move { from, k, to, label, gap });
@@ -564,6 +653,155 @@ fn level_moves(g: &Grammar, samples: &[LeafSamples], parent: &Parent, p_node: &P
         }
     }
     moves
+}
+
+/// What becomes of a group of objects in a [`level_regroupings`] change: taken apart, its
+/// objects moved into a place, or moved whole to another place under another label.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Regroup {
+    Apart,
+    As(LabelId),
+}
+
+/// Every group of objects at the level below `parent` changed with its objects at once:
+/// taken apart, its objects moved together to one place of the level (the parent, a
+/// group, or the place the group was in), or moved whole to another place under another
+/// group label; its objects relabeled, each to the label the new rule allows that fits its
+/// shape best. Each has the ΔE of the nodes it changes: the group, its objects, the places
+/// it leaves and enters, and the parent. This reaches errors no single move can: a
+/// teacher's desk and chair parsed as a student's desk pair go to the teacher area as what
+/// they are, or become the teacher area where there is none. What each implies, by path
+/// from `parent`: the objects' and the group's new labels, and the membership of the group
+/// and of the places whose leaves change.
+fn level_regroupings(g: &Grammar, samples: &[LeafSamples], parent: &Parent, level: &Level) -> Vec<(Vec<usize>, Implied)> {
+    let p_node = level.node;
+    let parent_here = parent.energy();
+    let mut implied = Vec::new();
+    for &from in &level.places {
+        for (k, group) in level.children_of(from).iter().enumerate() {
+            let objects_only = group.children.iter().all(|c| g.labels[c.label].kind == LabelKind::Object);
+            if g.labels[group.label].kind != LabelKind::Group || group.children.is_empty() || !objects_only {
+                continue;
+            }
+            let Some((group_here, _)) = group_energy(g, samples, group.label, &kids_of(group)) else { continue };
+            let energies: Vec<Vec<Option<f64>>> = group.children.iter().map(|c| object_energies(g, samples, c)).collect();
+            // The change's ΔE and its objects' labels.
+            let change = |to: Place, regroup: Regroup| -> Option<(Vec<LabelId>, f64)> {
+                let allowed = |l: LabelId| match regroup {
+                    Regroup::Apart => level.allows(to, l),
+                    Regroup::As(a) => g.rules[a].as_ref().is_some_and(|r| r.position(l).is_some()),
+                };
+                let mut labels = Vec::new();
+                let mut after = 0.0;
+                for (c, e) in group.children.iter().zip(&energies) {
+                    let (l, d) = best_allowed(e, c.label, allowed)?;
+                    labels.push(l);
+                    after += d;
+                }
+                let objects: Vec<(LabelId, &[usize])> =
+                    labels.iter().zip(&group.children).map(|(&l, c)| (l, c.leaves.as_slice())).collect();
+                // What enters `to`: the objects, or the group under its new label.
+                let entering: Vec<(LabelId, &[usize])> = match regroup {
+                    Regroup::Apart => objects,
+                    Regroup::As(a) => {
+                        after += group_energy(g, samples, a, &objects)?.0;
+                        vec![(a, group.leaves.as_slice())]
+                    }
+                };
+                let mut before = parent_here + group_here;
+                let (mut changed, mut removed, mut added) = (Vec::new(), Vec::new(), Vec::new());
+                if from == Place::Parent {
+                    removed.push(k);
+                }
+                // A place among the parent's groups that loses the group or gains what enters.
+                let mut resize = |h: usize, kids: Vec<(LabelId, &[usize])>| -> Option<()> {
+                    before += level.group_here[h]?;
+                    if kids.is_empty() {
+                        removed.push(h);
+                    } else {
+                        let (e, b) = group_energy(g, samples, p_node.children[h].label, &kids)?;
+                        after += e;
+                        changed.push((h, b));
+                    }
+                    Some(())
+                };
+                if let Place::Group(h) = from {
+                    let mut kids = kids_of(&p_node.children[h]);
+                    kids.remove(k);
+                    if to == from {
+                        kids.extend(entering.iter().copied());
+                    }
+                    resize(h, kids)?;
+                }
+                match to {
+                    Place::Parent => added.extend(entering.iter().map(|&(l, leaves)| (l, union_box(samples, leaves)))),
+                    Place::Group(h) if to != from => {
+                        let mut kids = kids_of(&p_node.children[h]);
+                        kids.extend(entering.iter().copied());
+                        resize(h, kids)?;
+                    }
+                    Place::Group(_) => {}
+                }
+                let gap = after + parent.energy_after(&changed, &removed, &added)? - before;
+                gap.is_finite().then_some((labels, gap))
+            };
+            // Taken apart anywhere but into itself; moved whole under another label
+            // anywhere else (in place, a relabeling is the group's own evidence).
+            let mut options: Vec<(Place, Regroup)> = level
+                .places
+                .iter()
+                .filter(|&&to| !(from == Place::Parent && to == Place::Group(k)))
+                .map(|&to| (to, Regroup::Apart))
+                .collect();
+            for &to in level.places.iter().filter(|&&to| to != from && !(from == Place::Parent && to == Place::Group(k))) {
+                let others = (0..g.labels.len()).filter(|&a| a != group.label && g.labels[a].kind == LabelKind::Group);
+                options.extend(others.filter(|&a| level.allows(to, a)).map(|a| (to, Regroup::As(a))));
+            }
+            let changes: Vec<(Place, Regroup, Vec<LabelId>, f64)> = options
+                .into_iter()
+                .filter_map(|(to, regroup)| change(to, regroup).map(|(labels, gap)| (to, regroup, labels, gap)))
+                .collect();
+            if changes.is_empty() {
+                continue;
+            }
+            let at = |rest: &[usize]| -> Vec<usize> {
+                let head = match from {
+                    Place::Parent => vec![k],
+                    Place::Group(h) => vec![h, k],
+                };
+                head.into_iter().chain(rest.iter().copied()).collect()
+            };
+            let mut apart = Vec::new();
+            for (_, regroup, labels, gap) in &changes {
+                for (j, (&l, c)) in labels.iter().zip(&group.children).enumerate() {
+                    if l != c.label {
+                        implied.push((at(&[j]), Implied::Label(l, *gap)));
+                    }
+                }
+                match regroup {
+                    Regroup::As(a) => implied.push((at(&[]), Implied::Label(*a, *gap))),
+                    Regroup::Apart => apart.push(*gap),
+                }
+            }
+            if !apart.is_empty() {
+                implied.push((at(&[]), Implied::Membership(Membership { changing: apart, other: Vec::new() })));
+            }
+            // A group of the level holds other leaves when exactly one of leaving and
+            // entering is it.
+            for &place in &level.places {
+                let Place::Group(h) = place else { continue };
+                let (changing, other): (Vec<_>, Vec<_>) = changes.iter().partition(|c| (from == place) != (c.0 == place));
+                if !changing.is_empty() {
+                    let m = Membership {
+                        changing: changing.iter().map(|c| c.3).collect(),
+                        other: other.iter().map(|c| c.3).collect(),
+                    };
+                    implied.push((vec![h], Implied::Membership(m)));
+                }
+            }
+        }
+    }
+    implied
 }
 
 /// The moves that bear on the membership of group `i`: per moved node, the moves that
@@ -586,23 +824,22 @@ fn membership(moves: &[Move], i: usize) -> Vec<Membership> {
     by_node.into_values().filter(|m| !m.changing.is_empty()).collect()
 }
 
-/// The temperature that maximises the likelihood of `right` under the confidences the
-/// evidence gives at it (a search over log T, 10⁻² to 10⁴ nats); 1 with nothing to fit.
+/// The temperature that maximises the likelihood of `right` (as smoothed [`targets`]) under the
+/// confidences the evidence gives at it (a search over log T, 10⁻² to 10⁴ nats); 1 with
+/// nothing to fit.
 pub fn fit_temperature(nodes: &[(&Evidence, bool)]) -> f64 {
     if nodes.is_empty() {
         return 1.0;
     }
+    let (t_right, t_wrong) = targets(nodes.iter().map(|n| n.1));
     let nll = |log_t: f64| {
         let t = log_t.exp();
         nodes
             .iter()
             .map(|(e, right)| {
                 let p = e.confidence(t).p.clamp(1e-12, 1.0 - 1e-12);
-                if *right {
-                    -p.ln()
-                } else {
-                    -(1.0 - p).ln()
-                }
+                let y = if *right { t_right } else { t_wrong };
+                -(y * p.ln() + (1.0 - y) * (1.0 - p).ln())
             })
             .sum::<f64>()
     };
@@ -629,15 +866,33 @@ mod tests {
 
     #[test]
     fn the_isotonic_map_pools_violators_and_interpolates() {
-        // 0.2 right, 0.4 wrong: they pool to 0.5 at 0.3; 0.6 and 0.8 right: equal, they
-        // pool to 1 at 0.7 (a map stays short where many nodes agree).
+        // Three right, one wrong: smoothed targets 7/8 and 1/4. 0.2 right, 0.4 wrong: they
+        // pool to (7/8 + 1/4) / 2 = 9/16 at 0.3; 0.6 and 0.8 right: equal, they pool to 7/8
+        // at 0.7 (a map stays short where many nodes agree).
         let map = isotonic(&[(0.4, false), (0.2, true), (0.6, true), (0.8, true)]);
         assert_eq!(map.len(), 2);
-        assert!((map[0][0] - 0.3).abs() < 1e-12 && map[0][1] == 0.5 && (map[1][0] - 0.7).abs() < 1e-12 && map[1][1] == 1.0);
-        assert_eq!(apply_map(&map, 0.1), 0.5);
-        assert!((apply_map(&map, 0.45) - (0.5 + 0.5 * 0.15 / 0.4)).abs() < 1e-12);
-        assert_eq!(apply_map(&map, 0.95), 1.0);
+        let near = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(near(map[0][0], 0.3) && near(map[0][1], 9.0 / 16.0) && near(map[1][0], 0.7) && near(map[1][1], 0.875));
+        // Between the points, linear; beyond them, linear to (0, 0) and to (1, 1).
+        assert!(near(apply_map(&map, 0.45), 9.0 / 16.0 + (0.875 - 9.0 / 16.0) * 0.15 / 0.4));
+        assert!(near(apply_map(&map, 0.1), 9.0 / 16.0 / 3.0));
+        assert!(near(apply_map(&map, 0.95), 0.875 + 0.125 * 0.25 / 0.3));
+        assert_eq!(apply_map(&map, 1.0), 1.0);
         assert_eq!(apply_map(&[], 0.3), 0.3);
+        // A map whose last point is at 1 ends there: a saturated node gets that point's share.
+        assert_eq!(apply_map(&[[0.5, 0.4], [1.0, 0.99]], 1.0), 0.99);
+    }
+
+    #[test]
+    fn a_map_fitted_on_right_nodes_only_keeps_their_order_short_of_certainty() {
+        // Ten right nodes: one block at their mean, 10.5/11 right; more confident stays
+        // more confident, and none but p = 1 is certain.
+        let nodes: Vec<(f64, bool)> = (0..10).map(|k| (0.9 + 0.01 * k as f64, true)).collect();
+        let map = isotonic(&nodes);
+        assert_eq!(map.len(), 1);
+        assert!((map[0][1] - 10.5 / 11.0).abs() < 1e-12);
+        let mapped: Vec<f64> = nodes.iter().map(|n| apply_map(&map, n.0)).collect();
+        assert!(mapped.windows(2).all(|w| w[0] < w[1] && w[1] < 1.0), "{mapped:?}");
     }
 
     fn object(labels: Vec<(LabelId, f64)>) -> Evidence {

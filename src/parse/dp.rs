@@ -329,6 +329,7 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
         let first = (ids.len() + objects.len()) as u32;
         objects.extend(hierarchy_merges(&ids, &leaf_boxes, first, &options.objects.unwrap_or_default()));
     }
+    crate::progress::stage("proposing candidate groups", 0);
     let cands = propose(&leaf_boxes, &objects, &candidate_options).map_err(|e| over(e.bytes, e.size))?;
     // Each candidate's shape descriptor and box, its leaves widened one candidate at a time:
     // a copy of every leaf list would hold more than the candidates themselves.
@@ -352,9 +353,13 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
     let ctx = Context { g, pos, parents, order: g.children_first_order(), boxes, descriptors };
     let mut states: Vec<States> = vec![States::default(); cands.len()];
     let mut held = cands.bytes() + cands.len() * std::mem::size_of::<States>();
+    crate::progress::stage("grouping candidates", cands.len() as u64);
+    let mut done = 0;
     for size in 1..cands.by_size.len() {
         let computed: Vec<(CandId, States)> =
             cands.by_size[size].par_iter().map(|&x| (x, compute_states(&ctx, &cands, &states, x, options.label_beam))).collect();
+        done += computed.len() as u64;
+        crate::progress::advance(done);
         for (x, s) in computed {
             held += s.bytes();
             states[x as usize] = s;

@@ -34,6 +34,7 @@ use super::{parse_scene, score, DpOptions, Parse, ParseError, ParseStats};
 pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
     let parse = structured(g, scene, options)?;
     let Some(refine_options) = options.refine else { return Ok(parse) };
+    crate::progress::stage("refining", 0);
     let samples = sample_scene(scene, g.options.sample_seed);
     let boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
     let pieces = merge_sets(boxes.len(), &propose_objects(&boxes, &options.objects.unwrap_or_default()));
