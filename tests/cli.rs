@@ -48,14 +48,16 @@ const BAD_GRAMMARS: &[(&str, &str)] = &[
     ("grammar_control_character_label.json", r#"labels[2]: label "night\u{1b}[2Jstand" holds a control character"#),
     ("grammar_duplicate_label.json", r#"labels[3]: duplicate label "nightstand""#),
     ("grammar_exemplar_wrong_length.json", "at spatial[0].exemplars[0]: too many values"),
-    ("grammar_leaves_file_instead.json", r#"format "scenegrammar.leaves/1" is not "scenegrammar.grammar/1""#),
+    ("grammar_format_1.json", r#"format "scenegrammar.grammar/1" records no descriptor id"#),
+    ("grammar_leaves_file_instead.json", r#"format "scenegrammar.leaves/1" is not "scenegrammar.grammar/2""#),
     ("grammar_missing_geometry.json", "3 geometry attributes for 4 labels"),
+    ("grammar_other_descriptor.json", r#"learned with descriptor "0000000000000000", but this build computes descriptor"#),
     ("grammar_probability_out_of_range.json", "rules[1]: p_nt 1.5 out of range"),
     ("grammar_recursive.json", "recursive rules through"),
     ("grammar_unknown_label.json", r#"rules[1].rhs: unknown label "lava_lamp""#),
     ("grammar_unknown_option.json", "at options.beam_width: unknown field"),
     ("grammar_wrong_descriptor_length.json", "geometry[2]: mean and std need 21 values"),
-    ("grammar_wrong_version.json", r#"format "scenegrammar.grammar/2" is not "scenegrammar.grammar/1""#),
+    ("grammar_wrong_version.json", r#"format "scenegrammar.grammar/99" is not "scenegrammar.grammar/2""#),
     ("grammar_zero_bandwidth.json", "spatial[0]: exemplars must be finite and bandwidths positive"),
 ];
 

@@ -16,7 +16,7 @@ use super::model::{Calibration, Grammar, Label, LabelId, LabelKind, NullModel, R
 use super::{GrammarError, UNKNOWN};
 
 /// The `format` value this build reads and writes.
-pub const FORMAT: &str = "scenegrammar.grammar/1";
+pub const FORMAT: &str = "scenegrammar.grammar/2";
 
 /// Wire form of a grammar.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -26,6 +26,9 @@ pub struct GrammarFile {
     pub format: String,
     /// Content hash of everything else in the file.
     pub id: String,
+    /// The [`descriptor_id`](crate::descriptor::descriptor_id) of the build that learned it:
+    /// a grammar loads only where the descriptors are the same.
+    pub descriptor: String,
     /// The scene type.
     pub axiom: String,
     /// Labels in id order.
@@ -158,6 +161,7 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
     let mut file = GrammarFile {
         format: FORMAT.into(),
         id: String::new(),
+        descriptor: crate::descriptor::descriptor_id().to_owned(),
         axiom: name(g.axiom),
         labels: g.labels.iter().map(|l| LabelWire { name: l.name.clone(), kind: l.kind, part_of: l.part_of.map(name) }).collect(),
         rules: g
@@ -233,20 +237,43 @@ pub fn save(g: &Grammar, path: &Path) -> Result<String, GrammarError> {
 
 /// Loads and checks a grammar file.
 pub fn load(path: &Path) -> Result<Grammar, GrammarError> {
-    let wire: GrammarFile = read_json(path, FORMAT)?;
+    let wire: GrammarFile = read_json(path, FORMAT).map_err(before_descriptor_ids)?;
     from_wire(wire, &path.display().to_string())
 }
 
 /// Loads a grammar from JSON text (for grammars embedded in the binary).
 pub fn load_str(text: &str, name: &str) -> Result<Grammar, GrammarError> {
-    let wire: GrammarFile = parse_json(Path::new(name), text, FORMAT)?;
+    let wire: GrammarFile = parse_json(Path::new(name), text, FORMAT).map_err(before_descriptor_ids)?;
     from_wire(wire, name)
+}
+
+/// A grammar of the first format records no descriptor id, so nothing says it can read
+/// this build's shapes: it is refused with what to do about it.
+fn before_descriptor_ids(e: crate::interchange::InterchangeError) -> GrammarError {
+    match e {
+        crate::interchange::InterchangeError::Format { file, found, .. } if found == "scenegrammar.grammar/1" => {
+            GrammarError::Integrity {
+                file,
+                problem: format!(
+                    "format {found:?} records no descriptor id, so it may have been learned with other shape                      descriptors: re-learn it with `scenegrammar train` ({FORMAT:?})"
+                ),
+            }
+        }
+        e => e.into(),
+    }
 }
 
 /// Checks a wire grammar and builds the in-memory one: labels referenced exist,
 /// probabilities are in range, dimensions match, and the rules are not recursive.
 pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
     let bad = |problem: String| GrammarError::Integrity { file: file.to_owned(), problem };
+    let ours = crate::descriptor::descriptor_id();
+    if w.descriptor != ours {
+        return Err(bad(format!(
+            "learned with descriptor {:?}, but this build computes descriptor {ours:?} (its shape or layout              descriptor differs): re-learn the grammar with `scenegrammar train`",
+            w.descriptor
+        )));
+    }
     let mut ids: HashMap<&str, LabelId> = HashMap::new();
     for (i, l) in w.labels.iter().enumerate() {
         // An empty label names no prim and no class: the USD output could not be authored.

@@ -183,7 +183,7 @@ def test_grammar_fixtures_against_grammar_schema():
     # Defects a schema can see are refused by it too (the others need the loader).
     for name in ["grammar_probability_out_of_range", "grammar_wrong_version", "grammar_wrong_descriptor_length",
                  "grammar_unknown_option", "grammar_zero_bandwidth", "grammar_exemplar_wrong_length",
-                 "grammar_cardinality_zero", "grammar_leaves_file_instead"]:
+                 "grammar_cardinality_zero", "grammar_leaves_file_instead", "grammar_format_1"]:
         doc = json.loads((REPO / "tests/fixtures/bad" / f"{name}.json").read_text())
         assert not v.is_valid(doc), name
 

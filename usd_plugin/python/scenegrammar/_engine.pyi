@@ -41,7 +41,7 @@ def train(
     calibrate: bool = True,
 ) -> str:
     """Learn a grammar from annotated scenes (its confidence calibrated on held-out scenes unless
-    `calibrate` is false); returns the grammar file (scenegrammar.grammar/1) as JSON."""
+    `calibrate` is false); returns the grammar file (scenegrammar.grammar/2) as JSON."""
 
 def energy(
     scene: SceneArrays,
