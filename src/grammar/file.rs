@@ -255,7 +255,8 @@ fn before_descriptor_ids(e: crate::interchange::InterchangeError) -> GrammarErro
             GrammarError::Integrity {
                 file,
                 problem: format!(
-                    "format {found:?} records no descriptor id, so it may have been learned with other shape                      descriptors: re-learn it with `scenegrammar train` ({FORMAT:?})"
+                    "format {found:?} records no descriptor id, so it may have been learned with other shape \
+                     descriptors: re-learn it with `scenegrammar train` ({FORMAT:?})"
                 ),
             }
         }
@@ -270,7 +271,8 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
     let ours = crate::descriptor::descriptor_id();
     if w.descriptor != ours {
         return Err(bad(format!(
-            "learned with descriptor {:?}, but this build computes descriptor {ours:?} (its shape or layout              descriptor differs): re-learn the grammar with `scenegrammar train`",
+            "learned with descriptor {:?}, but this build computes descriptor {ours:?} (its shape or layout \
+             descriptor differs): re-learn the grammar with `scenegrammar train`",
             w.descriptor
         )));
     }
