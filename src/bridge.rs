@@ -212,20 +212,20 @@ impl Bridge {
             .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
         if self.verbose {
             let shown: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
-            eprintln!(
+            crate::progress::eprint_line(&format!(
                 "bridge: {} -m {module} {} (exit {}, {:.2} s)",
                 self.python.display(),
                 shown.join(" "),
                 output.status.code().map_or("signal".to_owned(), |c| c.to_string()),
                 started.elapsed().as_secs_f64()
-            );
+            ));
         }
         let stderr = String::from_utf8_lossy(&output.stderr);
         // Warnings reach the user on success and on failure alike, once each: export
         // and author open the same stage and would say the same twice.
         for w in stderr.lines().filter(|l| l.starts_with("warning: ")) {
             if WARNED.lock().map_or(true, |mut seen| seen.insert(w.to_owned())) {
-                eprintln!("{w}");
+                crate::progress::eprint_line(w);
             }
         }
         let run = Run {

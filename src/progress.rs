@@ -15,6 +15,10 @@ pub trait Sink: Send + Sync {
     fn stage(&self, what: &str, steps: u64);
     /// `done` steps of the current stage are done.
     fn advance(&self, done: u64);
+    /// A line for stderr (a warning) while the sink may be drawing there.
+    fn line(&self, text: &str) {
+        eprintln!("{text}");
+    }
 }
 
 static SINK: RwLock<Option<Arc<dyn Sink>>> = RwLock::new(None);
@@ -57,5 +61,14 @@ pub fn stage(what: &str, steps: u64) {
 pub fn advance(done: u64) {
     if let Some(s) = sink() {
         s.advance(done);
+    }
+}
+
+/// Prints a line on stderr (a warning, a verbose note) through the installed sink, so that
+/// it does not land inside a progress bar; straight to stderr without one.
+pub fn eprint_line(text: &str) {
+    match sink() {
+        Some(s) => s.line(text),
+        None => eprintln!("{text}"),
     }
 }

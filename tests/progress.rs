@@ -1,6 +1,7 @@
 //! Progress of a long parse (`scenegrammar::progress`, scale issue item 4): an installed
 //! sink hears each phase and stage of a parse, the DP's candidates counted to the end, and
-//! nothing once it is uninstalled. (Its own process: the sink is process-wide.)
+//! the lines printed meanwhile; nothing once it is uninstalled. (Its own process: the sink
+//! is process-wide.)
 
 mod common;
 
@@ -24,6 +25,9 @@ impl Sink for Recorder {
     fn advance(&self, done: u64) {
         self.0.lock().unwrap().push((String::new(), done));
     }
+    fn line(&self, text: &str) {
+        self.0.lock().unwrap().push((format!("line {text}"), 0));
+    }
 }
 
 #[test]
@@ -34,13 +38,16 @@ fn a_parse_reports_its_stages_and_counts_the_candidates_to_the_end() {
     let recorder = Arc::new(Recorder::default());
     let installed = progress::install(recorder.clone());
     run_with(&job, vec![g.clone()], &scene).unwrap();
+    // A warning printed meanwhile goes through the sink, which keeps it off its bar.
+    progress::eprint_line("warning: a.usda: a mesh without points was skipped");
     drop(installed);
     let events = recorder.0.lock().unwrap().clone();
     let names: Vec<&str> = events.iter().map(|e| e.0.as_str()).filter(|n| !n.is_empty()).collect();
     assert_eq!(names.first(), Some(&"phase parsing"), "{names:?}");
     let grouping = names.iter().position(|n| *n == "grouping candidates").expect("the DP's stage");
     assert!(names[..grouping].contains(&"proposing candidate groups"), "{names:?}");
-    assert_eq!(names.last(), Some(&"confidence"), "{names:?}");
+    assert_eq!(names.last(), Some(&"line warning: a.usda: a mesh without points was skipped"), "{names:?}");
+    assert_eq!(names[names.len() - 2], "confidence", "{names:?}");
     // Within each counted stage, the count only grows and ends at the stage's steps.
     let mut checked = 0;
     for (i, (name, steps)) in events.iter().enumerate() {

@@ -76,6 +76,10 @@ impl scenegrammar::progress::Sink for Bar {
     fn advance(&self, done: u64) {
         self.bar.set_position(done);
     }
+
+    fn line(&self, text: &str) {
+        self.bar.suspend(|| eprintln!("{text}"));
+    }
 }
 
 /// A spinner and the message; with `counted`, a bar of the steps done.
