@@ -198,12 +198,13 @@ pub struct ParseArgs {
     /// Output: a USD stage (.usda, .usdc, .usdz) or a hierarchy file (.json).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// A grammar file, an embedded scene type, or `auto` (every embedded grammar, the
-    /// lowest energy wins; the default without --scene-type).
+    /// A grammar file, an embedded scene type, or `auto` (every embedded grammar: each room
+    /// of the stage gets the one whose parse of it has the lowest energy, objects left
+    /// unknown counted at its null model's; the default without --scene-type).
     #[arg(long)]
     pub grammar: Option<String>,
     /// Scene type for the embedded grammars; without it, the type whose parse has the
-    /// lowest energy.
+    /// lowest energy, room by room.
     #[arg(long, conflicts_with = "grammar")]
     pub scene_type: Option<String>,
     /// Parsing method.
@@ -228,6 +229,10 @@ pub struct ParseArgs {
     /// meshes and objects between objects and groups while that lowers it.
     #[arg(long)]
     pub no_refine: bool,
+    /// Let the search give a node any number of children: by default it keeps no node with
+    /// more than twice, plus four, the most children its label had in training.
+    #[arg(long)]
+    pub unbounded_children: bool,
     /// Ignore the input's prim hierarchy: by default the meshes below each prim are
     /// proposed as a group (soft evidence, weighed by the energy like any candidate).
     #[arg(long)]
@@ -356,6 +361,10 @@ pub struct EvalArgs {
     /// meshes and objects between objects and groups while that lowers it.
     #[arg(long)]
     pub no_refine: bool,
+    /// Let the search give a node any number of children: by default it keeps no node with
+    /// more than twice, plus four, the most children its label had in training.
+    #[arg(long)]
+    pub unbounded_children: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number.

@@ -112,6 +112,14 @@ pub struct RuleWire {
     pub p_nt: f64,
     /// Per right-hand label, P(count = 0, 1, 2, 3, 4+).
     pub cardinality: Vec<[f64; 5]>,
+    /// The most children a training node of the left-hand label had; absent (0) in files
+    /// that predate it, whose search is then unbounded.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub max_children: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A geometry attribute.
@@ -174,6 +182,7 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
                 instances: r.instances,
                 p_nt: r.p_nt,
                 cardinality: r.log_card.iter().map(|c| c.map(f64::exp)).collect(),
+                max_children: r.max_children,
             })
             .collect(),
         geometry: g
@@ -337,7 +346,15 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         if rhs.windows(2).any(|p| p[0] == p[1]) {
             return Err(bad(format!("{at}: a right-hand label appears twice")));
         }
-        rules[lhs] = Some(Rule { lhs, rhs, instances: r.instances, p_nt: r.p_nt, log_card, spatial: Vec::new() });
+        rules[lhs] = Some(Rule {
+            lhs,
+            rhs,
+            instances: r.instances,
+            p_nt: r.p_nt,
+            log_card,
+            spatial: Vec::new(),
+            max_children: r.max_children,
+        });
     }
     if w.geometry.len() != labels.len() {
         return Err(bad(format!("{} geometry attributes for {} labels", w.geometry.len(), labels.len())));

@@ -161,9 +161,11 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
     let mut rhs: Vec<BTreeSet<LabelId>> = vec![BTreeSet::new(); labels.len()];
     let mut instances = vec![0usize; labels.len()];
     let mut expanded = vec![0usize; labels.len()];
+    let mut max_children = vec![0usize; labels.len()];
     for tree in &trees {
         walk(tree, &mut |n| {
             instances[n.label] += 1;
+            max_children[n.label] = max_children[n.label].max(n.children.len());
             if !n.children.is_empty() {
                 expanded[n.label] += 1;
                 rhs[n.label].extend(n.children.iter().map(|c| c.label));
@@ -217,7 +219,15 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
                     std::array::from_fn(|b| ((c[b] as f64 + a) / (n + 5.0 * a)).ln())
                 })
                 .collect();
-            Some(Rule { lhs: l, rhs, instances: instances[l], p_nt, log_card, spatial: Vec::new() })
+            Some(Rule {
+                lhs: l,
+                rhs,
+                instances: instances[l],
+                p_nt,
+                log_card,
+                spatial: Vec::new(),
+                max_children: max_children[l],
+            })
         })
         .collect();
     let spatial = exemplars
@@ -498,6 +508,21 @@ pub(crate) mod tests {
         assert!((p(&g, "room", "plant", 0) - 0.5 / 4.5).abs() < 1e-12);
         // lamp split into 2 parts once (of the one split instance)
         assert!((p(&g, "lamp", "lamp#part", 2) - 1.5 / 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn most_children_by_hand() {
+        let g = learn(&tiny_collection(), None, &LearnOptions::default()).unwrap();
+        let most = |l: &str| g.rules[g.label(l).unwrap()].as_ref().unwrap().max_children;
+        // rooms: 3 and 3 children; bedsides 2, 1, 2; the lamp split once into 2 parts
+        assert_eq!((most("room"), most("bedside"), most("lamp")), (3, 2, 2));
+        let bound = crate::parse::ChildrenBound::default();
+        assert_eq!(bound.cap(&g, g.label("bedside").unwrap()), 2 * 2 + 4);
+        assert_eq!(bound.cap(&g, g.axiom), usize::MAX, "the axiom is never bounded");
+        // A grammar file that predates the field leaves the search unbounded.
+        let mut old = g.clone();
+        old.rules.iter_mut().flatten().for_each(|r| r.max_children = 0);
+        assert_eq!(bound.cap(&old, old.label("bedside").unwrap()), usize::MAX);
     }
 
     #[test]

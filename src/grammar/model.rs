@@ -53,6 +53,9 @@ pub struct Rule {
     pub log_card: Vec<[f64; 5]>,
     /// Spatial model index for each ordered pair of right-hand positions, row-major.
     pub spatial: Vec<Option<usize>>,
+    /// The most children a training node with this label had; 0 when unknown (grammar
+    /// files that predate it). The DP bounds its search by it (`DpOptions::max_children`).
+    pub max_children: usize,
 }
 
 impl Rule {

@@ -52,6 +52,45 @@ pub struct DpOptions {
     /// Local search after the DP (`refine.rs`, by `parse_with_structure`); `None` keeps the
     /// DP's parse.
     pub refine: Option<super::RefineOptions>,
+    /// How many children the search lets a node have, against the most its label had in
+    /// training; `None` unbounded.
+    pub children: Option<ChildrenBound>,
+}
+
+/// A bound on a node's children in the search: at most `factor` times the most children
+/// a training node of its label had, plus `extra`. Without it, a label whose parts fit
+/// small pieces (a floor lamp's) gathers partial states of a hundred keys or books, each
+/// combined with every other at a cost of the product of their sizes: on a study corner
+/// of 603 meshes, 690 million of the DP's 1.6 billion layout evaluations were under the
+/// floor lamp, whose training objects have at most 4 parts (docs/algorithm.md, "Children
+/// bound").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChildrenBound {
+    /// Multiple of the training maximum.
+    pub factor: usize,
+    /// Added to it.
+    pub extra: usize,
+}
+
+impl Default for ChildrenBound {
+    fn default() -> Self {
+        ChildrenBound { factor: 2, extra: 4 }
+    }
+}
+
+impl ChildrenBound {
+    /// The most children a node of `label` may have in the search; unbounded for the
+    /// axiom (a room may hold any number of loose objects) and where the grammar does not
+    /// know its training maximum.
+    pub fn cap(&self, g: &Grammar, label: LabelId) -> usize {
+        if label == g.axiom {
+            return usize::MAX;
+        }
+        match g.rules[label].as_ref().map_or(0, |r| r.max_children) {
+            0 => usize::MAX,
+            most => self.factor * most + self.extra,
+        }
+    }
 }
 
 /// The default [`DpOptions::loose_margin`]: chosen on ProcTHOR-1k's train split
@@ -73,6 +112,7 @@ impl Default for DpOptions {
             objects: Some(ObjectOptions::default()),
             input_hierarchy: true,
             refine: Some(super::RefineOptions::default()),
+            children: Some(ChildrenBound::default()),
         }
     }
 }
@@ -127,6 +167,8 @@ struct Context<'a> {
     /// Non-terminals whose right-hand side holds each label.
     parents: Vec<Vec<LabelId>>,
     order: Vec<LabelId>,
+    /// Most children per label ([`ChildrenBound`]).
+    cap: Vec<usize>,
     boxes: Vec<Aabb>,
     descriptors: Vec<[f64; SHAPE_DIMS]>,
 }
@@ -237,7 +279,7 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                 for f in &fs.full {
                     let l = p.label;
                     let at = ctx.pos[l][f.label];
-                    if at < 0 {
+                    if at < 0 || p.kids.len() >= ctx.cap[l] {
                         continue;
                     }
                     let kid = [(fc, f.label)];
@@ -253,6 +295,9 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
         for py in &sy.partial {
             for pz in sz.partial.iter().filter(|p| p.label == py.label) {
                 let l = py.label;
+                if py.kids.len() + pz.kids.len() > ctx.cap[l] {
+                    continue;
+                }
                 let pair = py.pair_sum + pz.pair_sum + ctx.cross(l, &py.kids, &pz.kids);
                 counts.clear();
                 counts.extend(py.counts.iter().zip(&pz.counts).map(|(a, c)| a + c));
@@ -312,7 +357,18 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
 }
 
 /// Parses a scene with the DP: the lowest-energy hierarchy found, always a valid parse.
+/// Where the children bound leaves no parse (leaves that only groups may hold, more of
+/// them than the bound lets its groups take), the search runs again without it.
 pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
+    match search(g, scene, options) {
+        Err(ParseError::NoParse { .. }) if options.children.is_some() => {
+            search(g, scene, &DpOptions { children: None, ..*options })
+        }
+        found => found,
+    }
+}
+
+fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
     let samples = sample_scene(scene, g.options.sample_seed);
     let leaf_boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
     let over = |held: usize, size: usize| ParseError::OverMemory {
@@ -350,7 +406,8 @@ pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Pa
             parents[c].push(rule.lhs);
         }
     }
-    let ctx = Context { g, pos, parents, order: g.children_first_order(), boxes, descriptors };
+    let cap = (0..n_labels).map(|l| options.children.map_or(usize::MAX, |b| b.cap(g, l))).collect();
+    let ctx = Context { g, pos, parents, order: g.children_first_order(), cap, boxes, descriptors };
     let mut states: Vec<States> = vec![States::default(); cands.len()];
     let mut held = cands.bytes() + cands.len() * std::mem::size_of::<States>();
     crate::progress::stage("grouping candidates", cands.len() as u64);
