@@ -17,6 +17,7 @@ use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
 use crate::parse::exact::exact_parse;
+use crate::parse::unknown::selection_energy;
 use crate::parse::{labeled_tree, mark_unknown, parse_with_structure, DpOptions};
 use crate::scene::Scene;
 
@@ -230,6 +231,8 @@ struct MethodOutcome {
     missing_true_internal: Option<f64>,
     /// Energy of the parse.
     energy: f64,
+    /// The energy grammars compete by (`unknown::selection_energy`).
+    selection_energy: f64,
     /// (parse energy, truth energy), when the grammar can score the truth.
     energies: Option<(f64, f64)>,
     secs: f64,
@@ -327,6 +330,7 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
                 score,
                 missing_true_internal: parse.stats.missing_true_internal,
                 energy: parse.energy.total(),
+                selection_energy: selection_energy(g, test, &parse),
                 energies,
                 secs,
                 judged: matches!(m, Method::Hierarchical | Method::Flat)
@@ -468,7 +472,7 @@ pub fn run_given(
                             .into_iter()
                             .zip(o.per_method)
                             .map(|(b, o)| match (b, o) {
-                                (Ok(b), Ok(o)) => Ok(if o.energy < b.energy { o } else { b }),
+                                (Ok(b), Ok(o)) => Ok(if o.selection_energy < b.selection_energy { o } else { b }),
                                 (Err(_), o) => o,
                                 (b, Err(_)) => b,
                             })

@@ -7,6 +7,8 @@ use std::path::PathBuf;
 use crate::grammar::{self, file, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
+use crate::parse::rooms::{annotated_rooms, find_rooms, RoomOptions, HOUSE};
+use crate::parse::unknown::selection_energy;
 use crate::parse::{mark_confidence, mark_unknown, parse_with_structure, score, DpOptions, Parse, ParseError};
 use crate::scene::{Node, Scene};
 use crate::{baseline, defaults};
@@ -114,36 +116,111 @@ pub fn load_grammar(source: &GrammarSource) -> Result<Vec<Grammar>, JobError> {
     })
 }
 
-/// Runs the job on a scene with already-loaded grammars.
+/// Runs the job on a scene with already-loaded grammars: the grammar whose parse has the
+/// lowest energy, with that parse.
 pub fn run_with(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result<(Grammar, Parse), JobError> {
+    let mut grammars = prepared(job, grammars)?;
+    let (best, parse) = best_parse(job, &grammars, scene, "")?;
+    Ok((grammars.swap_remove(best), parse))
+}
+
+/// A parse of a stage cut into rooms (`parse/rooms.rs`): each room's leaves (indices into
+/// the whole scene, ascending), the grammar that parsed it and its parse (over the room's
+/// leaves, in that order). One room when the stage is not a floor of several.
+pub struct RoomsParse {
+    /// The grammars the job could choose from.
+    pub grammars: Vec<Grammar>,
+    /// The rooms, in the order of their first leaf.
+    pub rooms: Vec<RoomParse>,
+}
+
+/// One room of a [`RoomsParse`].
+pub struct RoomParse {
+    /// Its leaves in the whole scene, ascending.
+    pub leaves: Vec<usize>,
+    /// Index of its grammar in [`RoomsParse::grammars`].
+    pub grammar: usize,
+    /// Its parse, over `scene.subset(&leaves)`.
+    pub parse: Parse,
+}
+
+/// Runs the job on a stage that may hold several rooms: the rooms are found from its
+/// floors (`parse/rooms.rs`) and each parsed on its own, by the grammar of lowest energy
+/// on it (the given one, or the embedded of every type). Rooms are parsed one after the
+/// other, each with all threads.
+pub fn run_rooms(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result<RoomsParse, JobError> {
+    let grammars = prepared(job, grammars)?;
+    let rooms = match job.method {
+        Method::Exact => vec![(0..scene.leaves.len()).collect()],
+        _ => find_rooms(scene, &RoomOptions::default()),
+    };
+    let n = rooms.len();
+    let mut parsed = Vec::with_capacity(n);
+    for (i, leaves) in rooms.into_iter().enumerate() {
+        let (grammar, parse) = if n == 1 {
+            best_parse(job, &grammars, scene, "")?
+        } else {
+            best_parse(job, &grammars, &scene.subset(&leaves), &format!("room {}/{n}: ", i + 1))?
+        };
+        parsed.push(RoomParse { leaves, grammar, parse });
+    }
+    Ok(RoomsParse { grammars, rooms: parsed })
+}
+
+/// The grammars with the job's energy terms, checked against its method.
+fn prepared(job: &ParseJob, mut grammars: Vec<Grammar>) -> Result<Vec<Grammar>, JobError> {
     if job.method == Method::Flat && !matches!(job.grammar, GrammarSource::File(_)) {
         return Err(JobError::BadGrammarChoice("the flat method needs a flat grammar file (scenegrammar train --flat)".into()));
     }
-    let dp = DpOptions { max_memory: Some(job.limits.max_memory), ..job.dp };
-    let mut best: Option<(Grammar, Parse)> = None;
-    let n = grammars.len();
-    for (i, mut g) in grammars.into_iter().enumerate() {
-        crate::progress::phase(&if n > 1 { format!("parsing as {} ({}/{n})", g.name(g.axiom), i + 1) } else { "parsing".into() });
-        g.terms = job.terms;
-        let p = match job.method {
-            Method::ShapeOnly => baseline::shape_only(&g, scene),
-            Method::Exact => exact_parse(&g, scene)?,
-            Method::Hierarchical | Method::Flat => parse_with_structure(&g, scene, &dp)?,
-        };
-        if best.as_ref().is_none_or(|(_, b)| p.energy.total() < b.energy.total()) {
-            best = Some((g, p));
-        }
+    if grammars.is_empty() {
+        return Err(JobError::BadGrammarChoice("no grammar to parse with".into()));
     }
-    let (g, mut p) = best.ok_or_else(|| JobError::BadGrammarChoice("no grammar to parse with".into()))?;
-    crate::progress::stage("confidence", 0);
-    mark_unknown(&g, scene, &mut p, job.dp.unknown);
-    mark_confidence(&g, scene, &mut p, job.min_confidence);
-    Ok((g, p))
+    for g in &mut grammars {
+        g.terms = job.terms;
+    }
+    Ok(grammars)
 }
 
-/// Learns a grammar from annotated scenes (the `train` command and `engine.train`): the
-/// flat baseline's from the annotations flattened, and with `calibrate` its confidence
-/// calibrated on held-out training scenes (`calibrate.rs`) when there are at least two.
+/// The index of the grammar whose parse of `scene` has the lowest energy (of several, the
+/// lowest `selection_energy`: objects left unknown explained by each grammar's null
+/// model), with that parse, its unknown objects and (but for shape-only) its confidences
+/// marked. `room` prefixes the progress phases.
+fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -> Result<(usize, Parse), JobError> {
+    let dp = DpOptions { max_memory: Some(job.limits.max_memory), ..job.dp };
+    let mut best: Option<(usize, Parse, f64)> = None;
+    let n = grammars.len();
+    for (i, g) in grammars.iter().enumerate() {
+        crate::progress::phase(&if n > 1 {
+            format!("{room}parsing as {} ({}/{n})", g.name(g.axiom), i + 1)
+        } else {
+            format!("{room}parsing")
+        });
+        let mut p = match job.method {
+            Method::ShapeOnly => baseline::shape_only(g, scene),
+            Method::Exact => exact_parse(g, scene)?,
+            Method::Hierarchical | Method::Flat => parse_with_structure(g, scene, &dp)?,
+        };
+        mark_unknown(g, scene, &mut p, job.dp.unknown);
+        let e = if n > 1 { selection_energy(g, scene, &p) } else { p.energy.total() };
+        if best.as_ref().is_none_or(|(_, _, b)| e < *b) {
+            best = Some((i, p, e));
+        }
+    }
+    let (i, mut p, _) = best.expect("at least one grammar");
+    let g = &grammars[i];
+    // Shape-only labels leaves one by one: its tree is not a parse under the grammar's
+    // rules, which the confidence's changes of a parse need.
+    if job.method != Method::ShapeOnly {
+        crate::progress::stage("confidence", 0);
+        mark_confidence(g, scene, &mut p, job.min_confidence);
+    }
+    Ok((i, p))
+}
+
+/// Learns a grammar from annotated scenes (the `train` command and `engine.train`), the
+/// rooms of an annotated house each a scene of its own: the flat baseline's from the
+/// annotations flattened, and with `calibrate` its confidence calibrated on held-out
+/// training scenes (`calibrate.rs`) when there are at least two.
 pub fn train(
     scenes: &[Scene],
     scene_type: Option<&str>,
@@ -151,6 +228,14 @@ pub fn train(
     options: &LearnOptions,
     calibrate: bool,
 ) -> Result<Grammar, GrammarError> {
+    // A house's rooms are learned from as scenes of their own.
+    let rooms: Vec<Scene>;
+    let scenes = if scenes.iter().any(|s| s.truth.as_ref().is_some_and(|t| t.label == HOUSE)) {
+        rooms = scenes.iter().cloned().flat_map(annotated_rooms).collect();
+        &rooms
+    } else {
+        scenes
+    };
     let flattened: Vec<Scene>;
     let scenes = if flat {
         flattened = scenes.iter().map(baseline::flatten_scene).collect();
@@ -164,11 +249,6 @@ pub fn train(
         g.calibration = Some(crate::calibrate::calibrate(&used, options, &DpOptions::default())?);
     }
     Ok(g)
-}
-
-/// Loads the grammars and runs the job.
-pub fn run(job: &ParseJob, scene: &Scene) -> Result<(Grammar, Parse), JobError> {
-    run_with(job, load_grammar(&job.grammar)?, scene)
 }
 
 /// The energy of a given hierarchy of `scene` under `g`, term by term (the `energy`

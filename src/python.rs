@@ -128,8 +128,9 @@ fn parse(
     let job = ParseJob { grammar: grammar_source(grammar, scene_type), method, min_confidence, ..ParseJob::default() };
     let scene = scene.scene()?;
     py.detach(move || {
-        let (g, p) = job::run(&job, &scene).map_err(job_err)?;
-        let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), None);
+        let grammars = job::load_grammar(&job.grammar).map_err(job_err)?;
+        let parsed = job::run_rooms(&job, grammars, &scene).map_err(job_err)?;
+        let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
         serde_json::to_string(&h).map_err(|e| to_py_err(e, false))
     })
 }

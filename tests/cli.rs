@@ -318,6 +318,72 @@ fn parse_a_leaves_file_to_a_hierarchy_file() {
     assert_eq!(files_in(tmp.path()), ["tiny.hierarchy.json"], "no temporary file left behind");
 }
 
+/// The tiny bedroom twice, 20 m apart, each on a floor of its own with a wall along it:
+/// a floor of two rooms, as a leaves file.
+fn tiny_house(dir: &Path) -> PathBuf {
+    use scenegrammar::interchange::leaves;
+    use scenegrammar::mesh::primitives::cuboid;
+    let room = leaves::read(&tiny_bedroom()).unwrap();
+    let mut house = room.clone();
+    house.id = "tiny_house".into();
+    house.leaves.clear();
+    house.truth = None;
+    let bounds = room.leaves.iter().map(|l| l.mesh.aabb()).reduce(|a, b| a.union(&b)).unwrap();
+    for k in 0..2 {
+        let shift = glam::DVec3::new(20.0 * k as f64, 0.0, 0.0);
+        for leaf in &room.leaves {
+            let mut leaf = leaf.clone();
+            leaf.id = format!("/house/room_{k}{}", leaf.id);
+            leaf.mesh.points_world.iter_mut().for_each(|p| *p += shift);
+            house.leaves.push(leaf);
+        }
+        let (lo, hi) =
+            (bounds.min + shift - glam::DVec3::new(1.0, 1.0, 0.0), bounds.max + shift + glam::DVec3::new(1.0, 1.0, 0.0));
+        let floor = cuboid(glam::DVec3::new(lo.x, lo.y, bounds.min.z - 0.1), glam::DVec3::new(hi.x, hi.y, bounds.min.z));
+        let wall = cuboid(glam::DVec3::new(lo.x, hi.y, bounds.min.z), glam::DVec3::new(hi.x, hi.y + 0.15, bounds.min.z + 2.5));
+        for (name, mesh) in [("floor", floor), ("wall", wall)] {
+            house.leaves.push(scenegrammar::scene::Leaf { id: format!("/house/room_{k}/{name}"), area_m2: mesh.area_m2(), mesh });
+        }
+    }
+    let file = dir.join("tiny_house.leaves.json");
+    leaves::write(&file, &house).unwrap();
+    file
+}
+
+#[test]
+fn the_shape_only_baseline_parses_without_confidences() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("shape.hierarchy.json");
+    let o = run(&[&"parse", &tiny_bedroom(), &"--scene-type", &"bedroom", &"--method", &"shape-only", &"-o", &out]);
+    assert_success(&o, "parse --method shape-only");
+    let h: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(h["method"], "shape-only");
+    assert!(h["root"]["children"].as_array().unwrap().iter().all(|c| c.get("confidence").is_none()));
+}
+
+#[test]
+fn a_floor_of_two_rooms_parses_as_a_house_of_two_rooms() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = tiny_house(tmp.path());
+    let out = tmp.path().join("house.hierarchy.json");
+    let o = run(&[&"parse", &input, &"--scene-type", &"bedroom", &"-o", &out, &"--json"]);
+    assert_success(&o, "parse");
+    let result: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(result["scene_type"], "house");
+    assert!(stderr(&o).contains("as house of 2 rooms"), "{}", stderr(&o));
+    let h: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(h["root"]["label"], "house");
+    let rooms = h["root"]["children"].as_array().unwrap();
+    assert_eq!(rooms.iter().map(|r| r["label"].as_str().unwrap()).collect::<Vec<_>>(), ["bedroom", "bedroom"]);
+    for (k, room) in rooms.iter().enumerate() {
+        let mut ids = Vec::new();
+        leaf_ids(room, &mut ids);
+        assert!(ids.iter().all(|id| id.starts_with(&format!("/house/room_{k}/"))), "room {k} holds its own meshes: {ids:?}");
+    }
+    let grammar_id = h["grammar_id"].as_str().unwrap();
+    assert!(!grammar_id.contains('+'), "both rooms parsed by the one bedroom grammar: {grammar_id}");
+}
+
 #[test]
 fn parse_twice_gives_byte_identical_files() {
     let tmp = tempfile::tempdir().unwrap();

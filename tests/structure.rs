@@ -4,42 +4,17 @@
 
 mod common;
 
-use glam::DVec3;
 use scenegrammar::grammar::{learn, LearnOptions};
-use scenegrammar::mesh::primitives::cuboid;
 use scenegrammar::parse::{parse_with_structure, score, DpOptions};
-use scenegrammar::scene::{Content, Leaf, Node, Scene};
-
-/// A room of the property tests with a floor and four walls in a `structure` group.
-fn with_structure(mut s: Scene) -> (Scene, Vec<usize>) {
-    let mut arch = Vec::new();
-    let mut kids = Vec::new();
-    let pieces = [
-        ("floor", DVec3::new(-1.0, -1.0, -0.02), DVec3::new(12.0, 7.0, 0.02)),
-        ("wall", DVec3::new(-1.0, -1.1, 0.0), DVec3::new(12.0, 0.1, 2.6)),
-        ("wall", DVec3::new(-1.0, 6.0, 0.0), DVec3::new(12.0, 0.1, 2.6)),
-        ("wall", DVec3::new(-1.1, -1.0, 0.0), DVec3::new(0.1, 7.0, 2.6)),
-        ("wall", DVec3::new(11.0, -1.0, 0.0), DVec3::new(0.1, 7.0, 2.6)),
-    ];
-    for (label, min, size) in pieces {
-        let mesh = cuboid(min, min + size);
-        s.leaves.push(Leaf { id: format!("/room/{label}_{}", s.leaves.len()), area_m2: mesh.area_m2(), mesh });
-        arch.push(s.leaves.len() - 1);
-        kids.push(Node { label: label.into(), content: Content::Leaves(vec![s.leaves.len() - 1]) });
-    }
-    if let Some(Node { content: Content::Children(children), .. }) = s.truth.as_mut() {
-        children.push(Node { label: "structure".into(), content: Content::Children(kids) });
-    }
-    (s, arch)
-}
+use scenegrammar::scene::Scene;
 
 #[test]
 fn architecture_is_one_structure_group_and_never_inside_furniture() {
-    let train: Vec<Scene> = (0..12).map(|i| with_structure(common::room(700 + i, 9)).0).collect();
+    let train: Vec<Scene> = (0..12).map(|i| common::with_structure(common::room(700 + i, 9)).0).collect();
     let g = learn(&train, None, &LearnOptions::default()).unwrap();
     let structure = g.label("structure").unwrap();
     for seed in 0..6 {
-        let (scene, arch) = with_structure(common::room(900 + seed, 9));
+        let (scene, arch) = common::with_structure(common::room(900 + seed, 9));
         let p = parse_with_structure(&g, &common::hidden(scene.clone()), &DpOptions::default()).unwrap();
         let groups: Vec<_> = p.tree.children.iter().filter(|c| c.label == structure).collect();
         assert_eq!(groups.len(), 1, "seed {seed}: one structure group");

@@ -105,10 +105,10 @@ pub fn convert(
     }
     job.limits.check_scene(&scene).map_err(|error| WorkerError::OverLimit { path: input.display().to_string(), error })?;
     let t1 = Instant::now();
-    let (g, p) =
-        job::run_with(job, grammars, &scene).map_err(|error| WorkerError::Engine { path: input.display().to_string(), error })?;
+    let parsed = job::run_rooms(job, grammars, &scene)
+        .map_err(|error| WorkerError::Engine { path: input.display().to_string(), error })?;
     // No timing in the file: outputs must be byte-identical run to run.
-    let h: HierarchyFile = hierarchy::to_wire(&g, &scene, &p, job.method.name(), None);
+    let h: HierarchyFile = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
     let hfile = tmp.path().join("hierarchy.json");
     hierarchy::write(&hfile, &h)?;
     let t2 = Instant::now();

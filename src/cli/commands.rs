@@ -16,7 +16,8 @@ use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::limits::Limits;
 use scenegrammar::parse::objects::ObjectOptions;
-use scenegrammar::parse::{CandidateOptions, DpOptions, RefineOptions};
+use scenegrammar::parse::rooms::{annotated_rooms, found_rooms, RoomOptions, RoomsFound};
+use scenegrammar::parse::{CandidateOptions, ChildrenBound, DpOptions, RefineOptions};
 use scenegrammar::scene::Scene;
 
 use super::args::{
@@ -288,6 +289,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             unknown: args.unknown_threshold,
             objects: (!args.no_object_proposals).then(ObjectOptions::default),
             refine: (!args.no_refine).then(RefineOptions::default),
+            children: (!args.unbounded_children).then(ChildrenBound::default),
             input_hierarchy: !args.ignore_input_hierarchy,
             ..DpOptions::default()
         },
@@ -314,15 +316,15 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     };
     let read_secs = started.elapsed().as_secs_f64();
     let parse_start = Instant::now();
-    let (g, p) = job::run_with(&job, grammars, &scene).map_err(|e| match e {
+    let parsed = job::run_rooms(&job, grammars, &scene).map_err(|e| match e {
         JobError::Parse(e) => anyhow::Error::new(e).context(args.input.display().to_string()),
         other => bad_choice(other),
     })?;
     let parse_secs = parse_start.elapsed().as_secs_f64();
     let timing =
         args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
-    let h = hierarchy::to_wire(&g, &scene, &p, job.method.name(), timing);
-    let result = json().then(|| parse_result(&args, &h, &g, read_secs, parse_secs));
+    let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), timing);
+    let result = json().then(|| parse_result(&args, &h, read_secs, parse_secs));
     scenegrammar::progress::phase(&format!("writing {}", args.output.display()));
     match stage {
         None => hierarchy::write(&args.output, &h)?,
@@ -334,14 +336,16 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         }
     }
     drop(progress);
+    let rooms = parsed.rooms.len();
     note!(
-        "parsed {} as {} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
+        "parsed {} as {}{} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
         scene.id,
-        g.name(g.axiom),
+        h.root.label,
+        if rooms > 1 { format!(" of {rooms} rooms") } else { String::new() },
         job.method.name(),
-        p.stats.leaves,
-        p.stats.candidates,
-        p.energy.total(),
+        h.stats.leaves,
+        h.stats.candidates,
+        h.energy.total,
         parse_secs,
         args.output.display()
     );
@@ -352,13 +356,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
 }
 
 /// `parse --json`: what was written and what it holds, objects counted by label.
-fn parse_result(
-    args: &ParseArgs,
-    h: &hierarchy::HierarchyFile,
-    g: &Grammar,
-    read_secs: f64,
-    parse_secs: f64,
-) -> serde_json::Value {
+fn parse_result(args: &ParseArgs, h: &hierarchy::HierarchyFile, read_secs: f64, parse_secs: f64) -> serde_json::Value {
     fn count(n: &hierarchy::HNode, objects: &mut BTreeMap<String, usize>) {
         if n.leaves.is_some() {
             *objects.entry(n.label.clone()).or_default() += 1;
@@ -375,7 +373,7 @@ fn parse_result(
         "input": args.input,
         "output": args.output,
         "scene_id": h.scene_id,
-        "scene_type": g.name(g.axiom),
+        "scene_type": h.root.label,
         "grammar_id": h.grammar_id,
         "method": h.method,
         "objects": objects,
@@ -412,6 +410,14 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         }
         Some(name) => Some(job::load_grammar(&grammar_source(name)).map_err(bad_choice)?),
     };
+    // Houses are scored room by room: with a given grammar on the rooms the parser cuts
+    // them into (so finding the rooms is judged too), with training on their true rooms.
+    let mut rooms = RoomsFound::default();
+    let scenes: Vec<Scene> = if given.is_some() {
+        scenes.into_iter().flat_map(|s| found_rooms(s, &RoomOptions::default(), &mut rooms)).collect()
+    } else {
+        scenes.into_iter().flat_map(annotated_rooms).collect()
+    };
     let scene_type = scenes[0].truth.as_ref().map(|t| t.label.clone()).unwrap_or_default();
     let e = Experiment {
         protocol: match args.protocol {
@@ -430,6 +436,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             unknown: args.unknown_threshold,
             objects: (!args.no_object_proposals).then(ObjectOptions::default),
             refine: (!args.no_refine).then(RefineOptions::default),
+            children: (!args.unbounded_children).then(ChildrenBound::default),
             ..DpOptions::default()
         },
         seed: args.seed,
@@ -476,9 +483,13 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     let summaries: Vec<_> = results.iter().map(|r| r.summary(&scene_type)).collect();
     if json() {
-        print_json(
-            &serde_json::json!({"scene_type": scene_type, "scenes": scenes.len(), "summaries": summaries, "results": results}),
-        )?;
+        print_json(&serde_json::json!({
+            "scene_type": scene_type,
+            "scenes": scenes.len(),
+            "rooms": (rooms.houses > 0).then_some(rooms),
+            "summaries": summaries,
+            "results": results
+        }))?;
     } else {
         let o = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
         println!("{scene_type}: {} scenes, {:.1} s", scenes.len(), started.elapsed().as_secs_f64());
@@ -500,6 +511,12 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
                 o(s.parse_at_most_truth),
                 s.mean_parse_secs,
                 s.failures
+            );
+        }
+        if rooms.houses > 0 {
+            println!(
+                "rooms: {} found in {} houses of {} true rooms, {} of them with exactly a true room's meshes",
+                rooms.found, rooms.houses, rooms.true_rooms, rooms.exact
             );
         }
         for s in summaries.iter().filter(|s| s.scene_type_accuracy.is_some()) {

@@ -8,6 +8,8 @@ use serde::{Deserialize, Serialize};
 use super::leaves::NodeWire;
 use super::{read_json, write_json_atomic, InterchangeError};
 use crate::grammar::{Grammar, ParseNode, Terms, UNKNOWN};
+use crate::job::RoomsParse;
+use crate::parse::rooms::HOUSE;
 use crate::parse::{NodeConfidence, Parse};
 use crate::scene::Scene;
 
@@ -147,6 +149,74 @@ pub fn to_wire(g: &Grammar, scene: &Scene, parse: &Parse, method: &str, timing: 
             peak_state_bytes: (s.peak_state_bytes > 0).then_some(s.peak_state_bytes),
         },
         timing,
+    }
+}
+
+/// Builds the file for a parse of a stage cut into rooms (`job::run_rooms`): one room is
+/// written as [`to_wire`] writes it; several as `house → room → ...`, each room's tree as
+/// its grammar gave it, the file's energy and statistics summed over the rooms (peak
+/// state bytes: the largest room's), and its grammar id the ids of the rooms' grammars,
+/// distinct, in room order, joined by `+`.
+pub fn rooms_to_wire(parse: &RoomsParse, scene: &Scene, method: &str, timing: Option<BTreeMap<String, f64>>) -> HierarchyFile {
+    if let [room] = parse.rooms.as_slice() {
+        return to_wire(&parse.grammars[room.grammar], scene, &room.parse, method, timing);
+    }
+    let total_area = scene.area_m2().max(f64::MIN_POSITIVE);
+    let mut ids: Vec<&str> = Vec::new();
+    let mut energy = Terms::default();
+    let mut stats = StatsWire {
+        leaves: scene.leaves.len(),
+        candidates: 0,
+        states: None,
+        missing_true_internal: None,
+        peak_state_bytes: None,
+    };
+    let rooms: Vec<HNode> = parse
+        .rooms
+        .iter()
+        .map(|room| {
+            let g = &parse.grammars[room.grammar];
+            if !ids.contains(&g.id.as_str()) {
+                ids.push(&g.id);
+            }
+            energy += room.parse.energy;
+            let sub = scene.subset(&room.leaves);
+            let h = to_wire(g, &sub, &room.parse, method, None);
+            stats.candidates += h.stats.candidates;
+            stats.states = Some(stats.states.unwrap_or(0) + h.stats.states.unwrap_or(0));
+            stats.peak_state_bytes = stats.peak_state_bytes.max(h.stats.peak_state_bytes);
+            let mut root = h.root;
+            scale_area(&mut root, sub.area_m2() / total_area);
+            root
+        })
+        .collect();
+    HierarchyFile {
+        format: FORMAT.into(),
+        scene_id: scene.id.clone(),
+        grammar_id: ids.join("+"),
+        method: method.into(),
+        tool: Some(concat!("scenegrammar ", env!("CARGO_PKG_VERSION")).into()),
+        root: HNode {
+            label: HOUSE.to_owned(),
+            children: Some(rooms),
+            leaves: None,
+            energy: Some(Terms::default().into()),
+            area_share: Some(1.0),
+            parsed_as: None,
+            confidence: None,
+            alternatives: None,
+        },
+        energy: energy.into(),
+        stats,
+        timing,
+    }
+}
+
+/// Rescales the area shares of a room's nodes from the room's area to the house's.
+fn scale_area(n: &mut HNode, factor: f64) {
+    n.area_share = n.area_share.map(|a| (a * factor).clamp(0.0, 1.0));
+    for c in n.children.iter_mut().flatten() {
+        scale_area(c, factor);
     }
 }
 

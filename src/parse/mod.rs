@@ -8,6 +8,7 @@ pub mod dp;
 pub mod exact;
 pub mod objects;
 pub mod refine;
+pub mod rooms;
 pub mod structure;
 pub mod unknown;
 
@@ -16,7 +17,7 @@ use crate::scene::{Node, Scene};
 
 pub use candidates::{CandidateOptions, Candidates};
 pub use confidence::NodeConfidence;
-pub use dp::{parse_scene, DpOptions};
+pub use dp::{parse_scene, ChildrenBound, DpOptions};
 pub use refine::RefineOptions;
 pub use structure::parse_with_structure;
 pub use unknown::{labeled_tree, mark_unknown, UnknownThreshold};

@@ -56,6 +56,39 @@ pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: Un
     pre_order(&parse.tree, &is_unknown, &mut parse.unknown);
 }
 
+/// The energy by which grammars compete for a scene (`--grammar auto`, `job.rs`): the
+/// parse's energy with the shape of each object left `unknown` explained by the grammar's
+/// null model instead of by its label, `−T(x) log P_null(x)` in place of `−T(x) log
+/// P_g(l, x)`. Raw energies are decided by the few objects a grammar cannot explain: a
+/// bathroom's pile of towels forced into a plant of 14 meshes cost the bathroom grammar
+/// 18,398 nats, and the bedroom grammar, with a broader plant, won the room. Every
+/// grammar's null model is a density over the same descriptors, so the sums compare.
+pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
+    let total = parse.energy.total();
+    let Some(null) = g.null.as_ref() else { return total };
+    if !parse.unknown.iter().any(|&u| u) {
+        return total;
+    }
+    let samples = sample_scene(scene, g.options.sample_seed);
+    let mut nodes = Vec::new();
+    fn collect<'a>(n: &'a ParseNode, out: &mut Vec<&'a ParseNode>) {
+        out.push(n);
+        n.children.iter().for_each(|c| collect(c, out));
+    }
+    collect(&parse.tree, &mut nodes);
+    let change: f64 = nodes
+        .iter()
+        .zip(&parse.unknown)
+        .zip(&parse.node_energies)
+        .filter(|((_, &unknown), _)| unknown)
+        .map(|((n, _), own)| {
+            let t = crate::grammar::energy::t_weight(n.children.len());
+            -t * null.log_pdf(&shape_descriptor(&samples, &n.leaves)) - own.geometry
+        })
+        .sum();
+    total + change
+}
+
 fn pre_order(n: &ParseNode, is_unknown: &impl Fn(&ParseNode) -> bool, out: &mut Vec<bool>) {
     out.push(is_unknown(n));
     for c in &n.children {

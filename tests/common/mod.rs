@@ -75,3 +75,26 @@ pub fn hidden(mut scene: Scene) -> Scene {
     scene.truth = None;
     scene
 }
+
+/// A room of the property tests with a floor and four walls in a `structure` group.
+pub fn with_structure(mut s: Scene) -> (Scene, Vec<usize>) {
+    let mut arch = Vec::new();
+    let mut kids = Vec::new();
+    let pieces = [
+        ("floor", DVec3::new(-1.0, -1.0, -0.02), DVec3::new(12.0, 7.0, 0.02)),
+        ("wall", DVec3::new(-1.0, -1.1, 0.0), DVec3::new(12.0, 0.1, 2.6)),
+        ("wall", DVec3::new(-1.0, 6.0, 0.0), DVec3::new(12.0, 0.1, 2.6)),
+        ("wall", DVec3::new(-1.1, -1.0, 0.0), DVec3::new(0.1, 7.0, 2.6)),
+        ("wall", DVec3::new(11.0, -1.0, 0.0), DVec3::new(0.1, 7.0, 2.6)),
+    ];
+    for (label, min, size) in pieces {
+        let mesh = cuboid(min, min + size);
+        s.leaves.push(Leaf { id: format!("/room/{label}_{}", s.leaves.len()), area_m2: mesh.area_m2(), mesh });
+        arch.push(s.leaves.len() - 1);
+        kids.push(Node { label: label.into(), content: Content::Leaves(vec![s.leaves.len() - 1]) });
+    }
+    if let Some(Node { content: Content::Children(children), .. }) = s.truth.as_mut() {
+        children.push(Node { label: "structure".into(), content: Content::Children(kids) });
+    }
+    (s, arch)
+}

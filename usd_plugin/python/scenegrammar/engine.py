@@ -107,7 +107,9 @@ def parse_document(
     min_confidence: float | None = None,
 ) -> dict[str, Any]:
     """Parses a leaves document into a hierarchy document; nodes less confident than
-    `min_confidence` are written `unknown` (`parsed_as` naming the label they were given)."""
+    `min_confidence` are written `unknown` (`parsed_as` naming the label they were given).
+    A floor of several rooms comes back as `house → room → ...`, each room parsed on its
+    own (docs/formats.md, "Several rooms")."""
     arrays = _scene_arrays(doc)
     text = _engine_call(lambda: _engine.parse(arrays, grammar=_fspath(grammar), scene_type=scene_type, method=method,
                                               min_confidence=min_confidence))
