@@ -678,6 +678,47 @@ def realistic(ctx: Ctx) -> Section:
     return Section("Realistic rooms, embedded grammars", body)
 
 
+# Whole floors (scale issue, item 2): houses of held-out realistic rooms side by side,
+# `scenegen house`, room i of house k drawn with seed HOUSE_SEED + 4k + i.
+HOUSE_ROOMS = ("bedroom", "living_room", "kitchen", "bathroom")
+HOUSES = 5
+HOUSE_SEED = 1000
+
+
+def houses(ctx: Ctx) -> Section:
+    """Floors of several rooms parsed with `--grammar auto`: rooms found, typed, scored."""
+    folder = ctx.work / "houses"
+    count = 1 if ctx.quick else HOUSES
+    for k in range(count):
+        out = folder / f"house_{k}.usda"
+        if not out.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            subprocess.run([sys.executable, "-m", "scenegen", "house", "--rooms", ",".join(HOUSE_ROOMS),
+                            "--seed", str(HOUSE_SEED + len(HOUSE_ROOMS) * k), "-o", str(out)],
+                           check=True, stdout=subprocess.DEVNULL, env=dict(ctx.env, PYTHONPATH=str(REPO / "scripts")))
+    r = run_eval(ctx, "houses", str(folder), ["--grammar", "auto"], methods=["hierarchical"])
+    rooms, s = r["rooms"], summary(r)
+    types = method_result(r)["scene_types"]
+    wrong = ", ".join(f"{t} as {c}" for t, c in types if t != c) or "none"
+    leaves = [sc["leaves"] for sc in method_result(r)["per_scene"]]
+    body = (f"{count} floors of {len(HOUSE_ROOMS)} held-out realistic rooms each ({', '.join(HOUSE_ROOMS)}; "
+            f"`scenegen house --rooms {','.join(HOUSE_ROOMS)} --seed {HOUSE_SEED}+{len(HOUSE_ROOMS)}k`), "
+            "each room with its own floor, walls and clutter, the rooms 0.3 m apart. `parse` cuts a floor into rooms "
+            "at its floors and gives each the embedded grammar of lowest selection energy (`docs/algorithm.md`, "
+            "\"Rooms\"); `eval --grammar auto` scores the rooms it cuts. The scale issue's bars: rooms found and "
+            "typed correctly in ≥ 95 % of rooms, object F1 ≥ 90 %.\n\n")
+    body += table(["houses", "true rooms", "rooms found", "found exactly", "typed right", "meshes a room",
+                   "object F1 %", "object instance F1 %", "group instance F1 %", "wrongly unknown %", "s / room",
+                   "typed wrong"],
+                  [[str(rooms["houses"]), str(rooms["true_rooms"]), str(rooms["found"]), str(rooms["exact"]),
+                    f"{sum(t == c for t, c in types)} of {len(types)}", f"{min(leaves)}-{max(leaves)}",
+                    fmt(s["object_f1"]), fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]),
+                    fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}", wrong]])
+    body += ("\n\n's / room' is the parse of the winning grammar; `auto` parses each room with all seven embedded "
+             "grammars.\n")
+    return Section("Whole floors: rooms found and typed", body)
+
+
 def confidence(ctx: Ctx, main: dict[str, dict]) -> Section:
     """Per-node confidence (confidence issue): calibration and discrimination of object
     and group nodes' confidence on held-out parses, and a reliability diagram."""
@@ -935,6 +976,7 @@ def run(ctx: Ctx) -> list[str]:
     sections = [s6, s7, fig8(ctx, over), fig9(ctx), examples(ctx), fig11(ctx), fig12(ctx), fig13(ctx, main, over),
                 fig14(ctx, main, over)]
     sections.append(realistic(ctx))
+    sections.append(houses(ctx))
     sections.append(confidence(ctx, main))
     loop = correction_loop(ctx)
     if loop is not None:

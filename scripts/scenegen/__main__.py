@@ -3,6 +3,7 @@
     python -m scenegen scene --type bedroom --seed 3 [--variant clean|overseg|realistic|raw]
                              [--raw-of clean|overseg|realistic] [--study-corner] [--hard]
                              [--small] [--y-up-cm] [--instanced] [--author-scale LO HI] -o out.usda
+    python -m scenegen house --rooms bedroom,kitchen,... [--seed 0] [--variant realistic] [--y-up-cm] -o out.usda
     python -m scenegen datasets --out DIR [--seed 0] [--quick] [--jobs N] [--only NAME ...]
     python -m scenegen plan SCENE.usda -o plan.png
     python -m scenegen lookalike [--scenes N]
@@ -40,6 +41,17 @@ def _cmd_scene(a: argparse.Namespace) -> int:
     else:
         write_stage(D.build_stage(scene, a.variant, instanced=a.instanced), out, frame)
         print(f"wrote {out}")
+    return 0
+
+
+def _cmd_house(a: argparse.Namespace) -> int:
+    from .house import house_stage
+    types = [t for t in a.rooms.split(",") if t]
+    unknown = sorted(set(types) - set(SCENE_TYPES))
+    if unknown:
+        raise SystemExit(f"scenegen house: unknown room type(s) {', '.join(unknown)} (known: {', '.join(SCENE_TYPES)})")
+    write_stage(house_stage(types, a.seed, a.variant), Path(a.output), Y_UP_CM if a.y_up_cm else Z_UP_M)
+    print(f"wrote {a.output} ({len(types)} rooms)")
     return 0
 
 
@@ -112,6 +124,14 @@ def parser() -> argparse.ArgumentParser:
                    help="realistic variant: the range of the author scale jitter (default 0.85 1.25)")
     s.add_argument("-o", "--output", required=True)
     s.set_defaults(fn=_cmd_scene)
+
+    s = sub.add_parser("house", help="write a floor of several rooms side by side, annotated house → room → ...")
+    s.add_argument("--rooms", required=True, help="room types, comma-separated (repeat a type for several rooms)")
+    s.add_argument("--seed", type=int, default=0, help="room i is drawn with seed SEED + i")
+    s.add_argument("--variant", choices=D.VARIANTS, default="realistic")
+    s.add_argument("--y-up-cm", action="store_true", help="write a Y-up stage in centimetres")
+    s.add_argument("-o", "--output", required=True)
+    s.set_defaults(fn=_cmd_house)
 
     s = sub.add_parser("datasets", help="write all datasets with manifests and print statistics")
     s.add_argument("--out", required=True)

@@ -389,6 +389,30 @@ def test_cli_scene_and_plan(tmp_path):
         main(["scene", "--type", "nursery", "-o", str(out)])
 
 
+def test_house_holds_its_rooms_side_by_side_each_labeled_with_its_type(tmp_path):
+    out = tmp_path / "floor.usda"
+    assert main(["house", "--rooms", "bathroom,kitchen,bathroom", "--seed", "5", "-o", str(out)]) == 0
+    stage = Usd.Stage.Open(str(out))
+    house = stage.GetDefaultPrim()
+    assert house.GetAttribute("semantic:label").Get() == "house"
+    rooms = house.GetChildren()
+    assert [r.GetAttribute("semantic:label").Get() for r in rooms] == ["bathroom", "kitchen", "bathroom"]
+    assert [r.GetName() for r in rooms] == ["bathroom_0", "kitchen_1", "bathroom_2"]
+    boxes = [UsdGeom.Imageable(r).ComputeWorldBound(Usd.TimeCode.Default(), "default").ComputeAlignedRange()
+             for r in rooms]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            apart = any(a.GetMin()[k] >= b.GetMax()[k] or b.GetMin()[k] >= a.GetMax()[k] for k in (0, 1))
+            assert apart, "rooms do not overlap on the ground"
+    # Each room is the room the scene command writes (seed 5 + i), moved.
+    one = tmp_path / "kitchen.usda"
+    assert main(["scene", "--type", "kitchen", "--seed", "6", "--variant", "realistic", "-o", str(one)]) == 0
+    meshes = lambda p: sum(1 for d in Usd.PrimRange(p) if d.IsA(UsdGeom.Mesh))  # noqa: E731
+    assert meshes(rooms[1]) == meshes(Usd.Stage.Open(str(one)).GetDefaultPrim())
+    with pytest.raises(SystemExit):
+        main(["house", "--rooms", "bedroom,nursery", "-o", str(out)])
+
+
 def test_fixtures_pass_usd_validation():
     UsdValidation = pytest.importorskip("pxr.UsdValidation")
     ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
