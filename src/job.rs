@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+use rayon::prelude::*;
+
 use crate::grammar::{self, file, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
@@ -146,8 +148,8 @@ pub struct RoomParse {
 
 /// Runs the job on a stage that may hold several rooms: the rooms are found from its
 /// floors (`parse/rooms.rs`) and each parsed on its own, by the grammar of lowest energy
-/// on it (the given one, or the embedded of every type). Rooms are parsed one after the
-/// other, each with all threads.
+/// on it (the given one, or the embedded of every type). Rooms are parsed in parallel;
+/// each room's parse is the one it would get alone, whatever the thread count.
 pub fn run_rooms(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Result<RoomsParse, JobError> {
     let grammars = prepared(job, grammars)?;
     let rooms = match job.method {
@@ -155,15 +157,19 @@ pub fn run_rooms(job: &ParseJob, grammars: Vec<Grammar>, scene: &Scene) -> Resul
         _ => find_rooms(scene, &RoomOptions::default()),
     };
     let n = rooms.len();
-    let mut parsed = Vec::with_capacity(n);
-    for (i, leaves) in rooms.into_iter().enumerate() {
-        let (grammar, parse) = if n == 1 {
-            best_parse(job, &grammars, scene, "")?
-        } else {
-            best_parse(job, &grammars, &scene.subset(&leaves), &format!("room {}/{n}: ", i + 1))?
-        };
-        parsed.push(RoomParse { leaves, grammar, parse });
+    if n == 1 {
+        let (grammar, parse) = best_parse(job, &grammars, scene, "")?;
+        let leaves = (0..scene.leaves.len()).collect();
+        return Ok(RoomsParse { grammars, rooms: vec![RoomParse { leaves, grammar, parse }] });
     }
+    let parsed = rooms
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, leaves)| {
+            let (grammar, parse) = best_parse(job, &grammars, &scene.subset(&leaves), &format!("room {}/{n}: ", i + 1))?;
+            Ok(RoomParse { leaves, grammar, parse })
+        })
+        .collect::<Result<Vec<_>, JobError>>()?;
     Ok(RoomsParse { grammars, rooms: parsed })
 }
 

@@ -103,6 +103,11 @@ fn a_house_is_cut_into_its_true_rooms_and_parsed_as_house_of_rooms() {
     assert!((file.energy.total - alone).abs() < 1e-6, "{} against {alone}", file.energy.total);
     let shares: f64 = rooms.iter().map(|r| r.area_share.unwrap()).sum();
     assert!((shares - 1.0).abs() < 1e-9, "the rooms' area shares sum to the house: {shares}");
+    // Rooms parse in parallel: one thread gives the same file.
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let alone = one.install(|| run_rooms(&job, vec![g.clone()], &common::hidden(h.clone())).unwrap());
+    let a = serde_json::to_string(&rooms_to_wire(&alone, &h, "hierarchical", None)).unwrap();
+    assert_eq!(a, serde_json::to_string(&file).unwrap(), "the same on one thread");
 }
 
 #[test]
