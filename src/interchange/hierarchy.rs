@@ -9,9 +9,10 @@ use super::leaves::NodeWire;
 use super::{read_json, write_json_atomic, InterchangeError};
 use crate::grammar::{Grammar, ParseNode, Terms, UNKNOWN};
 use crate::job::RoomsParse;
+use crate::mesh::TriMesh;
 use crate::parse::rooms::HOUSE;
 use crate::parse::{NodeConfidence, Parse};
-use crate::scene::Scene;
+use crate::scene::{Leaf, Scene};
 
 /// The `format` value this build reads and writes.
 pub const FORMAT: &str = "scenegrammar.hierarchy/1";
@@ -180,7 +181,21 @@ pub fn rooms_to_wire(parse: &RoomsParse, scene: &Scene, method: &str, timing: Op
                 ids.push(&g.id);
             }
             energy += room.parse.energy;
-            let sub = scene.subset(&room.leaves);
+            // The file needs the room's leaf ids and areas, not a copy of its geometry.
+            let sub = Scene {
+                id: scene.id.clone(),
+                source: scene.source.clone(),
+                leaves: room
+                    .leaves
+                    .iter()
+                    .map(|&i| Leaf {
+                        id: scene.leaves[i].id.clone(),
+                        area_m2: scene.leaves[i].area_m2,
+                        mesh: TriMesh { points_world: Vec::new(), triangles: Vec::new() },
+                    })
+                    .collect(),
+                truth: None,
+            };
             let h = to_wire(g, &sub, &room.parse, method, None);
             stats.candidates += h.stats.candidates;
             stats.states = Some(stats.states.unwrap_or(0) + h.stats.states.unwrap_or(0));
