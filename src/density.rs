@@ -154,7 +154,10 @@ impl DiagMixture {
 #[derive(Debug, Clone)]
 pub struct Kde1d {
     lo: f64,
-    step: f64,
+    /// Grid points per unit of `x`.
+    inv_step: f64,
+    /// The last grid interval's start, in grid units: `len − 1`.
+    last: f64,
     log_floor: f64,
     log_table: Vec<f32>,
 }
@@ -176,28 +179,44 @@ impl Kde1d {
         let (lo, hi) = (c_min - 8.0 * h_max, c_max + 8.0 * h_max);
         let points = (((hi - lo) / (h_min / 4.0)).ceil() as usize + 1).clamp(64, 1 << 16);
         let step = (hi - lo) / (points - 1) as f64;
-        // Sum each kernel only over the grid points within 8 bandwidths of its centre.
+        // Sum each kernel only over the grid points within 8 bandwidths of its centre. On an
+        // even grid a Gaussian's ratio of one point to the next is itself geometric, so two
+        // products per point replace an `exp` (relative drift ~1e-13 over a kernel's
+        // points, far below the f32 the table keeps).
         let mut table = vec![0.0f64; points];
         let n = centres.len() as f64;
         for (&c, &h) in centres.iter().zip(bandwidths) {
             let first = (((c - 8.0 * h) - lo) / step).floor().max(0.0) as usize;
             let last = ((((c + 8.0 * h) - lo) / step).ceil() as usize).min(points - 1);
-            for (i, t) in table.iter_mut().enumerate().take(last + 1).skip(first) {
-                *t += log_normal(lo + i as f64 * step, c, h).exp() / n;
+            if first > last {
+                continue;
+            }
+            let t = lo + first as f64 * step - c;
+            let (two_h2, step2) = (2.0 * h * h, step * step);
+            let mut value = log_normal(lo + first as f64 * step, c, h).exp() / n;
+            let mut ratio = (-(2.0 * t * step + step2) / two_h2).exp();
+            let shrink = (-step2 / (h * h)).exp();
+            for v in &mut table[first..=last] {
+                *v += value;
+                value *= ratio;
+                ratio *= shrink;
             }
         }
-        Kde1d { lo, step, log_floor: floor.ln(), log_table: table.into_iter().map(|v| v.max(floor).ln() as f32).collect() }
+        let log_table: Vec<f32> = table.into_iter().map(|v| v.max(floor).ln() as f32).collect();
+        Kde1d { lo, inv_step: 1.0 / step, last: (points - 1) as f64, log_floor: floor.ln(), log_table }
     }
 
     /// `ln max(density(x), floor)`, linearly interpolated in the table.
     pub fn log_density(&self, x: f64) -> f64 {
-        let u = (x - self.lo) / self.step;
-        if u.is_nan() || u < 0.0 || u >= (self.log_table.len() - 1) as f64 {
+        let u = (x - self.lo) * self.inv_step;
+        // `!(u < last)` is also true of NaN.
+        if !(u >= 0.0 && u < self.last) {
             return self.log_floor;
         }
         let i = u as usize;
         let f = u - i as f64;
-        f64::from(self.log_table[i]) * (1.0 - f) + f64::from(self.log_table[i + 1]) * f
+        let (a, b) = (self.log_table[i], self.log_table[i + 1]);
+        f64::from(a) * (1.0 - f) + f64::from(b) * f
     }
 }
 
@@ -256,6 +275,21 @@ mod tests {
         let table = Kde1d::tabulate(&[0.0, 1.0], &[0.5, 0.5], 1e-3);
         assert!((table.log_density(0.5).exp() - expected).abs() < 1e-3 * expected);
         assert!((table.log_density(100.0) - 1e-3f64.ln()).abs() < 1e-12, "the floor far away");
+    }
+
+    #[test]
+    fn every_grid_point_holds_the_exact_density() {
+        // Bandwidths 200x apart: the widest kernel spans thousands of grid points, the
+        // longest run of the table's recurrence.
+        let centres = [0.0, 0.02, 0.5, 3.0, -1.0];
+        let h = [0.075, 0.075, 0.3, 0.01, 2.0];
+        let t = Kde1d::tabulate(&centres, &h, 1e-6);
+        assert!(t.log_table.len() > 5000);
+        for (i, &v) in t.log_table.iter().enumerate() {
+            let x = t.lo + i as f64 / t.inv_step;
+            let e = Kde1d::exact(&centres, &h, x).max(1e-6).ln();
+            assert!((f64::from(v) - e).abs() < 1e-5 * e.abs().max(1.0), "grid point {i}: {v} against {e}");
+        }
     }
 
     #[test]

@@ -27,6 +27,13 @@ pub fn layout_descriptor(x: &Aabb, y: &Aabb) -> [f64; LAYOUT_DIMS] {
     ]
 }
 
+/// `D_s(y, x)` from `D_s(x, y)`, exactly: the vertical offsets negated (the second
+/// and third swapped), the distances kept, the two overlap ratios swapped. The parser
+/// scores every pair in both orders, and this halves the box arithmetic.
+pub fn reversed(d: &[f64; LAYOUT_DIMS]) -> [f64; LAYOUT_DIMS] {
+    [-d[0], -d[2], -d[1], d[3], d[4], d[6], d[5]]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -34,6 +41,18 @@ mod tests {
 
     fn aabb(min: [f64; 3], max: [f64; 3]) -> Aabb {
         Aabb { min: DVec3::from(min), max: DVec3::from(max) }
+    }
+
+    #[test]
+    fn the_reversed_descriptor_is_the_descriptor_of_the_reversed_pair() {
+        let stand = aabb([0.0, 0.0, 0.0], [0.5, 0.4, 0.6]);
+        let lamp = aabb([0.1, 0.13, 0.6], [0.3, 0.3, 1.07]);
+        let far = aabb([3.3, -1.7, 0.2], [4.1, 0.0, 2.9]);
+        for (x, y) in [(&lamp, &stand), (&stand, &far), (&far, &lamp), (&lamp, &lamp)] {
+            let (forward, back) = (layout_descriptor(x, y), layout_descriptor(y, x));
+            // Exactly equal (a zero offset may come back as −0, which is equal).
+            assert_eq!(reversed(&forward), back, "{x:?} {y:?}");
+        }
     }
 
     #[test]

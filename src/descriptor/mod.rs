@@ -9,7 +9,7 @@ pub mod layout;
 pub mod samples;
 pub mod shape;
 
-pub use layout::{layout_descriptor, LAYOUT_DIMS};
+pub use layout::{layout_descriptor, reversed, LAYOUT_DIMS};
 pub use samples::{sample_scene, LeafSamples, SAMPLES_PER_LEAF};
 pub use shape::{shape_descriptor, SHAPE_DIMS};
 

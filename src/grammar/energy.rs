@@ -1,7 +1,7 @@
 //! The energy of a hierarchy under a grammar (Eq. 2-9): E(H) = Σ_x E(x) with
 //! E(x) = −T(x) log(P_prod(x) P_g(x) P*_s(x)). The parser minimises exactly this.
 
-use crate::descriptor::{layout_descriptor, shape_descriptor, LeafSamples, SHAPE_DIMS};
+use crate::descriptor::{layout_descriptor, reversed, shape_descriptor, LeafSamples, LAYOUT_DIMS, SHAPE_DIMS};
 use crate::mesh::Aabb;
 use crate::scene::{Content, Node};
 
@@ -73,12 +73,27 @@ impl Grammar {
     /// pairs never seen together. `px`, `py` are right-hand positions in the parent's rule.
     pub fn log_spatial(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
         let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
-        match rule.spatial[px * rule.rhs.len() + py] {
-            None => crate::descriptor::LAYOUT_DIMS as f64 * self.options.spatial_density_floor.ln(),
-            Some(m) => {
-                let d = layout_descriptor(x, y);
-                self.spatial[m].kdes().iter().zip(d).map(|(k, v)| k.log_density(v)).sum()
-            }
+        self.log_layout_density(rule.spatial[px * rule.rhs.len() + py], || layout_descriptor(x, y))
+    }
+
+    /// `log P_s(parent, x, y) + log P_s(parent, y, x)`, both orders of a pair (as every
+    /// caller sums them) from one descriptor: the same value as the two calls.
+    pub fn log_spatial_both(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
+        let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
+        let n = rule.rhs.len();
+        let (forward, back) = (rule.spatial[px * n + py], rule.spatial[py * n + px]);
+        let mut d = None;
+        let mut descriptor = || *d.get_or_insert_with(|| layout_descriptor(x, y));
+        let first = self.log_layout_density(forward, &mut descriptor);
+        first + self.log_layout_density(back, || reversed(&descriptor()))
+    }
+
+    /// `log P_s` of a descriptor under spatial model `m`, the floor where there is none;
+    /// the descriptor is computed only when a model needs it.
+    fn log_layout_density(&self, m: Option<usize>, descriptor: impl FnOnce() -> [f64; LAYOUT_DIMS]) -> f64 {
+        match m {
+            None => LAYOUT_DIMS as f64 * self.options.spatial_density_floor.ln(),
+            Some(m) => self.spatial[m].kdes().iter().zip(descriptor()).map(|(k, v)| k.log_density(v)).sum(),
         }
     }
 

@@ -321,7 +321,7 @@ impl<'a> Parent<'a> {
         for (j, (_, bj)) in self.children.iter().enumerate() {
             if j != i {
                 let pj = self.positions[j];
-                sum += self.g.log_spatial(self.label, p, pj, bi, bj) + self.g.log_spatial(self.label, pj, p, bj, bi);
+                sum += self.g.log_spatial_both(self.label, p, pj, bi, bj);
             }
         }
         sum

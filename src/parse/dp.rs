@@ -174,17 +174,13 @@ struct Context<'a> {
 }
 
 impl Context<'_> {
-    fn spatial(&self, l: LabelId, a: Kid, b: Kid) -> f64 {
-        let (pa, pb) = (self.pos[l][a.1] as usize, self.pos[l][b.1] as usize);
-        self.g.log_spatial(l, pa, pb, &self.boxes[a.0 as usize], &self.boxes[b.0 as usize])
-    }
-
     /// Σ log P_s over ordered pairs across the two child lists.
     fn cross(&self, l: LabelId, a: &[Kid], b: &[Kid]) -> f64 {
         let mut sum = 0.0;
-        for &p in a {
-            for &q in b {
-                sum += self.spatial(l, p, q) + self.spatial(l, q, p);
+        for &(p, pl) in a {
+            for &(q, ql) in b {
+                let (pp, pq) = (self.pos[l][pl] as usize, self.pos[l][ql] as usize);
+                sum += self.g.log_spatial_both(l, pp, pq, &self.boxes[p as usize], &self.boxes[q as usize]);
             }
         }
         sum

@@ -71,7 +71,7 @@ impl Search<'_> {
                     for &(k, kl) in &acc.kids {
                         let (pk, bk, bb) =
                             (rule.position(kl).expect("on the rule"), self.boxes[k as usize], self.boxes[block as usize]);
-                        added += g.log_spatial(l, at, pk, &bb, &bk) + g.log_spatial(l, pk, at, &bk, &bb);
+                        added += g.log_spatial_both(l, at, pk, &bb, &bk);
                     }
                     acc.kids.push((block, c));
                     acc.counts[at] += 1;

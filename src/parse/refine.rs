@@ -14,6 +14,9 @@
 //! ancestors up to the lowest common one), and of their layout terms only the pairs of
 //! the members that changed.
 
+use std::cell::{RefCell, RefMut};
+use std::collections::HashMap;
+
 use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
 use crate::grammar::energy::{t_weight, union_box};
 use crate::grammar::null::best_log_likelihood;
@@ -128,6 +131,17 @@ struct Committed {
     valid: bool,
 }
 
+/// What the shape of a set of leaves gives, computed once: the search scores the same
+/// objects under many labels and in many trial moves.
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    descriptor: [f64; SHAPE_DIMS],
+    /// `log P_null` of the descriptor, once asked for.
+    null_log: Option<f64>,
+    /// The best furniture label's log-likelihood at the best author scale, once asked for.
+    best: Option<f64>,
+}
+
 struct Search<'a> {
     g: &'a Grammar,
     samples: &'a [LeafSamples],
@@ -141,6 +155,8 @@ struct Search<'a> {
     architecture: Vec<LabelId>,
     /// The object labels that are not architecture, as `unknown.rs` weighs them.
     furniture: Vec<LabelId>,
+    /// By sorted leaf set.
+    shapes: RefCell<HashMap<Vec<usize>, Shape>>,
 }
 
 impl<'a> Search<'a> {
@@ -156,6 +172,7 @@ impl<'a> Search<'a> {
             unknown: g.null.as_ref().zip(unknown),
             architecture: Vec::new(),
             furniture: Vec::new(),
+            shapes: RefCell::default(),
         };
         s.architecture = g.architecture().map(|(_, labels)| labels).unwrap_or_default();
         s.furniture =
@@ -207,6 +224,17 @@ impl<'a> Search<'a> {
         union_box(self.samples, leaves)
     }
 
+    /// The shape of a sorted leaf set, its descriptor computed on first use.
+    fn shape(&self, leaves: &[usize]) -> RefMut<'_, Shape> {
+        RefMut::map(self.shapes.borrow_mut(), |shapes| {
+            if !shapes.contains_key(leaves) {
+                let descriptor = shape_descriptor(self.samples, leaves);
+                shapes.insert(leaves.to_vec(), Shape { descriptor, null_log: None, best: None });
+            }
+            shapes.get_mut(leaves).expect("just inserted")
+        })
+    }
+
     /// The node's own energy, E(x) (an object's with its parts'), from what it was last
     /// committed with: the layout term is updated for the members that changed, not redone
     /// (an object's parts, a group's children). Infinite where the grammar does not allow
@@ -220,10 +248,10 @@ impl<'a> Search<'a> {
         let g = self.g;
         let slot = &self.slots[i];
         let invalid = Committed { energy: f64::INFINITY, ..Committed::default() };
-        let descriptor = shape_descriptor(self.samples, &slot.leaves);
+        let descriptor = self.shape(&slot.leaves).descriptor;
         if slot.object && slot.leaves.len() == 1 {
             let t = g.leaf_energy(slot.label, &descriptor);
-            let geometry = self.outlier_capped(slot.label, &descriptor, t.geometry, 1.0);
+            let geometry = self.outlier_capped(slot.label, &slot.leaves, t.geometry, 1.0);
             return Committed { energy: t.production + geometry, ..Committed::default() };
         }
         let mut members: Vec<Member> = Vec::new();
@@ -247,7 +275,7 @@ impl<'a> Search<'a> {
         let pair_sum = if spatial && g.terms.spatial { self.pair_sum(i, &members) } else { 0.0 };
         let t = g.internal_energy(slot.label, &descriptor, members.len(), &counts, pair_sum);
         let geometry = if slot.object {
-            self.outlier_capped(slot.label, &descriptor, t.geometry, t_weight(members.len()))
+            self.outlier_capped(slot.label, &slot.leaves, t.geometry, t_weight(members.len()))
         } else {
             t.geometry
         };
@@ -261,16 +289,19 @@ impl<'a> Search<'a> {
     /// than merged into a neighbour whose geometry it spoils less than a wrong label
     /// costs. A shape some label explains keeps its full cost, so a wrong label is not
     /// made cheap.
-    fn outlier_capped(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS], geometry: f64, t: f64) -> f64 {
+    fn outlier_capped(&self, label: LabelId, leaves: &[usize], geometry: f64, t: f64) -> f64 {
         match self.unknown {
             Some((null, tau)) if self.g.terms.geometry && !self.architecture.contains(&label) => {
-                let null_log = null.log_pdf(descriptor);
+                let mut shape = self.shape(leaves);
+                let descriptor = shape.descriptor;
+                let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
                 let cap = -t * (null_log + tau);
                 // The labels are searched only where the cap binds: most objects fit theirs.
                 if geometry <= cap {
                     return geometry;
                 }
-                let best = best_log_likelihood(self.furniture.iter().map(|&l| &self.g.geometry[l]), descriptor);
+                let furniture = || best_log_likelihood(self.furniture.iter().map(|&l| &self.g.geometry[l]), &descriptor);
+                let best = *shape.best.get_or_insert_with(furniture);
                 if best - null_log < tau {
                     cap
                 } else {
@@ -285,9 +316,7 @@ impl<'a> Search<'a> {
     /// pairs of changed members taken out and put back, or all pairs when the label changed.
     fn pair_sum(&self, i: usize, members: &[Member]) -> f64 {
         let label = self.slots[i].label;
-        let both = |x: &Member, y: &Member| {
-            self.g.log_spatial(label, x.1, y.1, &x.2, &y.2) + self.g.log_spatial(label, y.1, x.1, &y.2, &x.2)
-        };
+        let both = |x: &Member, y: &Member| self.g.log_spatial_both(label, x.1, y.1, &x.2, &y.2);
         let within = |set: &[&Member]| -> f64 {
             (0..set.len()).flat_map(|a| (a + 1..set.len()).map(move |b| (a, b))).map(|(a, b)| both(set[a], set[b])).sum()
         };
