@@ -2,6 +2,7 @@
 """Scaling benchmark of the whole `parse` command against the I/O floor of the same stage.
 
     .venv/bin/python scripts/bench_scale.py [--sizes 10,30,100,300,1000] [--budget 600] [--out DIR]
+        [--engine PATH] [--extra "ARGS"]
 
 Each stage holds the first N meshes (nearest the origin first) of held-out realistic
 bedrooms (`scenegen scene --variant realistic`, seeds from 2000) set side by side 12 m
@@ -12,6 +13,8 @@ apart, flattened into one usdc. For each size it measures, each in a fresh proce
   measured against, scale issue);
 - `scenegrammar parse STAGE -o OUT.usdc --scene-type bedroom --timing`: wall seconds, the
   engine's own seconds (`parse_secs`) and the peak resident memory of the largest process.
+  `--engine` times another build (an earlier commit's, side by side on one machine);
+  `--extra` adds parse options (`--extra "--grammar auto"` in place of the scene type).
 
 A size whose parse runs past `--budget` seconds is stopped and reported as over budget;
 larger sizes are skipped. Writes `scale.json` and a log-log plot `scale.png` to `--out`.
@@ -120,6 +123,8 @@ def main() -> None:
     ap.add_argument("--sizes", default="10,30,100,300,1000")
     ap.add_argument("--budget", type=float, default=600.0, help="seconds a parse may take before it is stopped")
     ap.add_argument("--out", type=Path, default=Path("."))
+    ap.add_argument("--engine", type=Path, default=ENGINE, help="the scenegrammar binary to time")
+    ap.add_argument("--extra", default="--scene-type bedroom", help="parse options beside the stage and limits")
     a = ap.parse_args()
     sizes = [int(s) for s in a.sizes.split(",")]
     a.out.mkdir(parents=True, exist_ok=True)
@@ -136,8 +141,8 @@ def main() -> None:
                                capture_output=True, text=True, check=True)
             floor, triangles = float(t.stdout.split()[0]), int(t.stdout.split()[1])
             hierarchy = work / "h.json"
-            code, secs, rss, err = measure([str(ENGINE), "parse", str(stage), "-o", str(hierarchy), "--scene-type",
-                                            "bedroom", "--timing", "-q", "--max-meshes", "1000000",
+            code, secs, rss, err = measure([str(a.engine), "parse", str(stage), "-o", str(hierarchy), *a.extra.split(),
+                                            "--timing", "-q", "--max-meshes", "1000000",
                                             "--max-triangles", "1000000000", "--max-memory", "20G"], a.budget)
             engine = json.loads(hierarchy.read_text())["timing"]["parse_secs"] if code == 0 else None
             row = {"meshes": meshes, "triangles": triangles, "io_floor_secs": floor,

@@ -17,6 +17,7 @@ use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
 use crate::parse::exact::exact_parse;
+use crate::parse::select;
 use crate::parse::unknown::selection_energy;
 use crate::parse::{labeled_tree, mark_unknown, parse_with_structure, DpOptions};
 use crate::scene::Scene;
@@ -447,23 +448,25 @@ pub fn run_given(
     scenes: &[Scene],
     grammars: &[Grammar],
     e: &Experiment,
+    shortlist: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Vec<MethodResult> {
-    let grammars: Vec<Grammars> = grammars
+    let with_terms: Vec<Grammar> = grammars
         .iter()
         .map(|g| {
             let mut g = g.clone();
             g.terms = e.terms;
-            (Ok(g), None)
+            g
         })
         .collect();
+    let grammars: Vec<Grammars> = with_terms.iter().map(|g| (Ok(g.clone()), None)).collect();
     let done = AtomicUsize::new(0);
     let outcomes: Vec<(usize, SceneOutcome)> = (0..scenes.len())
         .into_par_iter()
         .map(|i| {
             let mut best: Option<SceneOutcome> = None;
-            for g in &grammars {
-                let o = run_scene(e, g, &scenes[i]);
+            for k in select::shortlist(&with_terms, &scenes[i], &e.dp, shortlist, "") {
+                let o = run_scene(e, &grammars[k], &scenes[i]);
                 best = Some(match best {
                     None => o,
                     Some(b) => SceneOutcome {

@@ -10,6 +10,7 @@ use crate::grammar::{self, file, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
 use crate::parse::rooms::{annotated_rooms, find_rooms, RoomOptions, HOUSE};
+use crate::parse::select;
 use crate::parse::unknown::selection_energy;
 use crate::parse::{mark_confidence, mark_unknown, parse_with_structure, score, DpOptions, Parse, ParseError};
 use crate::scene::{Node, Scene};
@@ -86,6 +87,9 @@ pub struct ParseJob {
     pub limits: Limits,
     /// Nodes less confident than this are written `unknown` (`parse/confidence.rs`).
     pub min_confidence: Option<f64>,
+    /// With several grammars, how many (of the lowest quick selection energies) a room
+    /// is parsed with in full (`parse/select.rs`); 0 parses it with every one.
+    pub shortlist: usize,
 }
 
 impl Default for ParseJob {
@@ -97,6 +101,7 @@ impl Default for ParseJob {
             terms: TermMask::default(),
             limits: Limits::default(),
             min_confidence: None,
+            shortlist: select::DEFAULT_SHORTLIST,
         }
     }
 }
@@ -195,9 +200,12 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
     let dp = DpOptions { max_memory: Some(job.limits.max_memory), ..job.dp };
     let mut best: Option<(usize, Parse, f64)> = None;
     let n = grammars.len();
-    for (i, g) in grammars.iter().enumerate() {
+    let ranked = matches!(job.method, Method::Hierarchical | Method::Flat);
+    let shortlist = if ranked { select::shortlist(grammars, scene, &dp, job.shortlist, room) } else { (0..n).collect() };
+    for (k, &i) in shortlist.iter().enumerate() {
+        let g = &grammars[i];
         crate::progress::phase(&if n > 1 {
-            format!("{room}parsing as {} ({}/{n})", g.name(g.axiom), i + 1)
+            format!("{room}parsing as {} ({}/{})", g.name(g.axiom), k + 1, shortlist.len())
         } else {
             format!("{room}parsing")
         });

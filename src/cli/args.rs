@@ -233,6 +233,11 @@ pub struct ParseArgs {
     /// more than twice, plus four, the most children its label had in training.
     #[arg(long)]
     pub unbounded_children: bool,
+    /// With several grammars (`auto`), parse each room in full with only this many: those
+    /// whose quick parse of it (narrower beams) has the lowest selection energy; 0 (the
+    /// default) parses it in full with every one.
+    #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
+    pub shortlist: usize,
     /// Ignore the input's prim hierarchy: by default the meshes below each prim are
     /// proposed as a group (soft evidence, weighed by the energy like any candidate).
     #[arg(long)]
@@ -365,6 +370,11 @@ pub struct EvalArgs {
     /// more than twice, plus four, the most children its label had in training.
     #[arg(long)]
     pub unbounded_children: bool,
+    /// With several grammars (`auto`), parse each room in full with only this many: those
+    /// whose quick parse of it (narrower beams) has the lowest selection energy; 0 (the
+    /// default) parses it in full with every one.
+    #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
+    pub shortlist: usize,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number.

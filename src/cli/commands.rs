@@ -296,6 +296,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         terms: term_mask(&args.disable_term),
         limits: args.limits.limits(),
         min_confidence: args.min_confidence,
+        shortlist: args.shortlist,
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     let started = Instant::now();
@@ -474,7 +475,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         }
     };
     let results = match (&given, train.is_empty()) {
-        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, &progress),
+        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, args.shortlist, &progress),
         (None, true) => experiment::run(&scenes, &e, &progress),
         (None, false) => experiment::run_cross(&train, &scenes, &e, &progress),
     };

@@ -9,6 +9,7 @@ pub mod exact;
 pub mod objects;
 pub mod refine;
 pub mod rooms;
+pub mod select;
 pub mod structure;
 pub mod unknown;
 

@@ -1,0 +1,85 @@
+//! Choosing a grammar among several (`--grammar auto`): the quick ranking keeps the
+//! room's own grammar, and a shortlist parses a room as every grammar in full would.
+
+mod common;
+
+use glam::DVec3;
+use scenegrammar::grammar::{learn, Grammar, LearnOptions};
+use scenegrammar::job::{run_rooms, ParseJob};
+use scenegrammar::mesh::primitives::cuboid;
+use scenegrammar::parse::select::shortlist;
+use scenegrammar::parse::DpOptions;
+use scenegrammar::scene::{Content, Leaf, Node, Scene, Source};
+
+/// A garden: groves of two or three tall thin trees and low wide benches, nothing like
+/// the rooms' desks, chairs and shelves.
+fn garden(seed: u64) -> Scene {
+    let mut leaves = Vec::new();
+    let mut groves = Vec::new();
+    for g in 0..2 + seed as usize % 2 {
+        let origin = DVec3::new(g as f64 * 4.0, (seed % 3) as f64, 0.0);
+        let mut kids = Vec::new();
+        for t in 0..2 + (seed as usize + g) % 2 {
+            let min = origin + DVec3::new(t as f64 * 1.1, 0.0, 0.0);
+            let mesh = cuboid(min, min + DVec3::new(0.3, 0.3, 3.0 + 0.2 * t as f64));
+            leaves.push(Leaf { id: format!("/garden/tree_{}", leaves.len()), area_m2: mesh.area_m2(), mesh });
+            kids.push(Node { label: "tree".into(), content: Content::Leaves(vec![leaves.len() - 1]) });
+        }
+        let min = origin + DVec3::new(0.0, 1.0, 0.0);
+        let mesh = cuboid(min, min + DVec3::new(1.8, 0.5, 0.45));
+        leaves.push(Leaf { id: format!("/garden/bench_{}", leaves.len()), area_m2: mesh.area_m2(), mesh });
+        kids.push(Node { label: "bench".into(), content: Content::Leaves(vec![leaves.len() - 1]) });
+        groves.push(Node { label: "grove".into(), content: Content::Children(kids) });
+    }
+    Scene {
+        id: format!("garden_{seed}"),
+        source: Source::default(),
+        leaves,
+        truth: Some(Node { label: "garden".into(), content: Content::Children(groves) }),
+    }
+}
+
+fn grammars() -> Vec<Grammar> {
+    let options = LearnOptions::default();
+    let gardens: Vec<Scene> = (0..8).map(garden).collect();
+    vec![
+        learn(&gardens, None, &options).expect("garden grammar"),
+        learn(&common::training_set(7), None, &options).expect("room grammar"),
+    ]
+}
+
+#[test]
+fn the_quick_ranking_keeps_each_scene_s_own_grammar() {
+    let grammars = grammars();
+    let dp = DpOptions::default();
+    for seed in 100..104 {
+        let room = common::hidden(common::room(seed, 9));
+        assert_eq!(shortlist(&grammars, &room, &dp, 1, ""), vec![1], "{}", room.id);
+        let garden = common::hidden(garden(seed));
+        assert_eq!(shortlist(&grammars, &garden, &dp, 1, ""), vec![0], "{}", garden.id);
+    }
+}
+
+#[test]
+fn a_shortlist_of_none_or_of_every_grammar_keeps_every_grammar() {
+    let grammars = grammars();
+    let room = common::hidden(common::room(100, 9));
+    for keep in [0, 2, 5] {
+        assert_eq!(shortlist(&grammars, &room, &DpOptions::default(), keep, ""), vec![0, 1], "keep {keep}");
+    }
+}
+
+#[test]
+fn a_room_parsed_from_a_shortlist_of_one_is_the_room_parsed_with_every_grammar() {
+    let grammars = grammars();
+    for seed in 200..203 {
+        let scene = common::hidden(common::room(seed, 9));
+        let parse = |shortlist| {
+            let job = ParseJob { shortlist, ..ParseJob::default() };
+            let parsed = run_rooms(&job, grammars.clone(), &scene).expect("parses");
+            let room = parsed.rooms.into_iter().next().expect("one room");
+            (room.grammar, room.parse.tree, room.parse.energy.total())
+        };
+        assert_eq!(parse(1), parse(0), "{}", scene.id);
+    }
+}
