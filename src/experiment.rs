@@ -451,21 +451,21 @@ pub fn run_given(
     shortlist: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Vec<MethodResult> {
-    let with_terms: Vec<Grammar> = grammars
+    let grammars: Vec<Grammars> = grammars
         .iter()
         .map(|g| {
             let mut g = g.clone();
             g.terms = e.terms;
-            g
+            (Ok(g), None)
         })
         .collect();
-    let grammars: Vec<Grammars> = with_terms.iter().map(|g| (Ok(g.clone()), None)).collect();
+    let given: Vec<&Grammar> = grammars.iter().filter_map(|(g, _)| g.as_ref().ok()).collect();
     let done = AtomicUsize::new(0);
     let outcomes: Vec<(usize, SceneOutcome)> = (0..scenes.len())
         .into_par_iter()
         .map(|i| {
             let mut best: Option<SceneOutcome> = None;
-            for k in select::shortlist(&with_terms, &scenes[i], &e.dp, shortlist, "") {
+            for k in select::shortlist(&given, &scenes[i], &e.dp, shortlist, "") {
                 let o = run_scene(e, &grammars[k], &scenes[i]);
                 best = Some(match best {
                     None => o,

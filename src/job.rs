@@ -201,7 +201,11 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
     let mut best: Option<(usize, Parse, f64)> = None;
     let n = grammars.len();
     let ranked = matches!(job.method, Method::Hierarchical | Method::Flat);
-    let shortlist = if ranked { select::shortlist(grammars, scene, &dp, job.shortlist, room) } else { (0..n).collect() };
+    let shortlist = if ranked {
+        select::shortlist(&grammars.iter().collect::<Vec<_>>(), scene, &dp, job.shortlist, room)
+    } else {
+        (0..n).collect()
+    };
     for (k, &i) in shortlist.iter().enumerate() {
         let g = &grammars[i];
         crate::progress::phase(&if n > 1 {

@@ -54,9 +54,9 @@ fn the_quick_ranking_keeps_each_scene_s_own_grammar() {
     let dp = DpOptions::default();
     for seed in 100..104 {
         let room = common::hidden(common::room(seed, 9));
-        assert_eq!(shortlist(&grammars, &room, &dp, 1, ""), vec![1], "{}", room.id);
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, &dp, 1, ""), vec![1], "{}", room.id);
         let garden = common::hidden(garden(seed));
-        assert_eq!(shortlist(&grammars, &garden, &dp, 1, ""), vec![0], "{}", garden.id);
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &garden, &dp, 1, ""), vec![0], "{}", garden.id);
     }
 }
 
@@ -65,7 +65,11 @@ fn a_shortlist_of_none_or_of_every_grammar_keeps_every_grammar() {
     let grammars = grammars();
     let room = common::hidden(common::room(100, 9));
     for keep in [0, 2, 5] {
-        assert_eq!(shortlist(&grammars, &room, &DpOptions::default(), keep, ""), vec![0, 1], "keep {keep}");
+        assert_eq!(
+            shortlist(&grammars.iter().collect::<Vec<_>>(), &room, &DpOptions::default(), keep, ""),
+            vec![0, 1],
+            "keep {keep}"
+        );
     }
 }
 

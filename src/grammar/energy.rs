@@ -73,7 +73,10 @@ impl Grammar {
     /// pairs never seen together. `px`, `py` are right-hand positions in the parent's rule.
     pub fn log_spatial(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
         let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
-        self.log_layout_density(rule.spatial[px * rule.rhs.len() + py], || layout_descriptor(x, y))
+        match rule.spatial[px * rule.rhs.len() + py] {
+            None => self.log_spatial_floor(),
+            Some(m) => self.log_layout_density(m, &layout_descriptor(x, y)),
+        }
     }
 
     /// `log P_s(parent, x, y) + log P_s(parent, y, x)`, both orders of a pair (as every
@@ -82,19 +85,24 @@ impl Grammar {
         let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
         let n = rule.rhs.len();
         let (forward, back) = (rule.spatial[px * n + py], rule.spatial[py * n + px]);
-        let mut d = None;
-        let mut descriptor = || *d.get_or_insert_with(|| layout_descriptor(x, y));
-        let first = self.log_layout_density(forward, &mut descriptor);
-        first + self.log_layout_density(back, || reversed(&descriptor()))
+        if forward.is_none() && back.is_none() {
+            return self.log_spatial_floor() + self.log_spatial_floor();
+        }
+        let d = layout_descriptor(x, y);
+        let under = |m: Option<usize>, d: &[f64; LAYOUT_DIMS]| {
+            m.map_or_else(|| self.log_spatial_floor(), |m| self.log_layout_density(m, d))
+        };
+        under(forward, &d) + under(back, &reversed(&d))
     }
 
-    /// `log P_s` of a descriptor under spatial model `m`, the floor where there is none;
-    /// the descriptor is computed only when a model needs it.
-    fn log_layout_density(&self, m: Option<usize>, descriptor: impl FnOnce() -> [f64; LAYOUT_DIMS]) -> f64 {
-        match m {
-            None => LAYOUT_DIMS as f64 * self.options.spatial_density_floor.ln(),
-            Some(m) => self.spatial[m].kdes().iter().zip(descriptor()).map(|(k, v)| k.log_density(v)).sum(),
-        }
+    /// `log P_s` of a pair never seen together.
+    fn log_spatial_floor(&self) -> f64 {
+        LAYOUT_DIMS as f64 * self.options.spatial_density_floor.ln()
+    }
+
+    /// `log P_s` of a layout descriptor under spatial model `m`.
+    fn log_layout_density(&self, m: usize, d: &[f64; LAYOUT_DIMS]) -> f64 {
+        self.spatial[m].kdes().iter().zip(d).map(|(k, &v)| k.log_density(v)).sum()
     }
 
     /// `log P_prod` of a leaf node: for an object that the grammar can split into parts,

@@ -32,7 +32,7 @@ pub fn quick_options(dp: &DpOptions) -> DpOptions {
 /// lowest selection energy; every grammar when `keep` is 0 or at least their number. A
 /// grammar whose quick parse fails ranks last (its full parse reports why, if it comes
 /// to that). `room` prefixes the progress phases.
-pub fn shortlist(grammars: &[Grammar], scene: &Scene, dp: &DpOptions, keep: usize, room: &str) -> Vec<usize> {
+pub fn shortlist(grammars: &[&Grammar], scene: &Scene, dp: &DpOptions, keep: usize, room: &str) -> Vec<usize> {
     if keep == 0 || keep >= grammars.len() {
         return (0..grammars.len()).collect();
     }
