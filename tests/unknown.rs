@@ -1,7 +1,8 @@
-//! The honest `unknown` (real-scenes issue, item 2): objects annotated `unknown` stay out
-//! of the grammar and feed its null model; a parse leaves an object unknown where its
-//! label explains its shape worse than the null model by more than the threshold; the
-//! energies are the grammar's; scorers count `unknown` as neither right nor wrong.
+//! The honest `unknown` (real-scenes issue, item 2): objects annotated `unknown` are the
+//! grammar's own `unknown` label and feed its null model; a parse leaves an object
+//! unknown where the search gives it that label, or where its label explains its shape
+//! worse than the null model by more than the threshold; the energies are the grammar's;
+//! scorers count `unknown` as neither right nor wrong.
 
 mod common;
 
@@ -41,9 +42,12 @@ fn grammar() -> Grammar {
 }
 
 #[test]
-fn objects_annotated_unknown_stay_out_of_the_grammar_and_feed_its_null_model() {
+fn objects_annotated_unknown_are_the_grammars_unknown_label_and_feed_its_null_model() {
     let g = grammar();
-    assert!(g.label(UNKNOWN).is_none(), "no grammar label for unknown");
+    let own = g.unknown_label().expect("a grammar label for what was annotated unknown");
+    assert_eq!(g.geometry[own].count, 5, "the five slabs");
+    assert!(g.rules[g.axiom].as_ref().unwrap().position(own).is_some(), "where the slabs stood: below the room");
+    assert!(!g.furniture_labels().contains(&own), "not a label the null model is weighed against");
     let null = g.null.as_ref().expect("a null model");
     assert!(null.threshold.is_finite());
     assert!(null.held_out_false_unknown <= LearnOptions::default().unknown_false_rate, "{}", null.held_out_false_unknown);
@@ -54,7 +58,7 @@ fn objects_annotated_unknown_stay_out_of_the_grammar_and_feed_its_null_model() {
         .filter(|(_, l)| l.kind == scenegrammar::grammar::LabelKind::Object)
         .map(|(d, _)| d.count)
         .sum();
-    assert_eq!(null.geometry.count, objects + 5, "every object, and the five slabs");
+    assert_eq!(null.geometry.count, objects, "every object, the five slabs among them, once");
     // The clutter mixture is of the five slabs only, and the null model is the better of
     // it and the broad density: a slab is likelier under it than under the broad density.
     let clutter: usize = null.clutter.components.iter().map(|c| c.1.count).sum();
@@ -94,10 +98,16 @@ fn an_out_of_vocabulary_object_is_left_unknown_and_the_rest_keeps_its_labels() {
         let s = eval::score(&scene, scene.truth.as_ref().unwrap(), &tree);
         assert_eq!(s.unknown.oov, scene.leaves[leaf].area_m2, "seed {seed}: the slab is the out-of-vocabulary area");
         unknown_area += s.unknown.in_vocabulary_unknown / s.unknown.in_vocabulary;
-        // Off, nothing is unknown.
+        // Off, only what the search gave the grammar's own `unknown` label is unknown.
         mark_unknown(&g, &hidden, &mut p, UnknownThreshold::Off);
-        assert!(p.unknown.is_empty());
-        assert!(!format!("{:?}", labeled_tree(&g, &p)).contains(UNKNOWN));
+        let own = g.unknown_label();
+        let mut labels = Vec::new();
+        fn pre_order(n: &scenegrammar::grammar::ParseNode, out: &mut Vec<usize>) {
+            out.push(n.label);
+            n.children.iter().for_each(|c| pre_order(c, out));
+        }
+        pre_order(&p.tree, &mut labels);
+        assert_eq!(p.unknown, labels.iter().map(|&l| Some(l) == own).collect::<Vec<_>>());
     }
     assert_eq!(slabs, 6, "every slab left unknown");
     assert!(unknown_area / 6.0 < 0.03, "in-vocabulary area wrongly unknown: {}", unknown_area / 6.0);
@@ -114,12 +124,23 @@ fn the_hierarchy_file_writes_unknown_with_the_label_the_grammar_gave() {
     let unknown: Vec<&hierarchy::HNode> = h.root.children.iter().flatten().filter(|n| n.label == UNKNOWN).collect();
     assert!(!unknown.is_empty());
     for n in unknown {
-        let parsed_as = n.parsed_as.as_deref().expect("the grammar's label");
-        assert!(g.label(parsed_as).is_some(), "{parsed_as}");
+        // A node the null model left unknown names the label the grammar gave it; one of
+        // the grammar's own `unknown` label has no other.
+        match n.parsed_as.as_deref() {
+            Some(parsed_as) => assert!(g.label(parsed_as).is_some_and(|l| Some(l) != g.unknown_label()), "{parsed_as}"),
+            None => assert!(g.unknown_label().is_some()),
+        }
     }
-    // A threshold below every ratio leaves nothing unknown.
+    // A threshold below every ratio leaves only the grammar's own `unknown` label unknown.
     mark_unknown(&g, &hidden, &mut p, UnknownThreshold::At(-1e9));
-    assert!(p.unknown.iter().all(|u| !u));
+    let h = hierarchy::to_wire(&g, &hidden, &p, "hierarchical", None);
+    let mut parsed_as = Vec::new();
+    fn walk<'a>(n: &'a hierarchy::HNode, out: &mut Vec<&'a hierarchy::HNode>) {
+        out.push(n);
+        n.children.iter().flatten().for_each(|c| walk(c, out));
+    }
+    walk(&h.root, &mut parsed_as);
+    assert!(parsed_as.iter().all(|n| n.parsed_as.is_none()));
 }
 
 #[test]
@@ -203,4 +224,62 @@ fn the_out_of_vocabulary_protocol_hides_a_label_from_training_and_scores_it_as_u
     let slabs: f64 = scenes.iter().map(|s| s.leaves.last().unwrap().area_m2).sum();
     assert!((s.unknown.oov - slabs).abs() < 1e-9, "every slab is out-of-vocabulary area");
     assert_eq!(s.unknown.oov_recall(), Some(1.0), "and left unknown: nothing in training looks like one");
+}
+
+#[test]
+fn a_grammar_does_not_win_a_room_by_leaving_its_furniture_unknown() {
+    use scenegrammar::parse::unknown::selection_energy;
+    // The same rooms and the same clutter, with and without their desk areas: a grammar
+    // that knows no desk leaves the desks unknown, and must pay for them.
+    let without_desks = |s: Scene| {
+        let mut desks = Vec::new();
+        s.truth.as_ref().unwrap().walk(0, &mut |n, _| {
+            if n.label == "desk_area" {
+                desks.extend(n.leaf_indices());
+            }
+        });
+        let kept: Vec<usize> = (0..s.leaves.len()).filter(|l| !desks.contains(l)).collect();
+        s.subset(&kept)
+    };
+    // Clutter of many sizes, two boxes a room, annotated `unknown`.
+    let clutter = |mut s: Scene, i: usize| {
+        for j in 0..2 {
+            let k = (2 * i + j) as f64;
+            let size = DVec3::new(0.15 + 0.03 * (k % 5.0), 0.12 + 0.02 * (k % 4.0), 0.08 + 0.05 * (k % 3.0));
+            s = with_object(s, UNKNOWN, DVec3::new(6.0 + 0.8 * j as f64, 4.5, 0.0), size).0;
+        }
+        s
+    };
+    let train = |keep_desks: bool| {
+        let scenes: Vec<Scene> = (0..15)
+            .map(|i| common::room(1200 + i, 9))
+            .map(|s| if keep_desks { s } else { without_desks(s) })
+            .filter(|s| s.truth.is_some())
+            .enumerate()
+            .map(|(i, s)| clutter(s, i))
+            .collect();
+        learn(&scenes, None, &LearnOptions::default()).unwrap()
+    };
+    let (full, shelves) = (train(true), train(false));
+    assert!(shelves.label("desk").is_none());
+    let mut rooms = 0;
+    for seed in 0..40 {
+        let annotated = common::room(1900 + seed, 9);
+        if without_desks(annotated.clone()).leaves.len() == annotated.leaves.len() {
+            continue; // no desk to leave unknown
+        }
+        let scene = common::hidden(annotated);
+        let energy = |g: &Grammar| {
+            let mut p = parse_with_structure(g, &scene, &DpOptions::default()).unwrap();
+            mark_unknown(g, &scene, &mut p, UnknownThreshold::Learned);
+            selection_energy(g, &scene, &p)
+        };
+        let (e_full, e_shelves) = (energy(&full), energy(&shelves));
+        assert!(e_full < e_shelves, "seed {seed}: {e_full} against {e_shelves}");
+        rooms += 1;
+        if rooms == 4 {
+            break;
+        }
+    }
+    assert_eq!(rooms, 4);
 }

@@ -244,7 +244,8 @@ pub struct ParseArgs {
     pub ignore_input_hierarchy: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
-    /// training scenes), `off`, or a number.
+    /// training scenes), `off`, or a number. Objects the parse gives the grammar's own
+    /// `unknown` label (learned from objects annotated so) are unknown in any case.
     #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
     pub unknown_threshold: UnknownThreshold,
     /// Write every node whose confidence (the probability that its label, and a group's
@@ -377,7 +378,8 @@ pub struct EvalArgs {
     pub shortlist: usize,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
-    /// training scenes), `off`, or a number.
+    /// training scenes), `off`, or a number. Objects the parse gives the grammar's own
+    /// `unknown` label (learned from objects annotated so) are unknown in any case.
     #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
     pub unknown_threshold: UnknownThreshold,
     /// Train on these scenes instead (cross-dataset transfer, paper Sec. 6.3); every

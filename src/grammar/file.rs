@@ -295,8 +295,9 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         if l.name.chars().any(char::is_control) {
             return Err(bad(format!("labels[{i}]: label {:?} holds a control character", l.name)));
         }
-        // `unknown` is what the parser writes for what the grammar cannot explain.
-        if l.name == UNKNOWN {
+        // `unknown` is what the parser writes for what the grammar cannot explain; a grammar
+        // may hold it only as the object label of what its training scenes annotated so.
+        if l.name == UNKNOWN && l.kind != LabelKind::Object {
             return Err(bad(format!("labels[{i}]: {UNKNOWN:?} is reserved for objects outside the vocabulary")));
         }
         if ids.insert(l.name.as_str(), i).is_some() {

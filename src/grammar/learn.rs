@@ -83,8 +83,10 @@ pub fn part_name(object: &str) -> String {
 }
 
 /// Learns a grammar from annotated scenes. With `scene_type`, only scenes of that type
-/// are used; otherwise all must share one. Objects annotated `unknown` are left out of the
-/// grammar and learned by its null model.
+/// are used; otherwise all must share one. Objects annotated `unknown` are learned twice:
+/// by the null model (what clutter looks like) and as the grammar's own `unknown` object
+/// label (where clutter stands, beside what), so that the search can leave an object
+/// unknown where it stands instead of merging it into the furniture under it.
 pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions) -> Result<Grammar, GrammarError> {
     let unannotated: Vec<&str> = scenes.iter().filter(|s| s.truth.is_none()).map(|s| s.id.as_str()).collect();
     if !unannotated.is_empty() {
@@ -102,10 +104,15 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
     if types.len() > 1 {
         return Err(GrammarError::MixedSceneTypes(types.into_iter().collect::<Vec<_>>().join(", ")));
     }
-    // The annotations without their `unknown` objects; a scene left with nothing else
-    // only feeds the null model.
-    let (truths, unknown): (Vec<Option<Node>>, Vec<Vec<Vec<usize>>>) =
-        scenes.iter().map(|s| null::strip_unknown(root(s))).unzip();
+    // The objects annotated `unknown`, for the null model; a scene with nothing else only
+    // feeds it.
+    let (truths, unknown): (Vec<Option<Node>>, Vec<Vec<Vec<usize>>>) = scenes
+        .iter()
+        .map(|s| {
+            let (rest, unknown) = null::strip_unknown(root(s));
+            (rest.map(|_| null::unknown_as_objects(root(s))), unknown)
+        })
+        .unzip();
     let annotated: Vec<(&Scene, &Node)> = scenes.iter().zip(&truths).filter_map(|(s, t)| t.as_ref().map(|t| (*s, t))).collect();
     if annotated.is_empty() {
         let ids: Vec<&str> = scenes.iter().map(|s| s.id.as_str()).collect();
@@ -146,7 +153,7 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
                 let mut objects: Vec<null::Observed> = unknown.iter().map(|l| observe(None, l)).collect();
                 if truth.is_some() {
                     walk(trees.next().expect("one tree per annotated scene"), &mut |n| {
-                        if labels[n.label].kind == LabelKind::Object {
+                        if labels[n.label].kind == LabelKind::Object && labels[n.label].name != UNKNOWN {
                             objects.push(observe(Some(n.label), &n.leaves));
                         }
                     });

@@ -8,6 +8,7 @@ use crate::density::{DiagGaussian, DiagMixture, Kde1d};
 use crate::descriptor::LAYOUT_DIMS;
 
 use super::learn::LearnOptions;
+use super::UNKNOWN;
 
 /// Index of a label in [`Grammar::labels`].
 pub type LabelId = usize;
@@ -157,6 +158,18 @@ impl NullModel {
     pub fn log_pdf(&self, x: &[f64]) -> f64 {
         self.geometry.log_pdf(x).max(self.clutter.log_pdf(x))
     }
+
+    /// `log P_clutter(x)`: the clutter mixture's density, or the broad one's where no
+    /// training scene annotated enough clutter for a mixture. What an object nobody labels
+    /// costs when grammars compete (`parse::unknown::selection_energy`): the broad density
+    /// is fitted on the grammar's own furniture, so it makes any furniture cheap.
+    pub fn log_pdf_as_clutter(&self, x: &[f64]) -> f64 {
+        if self.clutter.components.is_empty() {
+            self.geometry.log_pdf(x)
+        } else {
+            self.clutter.log_pdf(x)
+        }
+    }
 }
 
 /// How a node's energy gaps become a calibrated confidence (`parse/confidence.rs`), fitted
@@ -275,6 +288,23 @@ impl Grammar {
         let parts: Vec<LabelId> =
             self.rules[s].as_ref()?.rhs.iter().copied().filter(|&l| self.labels[l].kind == LabelKind::Object).collect();
         (!parts.is_empty()).then_some((s, parts))
+    }
+
+    /// The grammar's own `unknown` object label, learned where training scenes annotate
+    /// objects `unknown` (clutter: where it stands, how it sits beside the rest). A node
+    /// of this label is always written `unknown`.
+    pub fn unknown_label(&self) -> Option<LabelId> {
+        self.label(UNKNOWN).filter(|&l| self.labels[l].kind == LabelKind::Object)
+    }
+
+    /// The object labels whose shapes the `unknown` test weighs against the null model:
+    /// neither architecture (never unknown) nor the grammar's own `unknown`.
+    pub fn furniture_labels(&self) -> Vec<LabelId> {
+        let architecture = self.architecture().map(|(_, labels)| labels).unwrap_or_default();
+        let unknown = self.unknown_label();
+        (0..self.labels.len())
+            .filter(|&l| self.labels[l].kind == LabelKind::Object && !architecture.contains(&l) && Some(l) != unknown)
+            .collect()
     }
 
     /// Labels a single input leaf may take: objects and parts.

@@ -33,6 +33,18 @@ pub fn strip_unknown(n: &Node) -> (Option<Node>, Vec<Vec<usize>>) {
     (kept, unknown)
 }
 
+/// The annotation with each node annotated `unknown` (an object, or a group of them) made
+/// one object of its leaves: what the grammar's own `unknown` label learns from.
+pub fn unknown_as_objects(n: &Node) -> Node {
+    match &n.content {
+        _ if n.label == UNKNOWN => Node { label: UNKNOWN.to_owned(), content: Content::Leaves(n.leaf_indices()) },
+        Content::Leaves(_) => n.clone(),
+        Content::Children(children) => {
+            Node { label: n.label.clone(), content: Content::Children(children.iter().map(unknown_as_objects).collect()) }
+        }
+    }
+}
+
 fn strip(n: &Node, unknown: &mut Vec<Vec<usize>>) -> Option<Node> {
     if n.label == UNKNOWN {
         unknown.push(n.leaf_indices());
@@ -211,6 +223,27 @@ mod tests {
         assert_eq!(unknown, vec![vec![1, 2], vec![3]]);
         let (kept, unknown) = strip_unknown(&group("room", vec![obj(UNKNOWN, &[0])]));
         assert_eq!((kept, unknown), (None, vec![vec![0]]));
+    }
+
+    #[test]
+    fn a_node_annotated_unknown_is_one_object_of_its_meshes() {
+        let truth = group(
+            "room",
+            vec![
+                group("bedside", vec![obj("nightstand", &[0]), obj(UNKNOWN, &[1, 2])]),
+                group(UNKNOWN, vec![obj("vase", &[3]), obj("bowl", &[5])]),
+                obj("plant", &[4]),
+            ],
+        );
+        let expected = group(
+            "room",
+            vec![
+                group("bedside", vec![obj("nightstand", &[0]), obj(UNKNOWN, &[1, 2])]),
+                obj(UNKNOWN, &[3, 5]),
+                obj("plant", &[4]),
+            ],
+        );
+        assert_eq!(unknown_as_objects(&truth), expected);
     }
 
     #[test]

@@ -263,17 +263,24 @@ fn node_to_wire<'a>(
     } else {
         (Some(n.children.iter().map(|c| node_to_wire(g, scene, c, per_node, total_area)).collect()), None)
     };
-    let label = g.name(n.label).to_owned();
+    let label = g.name(n.label);
+    let written = if unknown { UNKNOWN } else { label };
     HNode {
-        label: if unknown { UNKNOWN.to_owned() } else { label.clone() },
+        label: written.to_owned(),
         children,
         leaves,
         energy: Some(own.into()),
         area_share: Some((area / total_area).clamp(0.0, 1.0)),
-        parsed_as: unknown.then_some(label),
+        parsed_as: (unknown && label != UNKNOWN).then(|| label.to_owned()),
         confidence: confidence.map(|c| c.p),
-        alternatives: confidence
-            .map(|c| c.alternatives.iter().map(|&(l, p)| AlternativeWire { label: g.name(l).to_owned(), p }).collect()),
+        // Never the label written (`unknown` can be an alternative to the label in `parsed_as`).
+        alternatives: confidence.map(|c| {
+            c.alternatives
+                .iter()
+                .filter(|&&(l, _)| g.name(l) != written)
+                .map(|&(l, p)| AlternativeWire { label: g.name(l).to_owned(), p })
+                .collect()
+        }),
     }
 }
 

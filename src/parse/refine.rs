@@ -153,7 +153,7 @@ struct Search<'a> {
     /// The null model and the `unknown` threshold, when objects may be left unknown.
     unknown: Option<(&'a NullModel, f64)>,
     architecture: Vec<LabelId>,
-    /// The object labels that are not architecture, as `unknown.rs` weighs them.
+    /// The labels `unknown.rs` weighs against the null model (`Grammar::furniture_labels`).
     furniture: Vec<LabelId>,
     /// By sorted leaf set.
     shapes: RefCell<HashMap<Vec<usize>, Shape>>,
@@ -175,8 +175,7 @@ impl<'a> Search<'a> {
             shapes: RefCell::default(),
         };
         s.architecture = g.architecture().map(|(_, labels)| labels).unwrap_or_default();
-        s.furniture =
-            (0..g.labels.len()).filter(|l| g.labels[*l].kind == LabelKind::Object && !s.architecture.contains(l)).collect();
+        s.furniture = g.furniture_labels();
         s.add(tree, NONE);
         s.committed = (0..s.slots.len()).map(|i| s.evaluate(i)).collect();
         s

@@ -1,4 +1,5 @@
-//! The honest `unknown` (real-scenes issue, item 2): after the search, an object node
+//! The honest `unknown` (real-scenes issue, item 2): an object node of the grammar's own
+//! `unknown` label (learned from objects annotated so), and after the search an object node
 //! whose shape no object label of the grammar explains better than its null model, by
 //! more than the threshold, is written `unknown` instead of as the nearest look-alike; its leaves stay
 //! under it, where the search put it. The search and the energies are the grammar's: the
@@ -8,18 +9,19 @@
 use crate::density::DiagGaussian;
 use crate::descriptor::{sample_scene, shape_descriptor};
 use crate::grammar::null::log_ratio;
-use crate::grammar::{Grammar, LabelKind, ParseNode, UNKNOWN};
+use crate::grammar::{Grammar, ParseNode, UNKNOWN};
 use crate::scene::{Content, Node, Scene};
 
 use super::Parse;
 
-/// Which threshold decides `unknown`.
+/// Which threshold decides `unknown` by the null model's test (objects of the grammar's
+/// own `unknown` label are unknown under any).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum UnknownThreshold {
     /// The grammar's own, chosen on held-out training scenes; nothing is unknown under a
     /// grammar without a null model.
     Learned,
-    /// Nothing is unknown.
+    /// No null model's test.
     Off,
     /// This log-likelihood ratio of label against null model, nats.
     At(f64),
@@ -38,31 +40,41 @@ impl UnknownThreshold {
 
 /// Sets `parse.unknown`: in pre-order (the order of `node_energies`), which nodes are
 /// objects the grammar explains worse than its null model by more than the threshold.
+/// A node of the grammar's own `unknown` label is unknown whatever the threshold.
 pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: UnknownThreshold) {
     parse.unknown.clear();
-    let (Some(t), Some(null)) = (threshold.under(g), g.null.as_ref()) else { return };
-    let samples = sample_scene(scene, g.options.sample_seed);
+    let own = g.unknown_label();
+    let test = threshold.under(g).zip(g.null.as_ref());
+    if own.is_none() && test.is_none() {
+        return;
+    }
+    let samples = test.map(|_| sample_scene(scene, g.options.sample_seed));
     // Architecture is never unknown (the null model is of furniture and clutter).
-    let architecture = g.architecture().map(|(_, labels)| labels).unwrap_or_default();
-    let furniture: Vec<&DiagGaussian> = (0..g.labels.len())
-        .filter(|l| g.labels[*l].kind == LabelKind::Object && !architecture.contains(l))
-        .map(|l| &g.geometry[l])
-        .collect();
+    let furniture_labels = g.furniture_labels();
+    let furniture: Vec<&DiagGaussian> = furniture_labels.iter().map(|&l| &g.geometry[l]).collect();
     let is_unknown = |n: &ParseNode| {
-        g.labels[n.label].kind == LabelKind::Object
-            && !architecture.contains(&n.label)
-            && log_ratio(furniture.iter().copied(), null, &shape_descriptor(&samples, &n.leaves)) < t
+        Some(n.label) == own
+            || test.zip(samples.as_ref()).is_some_and(|((t, null), samples)| {
+                furniture_labels.contains(&n.label)
+                    && log_ratio(furniture.iter().copied(), null, &shape_descriptor(samples, &n.leaves)) < t
+            })
     };
     pre_order(&parse.tree, &is_unknown, &mut parse.unknown);
 }
 
 /// The energy by which grammars compete for a scene (`--grammar auto`, `job.rs`): the
-/// parse's energy with the shape of each object left `unknown` explained by the grammar's
-/// null model instead of by its label, `−T(x) log P_null(x)` in place of `−T(x) log
-/// P_g(l, x)`. Raw energies are decided by the few objects a grammar cannot explain: a
-/// bathroom's pile of towels forced into a plant of 14 meshes cost the bathroom grammar
-/// 18,398 nats, and the bedroom grammar, with a broader plant, won the room. Every
-/// grammar's null model is a density over the same descriptors, so the sums compare.
+/// parse's energy with the shape of each object left `unknown` explained as clutter
+/// instead of by its label, `−T(x) log P_clutter(x)` in place of `−T(x) log P_g(l, x)`
+/// (also on an object of the grammar's own `unknown` label, whose single Gaussian is
+/// broader than the mixture: with it, a grammar that knows no desk won rooms of desks by
+/// calling them clutter, `tests/unknown.rs`).
+/// Raw energies are decided by the few objects a grammar cannot explain: a bathroom's
+/// pile of towels forced into a plant of 14 meshes cost the bathroom grammar 18,398 nats,
+/// and the bedroom grammar, with a broader plant, won the room. The clutter mixture, not
+/// the broad density: the broad one is fitted on the grammar's own furniture, so under an
+/// office grammar a bed left unknown is some office object, cheap, and the office grammar
+/// won a bedroom by leaving its furniture unknown. Every grammar's clutter model is a
+/// density over the same descriptors, so the sums compare.
 pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
     let total = parse.energy.total();
     let Some(null) = g.null.as_ref() else { return total };
@@ -83,7 +95,7 @@ pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
         .filter(|((_, &unknown), _)| unknown)
         .map(|((n, _), own)| {
             let t = crate::grammar::energy::t_weight(n.children.len());
-            -t * null.log_pdf(&shape_descriptor(&samples, &n.leaves)) - own.geometry
+            -t * null.log_pdf_as_clutter(&shape_descriptor(&samples, &n.leaves)) - own.geometry
         })
         .sum();
     total + change
