@@ -44,19 +44,19 @@ impl UnknownThreshold {
 pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: UnknownThreshold) {
     parse.unknown.clear();
     let own = g.unknown_label();
-    let test = threshold.under(g).zip(g.null.as_ref());
+    // The null model's test: its threshold, the null model and the scene's samples.
+    let test = threshold.under(g).zip(g.null.as_ref()).map(|(t, null)| (t, null, sample_scene(scene, g.options.sample_seed)));
     if own.is_none() && test.is_none() {
         return;
     }
-    let samples = test.map(|_| sample_scene(scene, g.options.sample_seed));
     // Architecture is never unknown (the null model is of furniture and clutter).
     let furniture_labels = g.furniture_labels();
     let furniture: Vec<&DiagGaussian> = furniture_labels.iter().map(|&l| &g.geometry[l]).collect();
     let is_unknown = |n: &ParseNode| {
         Some(n.label) == own
-            || test.zip(samples.as_ref()).is_some_and(|((t, null), samples)| {
+            || test.as_ref().is_some_and(|(t, null, samples)| {
                 furniture_labels.contains(&n.label)
-                    && log_ratio(furniture.iter().copied(), null, &shape_descriptor(samples, &n.leaves)) < t
+                    && log_ratio(furniture.iter().copied(), null, &shape_descriptor(samples, &n.leaves)) < *t
             })
     };
     pre_order(&parse.tree, &is_unknown, &mut parse.unknown);
