@@ -125,9 +125,73 @@ impl DiagMixture {
         DiagMixture { components }
     }
 
+    /// One Gaussian, as a mixture of one.
+    pub fn single(g: DiagGaussian) -> DiagMixture {
+        DiagMixture { components: vec![(1.0, g)] }
+    }
+
+    /// Fits 1 to `max_k` components ([`DiagMixture::fit`]) and keeps the number of lowest
+    /// BIC, `−2 ln L + p ln n` with `p = 2d` per component plus `k − 1` weights, among those
+    /// whose every component holds at least `min_members` observations: a label drawn
+    /// from several designs (a plant in a pot with a crown, or with every leaf a mesh) gets
+    /// a component for each, and a few outliers never get a spike of their own. One
+    /// component is exactly [`DiagGaussian::fit`].
+    pub fn fit_selected(observations: &[Vec<f64>], std_floor: &[f64], max_k: usize, min_members: usize) -> DiagMixture {
+        let one = DiagMixture::single(DiagGaussian::fit(observations, std_floor));
+        let n = observations.len();
+        if max_k <= 1 || n < 2 * min_members.max(1) {
+            return one;
+        }
+        let bic = |m: &DiagMixture| {
+            let log_l: f64 = observations.iter().map(|o| m.log_pdf(o)).sum();
+            let k = m.components.len() as f64;
+            let params = k * 2.0 * std_floor.len() as f64 + (k - 1.0);
+            -2.0 * log_l + params * (n as f64).ln()
+        };
+        let mut best = (bic(&one), one);
+        for k in 2..=max_k.min(n / min_members.max(1)) {
+            let m = DiagMixture::fit(observations, std_floor, k);
+            if m.components.len() == k && m.components.iter().all(|(_, g)| g.count >= min_members) {
+                let b = bic(&m);
+                if b < best.0 {
+                    best = (b, m);
+                }
+            }
+        }
+        best.1
+    }
+
+    /// Observations the components were fitted on.
+    pub fn count(&self) -> usize {
+        self.components.iter().map(|(_, g)| g.count).sum()
+    }
+
+    /// The one Gaussian of the mixture's mean and variance: for hard-assigned components
+    /// of floored variances, the floored Gaussian of all their observations. One
+    /// component is itself.
+    pub fn broad(&self) -> DiagGaussian {
+        if let [(_, g)] = self.components.as_slice() {
+            return g.clone();
+        }
+        let dims = self.components.first().map_or(0, |(_, g)| g.mean.len());
+        let mut mean = vec![0.0; dims];
+        let mut second = vec![0.0; dims];
+        for (w, g) in &self.components {
+            for d in 0..dims {
+                mean[d] += w * g.mean[d];
+                second[d] += w * (g.std[d] * g.std[d] + g.mean[d] * g.mean[d]);
+            }
+        }
+        let std = mean.iter().zip(&second).map(|(m, s)| (s - m * m).max(0.0).sqrt()).collect();
+        DiagGaussian::new(mean, std, self.count())
+    }
+
     /// `log Σ_k w_k N(x; μ_k, σ_k²)`; −∞ for an empty mixture. One pass, no allocation:
     /// the refinement asks it of every object it evaluates.
     pub fn log_pdf(&self, x: &[f64]) -> f64 {
+        if let [(_, g)] = self.components.as_slice() {
+            return g.log_pdf(x); // ln 1 = 0: one component is its Gaussian, bit for bit
+        }
         // Running log-sum-exp: `top` the largest term so far, `sum` Σ exp(term − top).
         let (mut top, mut sum) = (f64::NEG_INFINITY, 0.0);
         for (w, g) in &self.components {
@@ -264,6 +328,36 @@ mod tests {
         assert!((one.log_pdf(&[3.0]) - DiagGaussian::fit(&obs, &[0.0]).log_pdf(&[3.0])).abs() < 1e-12);
         assert_eq!(DiagMixture::default().log_pdf(&[0.0]), f64::NEG_INFINITY);
         assert!(DiagMixture::fit(&[], &[0.0], 3).components.is_empty());
+    }
+
+    #[test]
+    fn bic_keeps_two_components_for_two_designs_and_one_for_one() {
+        // Two designs of 8 observations each, about 0 and about 10 (±1); 1-d, floor 0.
+        let design = |c: f64| (0..8).map(move |i| vec![c + if i % 2 == 0 { 1.0 } else { -1.0 }]);
+        let two: Vec<Vec<f64>> = design(0.0).chain(design(10.0)).collect();
+        // One Gaussian: mean 5, std √26; log L = 16 log N(·) = −8 ln(2π·26) − 8 (every
+        // z² = 25/26); BIC = −2 log L + 2 ln 16. Two: each N(c, 1), weight ½, log L =
+        // 16 (ln ½ + log N(c ± 1; c, 1)); BIC with 5 parameters.
+        let bic1 = 16.0 * (2.0 * std::f64::consts::PI * 26.0).ln() + 16.0 + 2.0 * 16f64.ln();
+        let bic2 = -2.0 * 16.0 * (0.5f64.ln() + log_normal(1.0, 0.0, 1.0)) + 5.0 * 16f64.ln();
+        assert!(bic2 < bic1, "{bic2} < {bic1}");
+        let m = DiagMixture::fit_selected(&two, &[0.0], 4, 8);
+        let mut means: Vec<f64> = m.components.iter().map(|(_, g)| g.mean[0]).collect();
+        means.sort_by(f64::total_cmp);
+        assert_eq!(means, vec![0.0, 10.0], "3 or 4 components would leave one under 8 members");
+        // Its broad Gaussian is the pooled one: mean 5, variance 1 + 25.
+        let b = m.broad();
+        assert!((b.mean[0] - 5.0).abs() < 1e-12 && (b.std[0] - 26f64.sqrt()).abs() < 1e-12 && b.count == 16);
+        // Fewer than 8 a component, or one design: the plain Gaussian, bit for bit.
+        // (one design: a peak at 0 with tails, [0 ×8, ±1 ×3, ±2 ×1])
+        let one_design: Vec<Vec<f64>> =
+            [0.0; 8].into_iter().chain([1.0, -1.0].repeat(3)).chain([2.0, -2.0]).map(|x| vec![x]).collect();
+        for (obs, min) in [(&two, 9), (&one_design, 8)] {
+            let m = DiagMixture::fit_selected(obs, &[0.0], 4, min);
+            assert_eq!(m, DiagMixture::single(DiagGaussian::fit(obs, &[0.0])));
+            assert_eq!(m.log_pdf(&[0.3]), DiagGaussian::fit(obs, &[0.0]).log_pdf(&[0.3]));
+            assert_eq!(m.broad(), m.components[0].1);
+        }
     }
 
     #[test]

@@ -134,7 +134,7 @@ fn an_annotated_house_trains_as_its_rooms() {
     assert_eq!(names(&from_house), names(&from_rooms));
     assert_eq!(from_house.trained_on, ["house#0", "house#1", "house#2", "house#3", "house#4", "house#5"]);
     // The same rooms, moved 14 m apart: the same shapes (to rounding) and layouts.
-    for (a, b) in from_house.geometry.iter().zip(&from_rooms.geometry) {
+    for (a, b) in from_house.coverage.iter().zip(&from_rooms.coverage) {
         let close = a.mean.iter().zip(&b.mean).all(|(x, y)| (x - y).abs() <= 1e-6 * y.abs().max(1.0));
         assert!(close, "{:?} against {:?}", a.mean, b.mean);
     }

@@ -45,7 +45,7 @@ fn grammar() -> Grammar {
 fn objects_annotated_unknown_are_the_grammars_unknown_label_and_feed_its_null_model() {
     let g = grammar();
     let own = g.unknown_label().expect("a grammar label for what was annotated unknown");
-    assert_eq!(g.geometry[own].count, 5, "the five slabs");
+    assert_eq!(g.geometry[own].count(), 5, "the five slabs");
     assert!(g.rules[g.axiom].as_ref().unwrap().position(own).is_some(), "where the slabs stood: below the room");
     assert!(!g.furniture_labels().contains(&own), "not a label the null model is weighed against");
     let null = g.null.as_ref().expect("a null model");
@@ -56,7 +56,7 @@ fn objects_annotated_unknown_are_the_grammars_unknown_label_and_feed_its_null_mo
         .iter()
         .zip(&g.labels)
         .filter(|(_, l)| l.kind == scenegrammar::grammar::LabelKind::Object)
-        .map(|(d, _)| d.count)
+        .map(|(d, _)| d.count())
         .sum();
     assert_eq!(null.geometry.count, objects, "every object, the five slabs among them, once");
     // The clutter mixture is of the five slabs only, and the null model is the better of

@@ -156,6 +156,10 @@ pub struct LearningArgs {
     /// `unknown` threshold may leave unknown.
     #[arg(long, default_value_t = 0.005, value_parser = parse_share)]
     pub unknown_false_rate: f64,
+    /// Most components of each label's shape density, chosen by BIC (each of at least 8
+    /// training nodes); 1 is the paper's one Gaussian per label.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub geometry_components: u32,
 }
 
 /// `eval --input-hierarchy`.

@@ -139,6 +139,7 @@ fn learn_options(a: &LearningArgs) -> LearnOptions {
         overlap_bandwidth: a.overlap_bandwidth,
         spatial_density_floor: a.spatial_floor,
         unknown_false_rate: a.unknown_false_rate,
+        geometry_components: a.geometry_components as usize,
         ..LearnOptions::default()
     }
 }

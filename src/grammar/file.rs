@@ -68,16 +68,17 @@ pub struct NullModelWire {
     /// The clutter mixture, over the objects annotated `unknown`; empty (and absent in
     /// older files) without enough of them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub clutter: Vec<ClutterComponentWire>,
+    pub clutter: Vec<ComponentWire>,
 }
 
-/// One component of the null model's clutter mixture.
+/// One component of a mixture of shape densities: the null model's clutter, or a label's
+/// geometry seen in several designs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ClutterComponentWire {
+pub struct ComponentWire {
     /// Mixture weight; the weights sum to one.
     pub weight: f64,
-    /// Objects annotated `unknown` it was fitted on.
+    /// Observations it was fitted on.
     pub count: usize,
     /// Means of the 21 features.
     pub mean: Vec<f64>,
@@ -134,6 +135,11 @@ pub struct GeometryWire {
     pub mean: Vec<f64>,
     /// Floored standard deviations of the 21 features.
     pub std: Vec<f64>,
+    /// A mixture's components, when the label was fitted with several (then `mean` and
+    /// `std` are the whole mixture's, for reading; the density is the components'); absent
+    /// for the paper's one Gaussian.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub components: Vec<ComponentWire>,
 }
 
 /// A spatial attribute.
@@ -189,7 +195,15 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
             .geometry
             .iter()
             .enumerate()
-            .map(|(l, d)| GeometryWire { label: name(l), count: d.count, mean: d.mean.clone(), std: d.std.clone() })
+            .map(|(l, d)| match d.components.as_slice() {
+                [(_, g)] => {
+                    GeometryWire { label: name(l), count: g.count, mean: g.mean.clone(), std: g.std.clone(), components: vec![] }
+                }
+                _ => {
+                    let b = d.broad();
+                    GeometryWire { label: name(l), count: b.count, mean: b.mean, std: b.std, components: components_wire(d) }
+                }
+            })
             .collect(),
         spatial: g
             .spatial
@@ -210,17 +224,7 @@ pub fn to_wire(g: &Grammar) -> GrammarFile {
             std: n.geometry.std.clone(),
             threshold: n.threshold,
             held_out_false_unknown: n.held_out_false_unknown,
-            clutter: n
-                .clutter
-                .components
-                .iter()
-                .map(|(weight, g)| ClutterComponentWire {
-                    weight: *weight,
-                    count: g.count,
-                    mean: g.mean.clone(),
-                    std: g.std.clone(),
-                })
-                .collect(),
+            clutter: components_wire(&n.clutter),
         }),
         calibration: g.calibration.clone(),
     };
@@ -365,7 +369,12 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         if gw.label != labels[i].name {
             return Err(bad(format!("geometry[{i}] is for {:?}, expected {:?}", gw.label, labels[i].name)));
         }
-        geometry.push(gaussian(&gw.mean, &gw.std, gw.count).map_err(|p| bad(format!("geometry[{i}]: {p}")))?);
+        let density = if gw.components.is_empty() {
+            gaussian(&gw.mean, &gw.std, gw.count).map(DiagMixture::single).map_err(|p| format!(": {p}"))
+        } else {
+            mixture(&gw.components).map_err(|p| format!(".components{p}"))
+        };
+        geometry.push(density.map_err(|p| bad(format!("geometry[{i}]{p}")))?);
     }
     let null = match &w.null_model {
         None => None,
@@ -374,21 +383,9 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
             if !n.threshold.is_finite() || !(0.0..=1.0).contains(&n.held_out_false_unknown) {
                 return Err(bad("null_model: threshold must be finite and the held-out share in [0, 1]".into()));
             }
-            let mut components = Vec::with_capacity(n.clutter.len());
-            for (i, c) in n.clutter.iter().enumerate() {
-                let g = gaussian(&c.mean, &c.std, c.count).map_err(|p| bad(format!("null_model.clutter[{i}]: {p}")))?;
-                if !(c.weight.is_finite() && c.weight > 0.0 && c.weight <= 1.0) {
-                    return Err(bad(format!("null_model.clutter[{i}]: weight must be in (0, 1]")));
-                }
-                components.push((c.weight, g));
-            }
-            let total: f64 = components.iter().map(|c| c.0).sum();
-            if !components.is_empty() && (total - 1.0).abs() > 1e-6 {
-                return Err(bad(format!("null_model.clutter: weights sum to {total}, not 1")));
-            }
             Some(NullModel {
                 geometry,
-                clutter: DiagMixture { components },
+                clutter: mixture(&n.clutter).map_err(|p| bad(format!("null_model.clutter{p}")))?,
                 threshold: n.threshold,
                 held_out_false_unknown: n.held_out_false_unknown,
             })
@@ -435,6 +432,31 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
     }
     g.calibration = w.calibration;
     Ok(g)
+}
+
+fn components_wire(m: &DiagMixture) -> Vec<ComponentWire> {
+    m.components
+        .iter()
+        .map(|(weight, g)| ComponentWire { weight: *weight, count: g.count, mean: g.mean.clone(), std: g.std.clone() })
+        .collect()
+}
+
+/// A mixture from its wire components, checked; errors start with the bad component's
+/// index (`[2]: …`) or `: ` for the whole.
+fn mixture(wire: &[ComponentWire]) -> Result<DiagMixture, String> {
+    let mut components = Vec::with_capacity(wire.len());
+    for (i, c) in wire.iter().enumerate() {
+        let g = gaussian(&c.mean, &c.std, c.count).map_err(|p| format!("[{i}]: {p}"))?;
+        if !(c.weight.is_finite() && c.weight > 0.0 && c.weight <= 1.0) {
+            return Err(format!("[{i}]: weight must be in (0, 1]"));
+        }
+        components.push((c.weight, g));
+    }
+    let total: f64 = components.iter().map(|c| c.0).sum();
+    if !components.is_empty() && (total - 1.0).abs() > 1e-6 {
+        return Err(format!(": weights sum to {total}, not 1"));
+    }
+    Ok(DiagMixture { components })
 }
 
 /// A shape density from its wire values, checked.
@@ -488,6 +510,32 @@ mod tests {
         let back = load_str(&text, "test").unwrap();
         assert_eq!(to_wire(&back), wire, "load(save(g)) == g");
         assert_eq!(back.id, g.id);
+    }
+
+    #[test]
+    fn a_mixture_geometry_round_trips_and_one_gaussian_is_written_as_before() {
+        let mut g = learn(&tiny_collection(), None, &LearnOptions { geometry_components: 1, ..LearnOptions::default() }).unwrap();
+        let wire = to_wire(&g);
+        assert!(wire.geometry.iter().all(|w| w.components.is_empty()));
+        let text = serde_json::to_string(&wire).unwrap();
+        assert!(!text.contains("\"components\"") && !text.contains("geometry_components"), "the paper's files unchanged");
+        // Two designs of nightstand, as a learned mixture would hold them.
+        let n = g.label("nightstand").unwrap();
+        let design = |shift: f64| {
+            let base = &g.geometry[n].components[0].1;
+            DiagGaussian::new(base.mean.iter().map(|m| m + shift).collect(), base.std.clone(), 4)
+        };
+        g.geometry[n] = DiagMixture { components: vec![(0.25, design(0.0)), (0.75, design(0.3))] };
+        let wire = to_wire(&g);
+        assert_eq!(wire.geometry[n].components.len(), 2);
+        assert_eq!(wire.geometry[n].count, 8);
+        let back = from_wire(wire.clone(), "test").unwrap();
+        assert_eq!(back.geometry[n], g.geometry[n]);
+        assert_eq!(back.coverage[n], g.geometry[n].broad(), "the null test's density, from the mixture");
+        let mut bad = wire;
+        bad.geometry[n].components[1].weight = 0.5;
+        let e = from_wire(bad, "g.json").unwrap_err().to_string();
+        assert!(e.contains("geometry[") && e.contains(".components: weights sum to 0.75, not 1"), "{e}");
     }
 
     #[test]

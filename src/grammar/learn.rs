@@ -4,7 +4,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
-use crate::density::DiagGaussian;
+use crate::density::DiagMixture;
 use crate::descriptor::{layout_descriptor, sample_scene, shape_descriptor, LeafSamples, LAYOUT_DIMS, SHAPE_DIMS};
 use crate::scene::{Content, Node, Scene};
 
@@ -46,6 +46,21 @@ pub struct LearnOptions {
     /// parts of a realistic keyboard, a hundred keys, give ten thousand pairs each.
     #[serde(default = "default_max_spatial_exemplars")]
     pub max_spatial_exemplars: usize,
+    /// Most components of a label's shape density, chosen by BIC (4; docs/algorithm.md,
+    /// "Shape mixtures"); 1 is the paper's one Gaussian per label, absent from the file.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub geometry_components: usize,
+}
+
+/// Observations each component of a label's shape mixture needs at least.
+pub const GEOMETRY_MIN_MEMBERS: usize = 8;
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(k: &usize) -> bool {
+    *k == 1
 }
 
 fn default_max_spatial_exemplars() -> usize {
@@ -73,6 +88,7 @@ impl Default for LearnOptions {
             spatial_density_floor: 1e-3,
             unknown_false_rate: default_unknown_false_rate(),
             max_spatial_exemplars: default_max_spatial_exemplars(),
+            geometry_components: 4,
         }
     }
 }
@@ -128,13 +144,15 @@ pub fn learn(scenes: &[Scene], scene_type: Option<&str>, options: &LearnOptions)
     let samples: Vec<&Vec<LeafSamples>> = all_samples.iter().zip(&truths).filter_map(|(s, t)| t.as_ref().map(|_| s)).collect();
     let trees: Vec<ParseNode> = annotated.iter().map(|(_, t)| to_parse_node(t, &by_name)).collect();
 
-    // Geometry: one diagonal Gaussian per label, floored relative to each feature's spread.
+    // Geometry: a diagonal Gaussian (or a mixture of them) per label, floored relative to
+    // each feature's spread.
     let mut observations: Vec<Vec<Vec<f64>>> = vec![Vec::new(); labels.len()];
     for (tree, samples) in trees.iter().zip(&samples) {
         walk(tree, &mut |n| observations[n.label].push(shape_descriptor(samples, &n.leaves).to_vec()));
     }
     let floor = std_floor(&observations, options);
-    let geometry = observations.iter().map(|o| DiagGaussian::fit(o, &floor)).collect();
+    let k = options.geometry_components;
+    let geometry = observations.iter().map(|o| DiagMixture::fit_selected(o, &floor, k, GEOMETRY_MIN_MEMBERS)).collect();
     // The objects of each scene, for the null model.
     let observed = {
         let mut trees = trees.iter();
@@ -545,7 +563,7 @@ pub(crate) mod tests {
     #[test]
     fn geometry_means_and_variances_by_hand() {
         let g = learn(&tiny_collection(), None, &LearnOptions::default()).unwrap();
-        let n = &g.geometry[g.label("nightstand").unwrap()];
+        let n = &g.geometry[g.label("nightstand").unwrap()].components[0].1;
         assert_eq!(n.count, 3);
         // zmax (feature 1) of the nightstands: 0.5, 0.6, 0.55
         assert!((n.mean[1] - 0.55).abs() < 1e-12);

@@ -205,8 +205,15 @@ pub struct Grammar {
     pub labels: Vec<Label>,
     /// The rule of each label, `None` for terminals.
     pub rules: Vec<Option<Rule>>,
-    /// The geometry attribute of each label.
-    pub geometry: Vec<DiagGaussian>,
+    /// The geometry attribute of each label: one Gaussian (Eq. 3), or a mixture for a
+    /// label seen in several designs (`LearnOptions::geometry_components`).
+    pub geometry: Vec<DiagMixture>,
+    /// Each label's shape density as one Gaussian, its geometry's mean and variance (the
+    /// floored Gaussian of all its training nodes, which `null.rs` also fits for the
+    /// held-out threshold): what the null model's test weighs, since it asks whether a
+    /// shape is like the label at all, not like which of its designs; a vanity between
+    /// two designs is still a vanity. The geometry itself when it is one Gaussian.
+    pub coverage: Vec<DiagGaussian>,
     /// All spatial models.
     pub spatial: Vec<SpatialModel>,
     /// The options it was learned with (they also fix how it scores).
@@ -231,7 +238,7 @@ impl Grammar {
         axiom: LabelId,
         labels: Vec<Label>,
         mut rules: Vec<Option<Rule>>,
-        geometry: Vec<DiagGaussian>,
+        geometry: Vec<DiagMixture>,
         spatial: Vec<SpatialModel>,
         options: LearnOptions,
         trained_on: Vec<String>,
@@ -254,6 +261,7 @@ impl Grammar {
             axiom,
             labels,
             rules,
+            coverage: geometry.iter().map(DiagMixture::broad).collect(),
             geometry,
             spatial,
             options,

@@ -299,7 +299,7 @@ impl<'a> Search<'a> {
                 if geometry <= cap {
                     return geometry;
                 }
-                let furniture = || best_log_likelihood(self.furniture.iter().map(|&l| &self.g.geometry[l]), &descriptor);
+                let furniture = || best_log_likelihood(self.furniture.iter().map(|&l| &self.g.coverage[l]), &descriptor);
                 let best = *shape.best.get_or_insert_with(furniture);
                 if best - null_log < tau {
                     cap

@@ -51,7 +51,7 @@ pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: Un
     }
     // Architecture is never unknown (the null model is of furniture and clutter).
     let furniture_labels = g.furniture_labels();
-    let furniture: Vec<&DiagGaussian> = furniture_labels.iter().map(|&l| &g.geometry[l]).collect();
+    let furniture: Vec<&DiagGaussian> = furniture_labels.iter().map(|&l| &g.coverage[l]).collect();
     let is_unknown = |n: &ParseNode| {
         Some(n.label) == own
             || test.as_ref().is_some_and(|(t, null, samples)| {
