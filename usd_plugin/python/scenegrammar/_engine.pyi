@@ -7,6 +7,8 @@ from typing import TypedDict
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["parse", "train", "energy", "version", "scene_types"]
+
 class SceneArrays(TypedDict):
     """One scene as `engine._scene_arrays` builds it from a leaves document."""
 

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from . import _cli
+
 REPORT_FORMAT = "scenegrammar.batch-report/1"
 PLAN_FORMAT = "scenegrammar.batch-plan/1"
 
@@ -161,6 +163,10 @@ def _find_binary(explicit: str | None) -> str:
     checkout = Path(__file__).resolve().parents[3] / "target" / "release" / "scenegrammar"
     if checkout.is_file():
         return str(checkout)
+    packaged = _cli.binary()  # an installed wheel's, whose bridge is this interpreter
+    if packaged is not None:
+        os.environ.setdefault("SCENEGRAMMAR_PYTHON", sys.executable)
+        return str(packaged)
     found = shutil.which("scenegrammar")
     if not found:
         raise SystemExit("error: cannot find the scenegrammar binary: pass --scenegrammar or set $SCENEGRAMMAR_BIN")

@@ -18,7 +18,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 import tempfile
 from collections import defaultdict
 from collections.abc import Sequence
@@ -497,7 +496,7 @@ def author_stage(
 
     stage = open_stage(src_path)
     src_abs = Path(src_path).resolve()
-    used = {Path(l.realPath).resolve() for l in stage.GetUsedLayers() if l.realPath}
+    used = {Path(layer.realPath).resolve() for layer in stage.GetUsedLayers() if layer.realPath}
     if out.resolve() in used or out.resolve() == src_abs:
         raise BridgeError(out_path, "output would overwrite an input layer")
     if target_layer is not None and any(layer.identifier == target_layer.identifier for layer in stage.GetUsedLayers()):
