@@ -103,7 +103,7 @@ def prim(draw, depth: int, index: int) -> str:
         body.append(f"    int[] protoIndices = [{', '.join(str(draw(index)) for _ in range(n))}]")
         m = n if draw(st.integers(0, 3)) else draw(st.integers(0, 4))
         body.append(f"    point3f[] positions = [{', '.join('(0, 0, 0)' for _ in range(m))}]")
-        body.append(f"    rel prototypes = [</p0_0>]")
+        body.append("    rel prototypes = [</p0_0>]")
     if draw(st.integers(0, 3)) == 0:
         t = ", ".join(usd_number(draw(NUMBERS)) for _ in range(3))
         body.append(f"    double3 xformOp:translate = ({t})")

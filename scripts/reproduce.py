@@ -603,7 +603,7 @@ def real_data(ctx: Ctx) -> Section:
             rows.append([room.replace("_", " "), threshold, fmt(s["object_f1"]), fmt(s["object_instance_f1"]),
                          fmt(s["group_instance_f1"]), fmt(s["unknown_recall"]), fmt(s["unknown_precision"]),
                          fmt(s["false_unknown"])])
-    body += ("\n\nUnknown on real data: the labels " + ", ".join(f"`{l}`" for l in PROCTHOR_OUT_OF_VOCABULARY)
+    body += ("\n\nUnknown on real data: the labels " + ", ".join(f"`{label}`" for label in PROCTHOR_OUT_OF_VOCABULARY)
              + " are held out as out of vocabulary (`eval --out-of-vocabulary`): removed from every training fold, "
              "annotated `unknown` in the parsed rooms. 'OOV left unknown' is the share of their area the parse left "
              "`unknown`; 'precision' the share of the area left unknown that is out of vocabulary; 'false unknown' "

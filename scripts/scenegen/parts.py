@@ -61,8 +61,8 @@ def box(name: str, size: tuple[float, float, float], center: tuple[float, float,
 
 def box_from(name: str, lo: tuple[float, float, float], hi: tuple[float, float, float]) -> Part:
     """An axis-aligned box between two corners."""
-    size = tuple(h - l for l, h in zip(lo, hi))
-    center = tuple((l + h) / 2 for l, h in zip(lo, hi))
+    size = tuple(b - a for a, b in zip(lo, hi))
+    center = tuple((a + b) / 2 for a, b in zip(lo, hi))
     return box(name, size, center)
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import jsonschema
 import pytest
 from conftest import PY_SRC, REPO
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Usd, UsdGeom
 
 BIN = REPO / "target" / "release" / "scenegrammar"
 TEMPLATE = REPO / "jobs" / "openjd" / "scenegrammar-batch.yaml"

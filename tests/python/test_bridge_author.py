@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import (REPO, SHOWCASE_LEAVES, as_json, build_showcase, hierarchy_doc, leaf_map,
-                      run_bridge, showcase_hierarchy, validate_usd, world_bounds)
+                      run_bridge, showcase_hierarchy, validate_usd)
 from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
 
 from scenegrammar.bridge import author_stage, export_stage, write_json_atomic

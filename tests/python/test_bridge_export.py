@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import (ENGINE, SHOWCASE_LEAVES, add_box, as_json, build_showcase, leaf_map, new_stage,
                       run_bridge, set_label, sg, world_bounds)
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdUtils
+from pxr import Sdf, Usd, UsdGeom, UsdUtils
 
 from scenegrammar.bridge import export_stage, write_json_atomic
 from scenegrammar.bridge.export import export_to_file
