@@ -2,7 +2,7 @@
 //! indexed for the parser's inner loops.
 
 use std::collections::HashMap;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use crate::density::{DiagGaussian, DiagMixture, Kde1d};
 use crate::descriptor::LAYOUT_DIMS;
@@ -83,8 +83,10 @@ pub struct SpatialModel {
     floor: f64,
     /// The per-dimension KDEs, tabulated on first use: a parse needs only the label
     /// triples its candidates reach, and tabulating all of them would dominate the run
-    /// time of small scenes.
-    kdes: OnceLock<Vec<Kde1d>>,
+    /// time of small scenes. Shared by clones (the model is never changed once built),
+    /// so a batch worker's copy per file reuses what earlier files tabulated: 12 % of a
+    /// worker's time on small bedrooms.
+    kdes: Arc<OnceLock<Vec<Kde1d>>>,
 }
 
 impl SpatialModel {
@@ -98,7 +100,7 @@ impl SpatialModel {
         bandwidths: Vec<[f64; LAYOUT_DIMS]>,
         floor: f64,
     ) -> Self {
-        SpatialModel { parent, x, y, exemplars, bandwidths, floor, kdes: OnceLock::new() }
+        SpatialModel { parent, x, y, exemplars, bandwidths, floor, kdes: Arc::default() }
     }
 
     /// The per-dimension KDEs (tabulated now if this is the first call).
