@@ -8,8 +8,9 @@ Each stage holds the first N meshes (nearest the origin first) of held-out reali
 bedrooms (`scenegen scene --variant realistic`, seeds from 2000) set side by side 12 m
 apart, flattened into one usdc. For each size it measures, each in a fresh process:
 
-- the I/O floor: usd-core opens the stage, reads every mesh's points, face counts and
-  indices and its world transform, and writes a copy (the physical limit a converter is
+- the I/O floor (`IO_FLOOR`, also `bench_batch.py`'s, over many stages in one process):
+  usd-core opens the stage, reads every mesh's points, face counts and indices and its
+  world transform, and writes a copy (the physical limit a converter is
   measured against, scale issue);
 - `scenegrammar parse STAGE -o OUT.usdc --scene-type bedroom --timing`: wall seconds, the
   engine's own seconds (`parse_secs`) and the peak resident memory of the largest process.
@@ -47,18 +48,19 @@ IO_FLOOR = """
 import sys, time
 t = time.perf_counter()
 from pxr import Usd, UsdGeom
-stage = Usd.Stage.Open(sys.argv[1])
-cache = UsdGeom.XformCache()
 triangles = 0
-for prim in stage.Traverse():
-    if prim.IsA(UsdGeom.Mesh):
-        mesh = UsdGeom.Mesh(prim)
-        points = mesh.GetPointsAttr().Get()
-        counts = mesh.GetFaceVertexCountsAttr().Get()
-        mesh.GetFaceVertexIndicesAttr().Get()
-        cache.GetLocalToWorldTransform(prim)
-        triangles += sum(c - 2 for c in counts) if counts else 0
-stage.Export(sys.argv[2])
+for source, copy in zip(sys.argv[1::2], sys.argv[2::2]):
+    stage = Usd.Stage.Open(source)
+    cache = UsdGeom.XformCache()
+    for prim in stage.Traverse():
+        if prim.IsA(UsdGeom.Mesh):
+            mesh = UsdGeom.Mesh(prim)
+            points = mesh.GetPointsAttr().Get()
+            counts = mesh.GetFaceVertexCountsAttr().Get()
+            mesh.GetFaceVertexIndicesAttr().Get()
+            cache.GetLocalToWorldTransform(prim)
+            triangles += sum(c - 2 for c in counts) if counts else 0
+    stage.Export(copy)
 print(time.perf_counter() - t, triangles)
 """
 

@@ -2,8 +2,10 @@
 //! work wherever a leaves or hierarchy file does.
 
 use std::ffi::OsString;
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use crate::limits::Limits;
 
@@ -12,6 +14,9 @@ static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync:
 
 /// The UsdSemantics taxonomy of object labels (Isaac Sim's and Replicator's `class`).
 pub const DEFAULT_TAXONOMY: &str = "class";
+
+/// The bridge's module; its commands can also run in the long-lived process (`serve`).
+const BRIDGE_MODULE: &str = "scenegrammar.bridge";
 
 /// Environment variable naming the Python interpreter that has usd-core.
 pub const PYTHON_ENV: &str = "SCENEGRAMMAR_PYTHON";
@@ -82,7 +87,61 @@ impl From<StageFailure> for BridgeError {
     }
 }
 
-/// What one bridge process gave.
+/// What one bridge command exited with and printed, from a process of its own or from
+/// the long-lived one.
+struct Output {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+/// The long-lived bridge (`python -m scenegrammar.bridge serve`): one interpreter start
+/// and one usd-core import for every command of this process, where each used to start
+/// its own (about half a second each).
+#[derive(Debug)]
+struct Server {
+    child: Child,
+    requests: ChildStdin,
+    replies: BufReader<ChildStdout>,
+    /// The end of what it printed on stderr outside a command (a failed start, a crash).
+    stderr: crate::message::Tail,
+}
+
+/// A long-lived bridge resident above this after a command is restarted before the next:
+/// what usd-core's caches and Python's arenas keep of a huge stage is given back, and a
+/// batch's later files do not run close to the worker's memory ceiling.
+pub const SERVER_RESTART_BYTES: u64 = 2 << 30;
+
+/// The most of a server's own stderr kept, from its end.
+const SERVER_STDERR_TAIL: usize = 16 * 1024;
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        // Idle between commands, so nothing is cut short.
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// One command's reply from the server.
+#[derive(serde::Deserialize)]
+struct Reply {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+/// Resident and peak resident bytes of a process (`/proc/PID/status`).
+pub fn resident_bytes(pid: u32) -> Option<(u64, u64)> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let field = |name: &str| -> Option<u64> {
+        let line = status.lines().find(|l| l.starts_with(name))?;
+        line[name.len()..].trim().trim_end_matches("kB").trim().parse::<u64>().ok().map(|kb| kb * 1024)
+    };
+    Some((field("VmRSS:")?, field("VmHWM:")?))
+}
+
+/// What one bridge command gave.
 struct Run {
     code: Option<i32>,
     stdout: String,
@@ -120,6 +179,10 @@ pub struct Bridge {
     strict: bool,
     taxonomy: String,
     verbose: bool,
+    /// The long-lived bridge, shared by clones; `None` starts a process per command.
+    server: Option<Arc<Mutex<Option<Server>>>>,
+    /// Where warnings go instead of stderr (a batch worker's per-file record).
+    warnings: Option<Arc<Mutex<Vec<String>>>>,
 }
 
 impl Bridge {
@@ -133,7 +196,34 @@ impl Bridge {
             .or_else(|| checkout.as_ref().map(|r| r.join(".venv/bin/python")).filter(|p| p.exists()))
             .unwrap_or_else(|| PathBuf::from("python3"));
         let package_dir = checkout.map(|r| r.join("usd_plugin/python")).filter(|p| p.is_dir());
-        Bridge { python, package_dir, strict: false, taxonomy: DEFAULT_TAXONOMY.into(), verbose: false }
+        Bridge {
+            python,
+            package_dir,
+            strict: false,
+            taxonomy: DEFAULT_TAXONOMY.into(),
+            verbose: false,
+            server: None,
+            warnings: None,
+        }
+    }
+
+    /// Runs the bridge's commands in one long-lived process for this bridge and its
+    /// clones, started at the first command and again after it dies, or when it holds
+    /// more than [`SERVER_RESTART_BYTES`] after a command. Rendering and the review page
+    /// still start their own.
+    pub fn served(self) -> Bridge {
+        Bridge { server: Some(Arc::new(Mutex::new(None))), ..self }
+    }
+
+    /// The long-lived bridge's process id, while it runs.
+    pub fn server_pid(&self) -> Option<u32> {
+        let server = self.server.as_ref()?.lock().unwrap_or_else(PoisonError::into_inner);
+        server.as_ref().map(|s| s.child.id())
+    }
+
+    /// Warnings go to `sink`, each once, instead of stderr.
+    pub fn collect_warnings(self, sink: Arc<Mutex<Vec<String>>>) -> Bridge {
+        Bridge { warnings: Some(sink), ..self }
     }
 
     /// With `verbose`, each bridge call is reported on stderr with its time (`-v`).
@@ -191,7 +281,7 @@ impl Bridge {
     }
 
     fn run(&self, args: &[std::ffi::OsString]) -> Result<String, BridgeError> {
-        self.run_module("scenegrammar.bridge", args)
+        self.run_module(BRIDGE_MODULE, args)
     }
 
     fn run_module(&self, module: &str, args: &[std::ffi::OsString]) -> Result<String, BridgeError> {
@@ -202,35 +292,48 @@ impl Bridge {
         }
     }
 
-    /// Runs `python -m module args`, passing its warnings on to the user.
+    /// Runs `python -m module args` (or the long-lived bridge's same command), passing its
+    /// warnings on to the user.
     fn invoke(&self, module: &str, args: &[std::ffi::OsString]) -> Result<Run, BridgeError> {
         let started = std::time::Instant::now();
-        let output = self
-            .module_command(module)
-            .args(args)
-            .output()
-            .map_err(|e| BridgeError::Unavailable { python: self.python.display().to_string(), why: e.to_string() })?;
+        let served = self.server.as_ref().filter(|_| module == BRIDGE_MODULE);
+        let argv: Option<Vec<&str>> = args.iter().map(|a| a.to_str()).collect();
+        let (output, how) = match (served, argv) {
+            (Some(server), Some(argv)) => (self.request(server, &argv)?, "served "),
+            // A path that is not UTF-8 cannot travel in JSON: a process of its own.
+            _ => (self.spawn(module, args)?, ""),
+        };
         if self.verbose {
             let shown: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
             crate::progress::eprint_line(&format!(
-                "bridge: {} -m {module} {} (exit {}, {:.2} s)",
+                "bridge: {how}{} -m {module} {} (exit {}, {:.2} s)",
                 self.python.display(),
                 shown.join(" "),
-                output.status.code().map_or("signal".to_owned(), |c| c.to_string()),
+                output.code.map_or("signal".to_owned(), |c| c.to_string()),
                 started.elapsed().as_secs_f64()
             ));
         }
-        let stderr = String::from_utf8_lossy(&output.stderr);
         // Warnings reach the user on success and on failure alike, once each: export
         // and author open the same stage and would say the same twice.
-        for w in stderr.lines().filter(|l| l.starts_with("warning: ")) {
-            if WARNED.lock().map_or(true, |mut seen| seen.insert(w.to_owned())) {
-                crate::progress::eprint_line(w);
+        for w in output.stderr.lines().filter(|l| l.starts_with("warning: ")) {
+            match &self.warnings {
+                Some(sink) => {
+                    let mut seen = sink.lock().unwrap_or_else(PoisonError::into_inner);
+                    if !seen.iter().any(|s| s == w) {
+                        seen.push(w.to_owned());
+                    }
+                }
+                None => {
+                    if WARNED.lock().map_or(true, |mut seen| seen.insert(w.to_owned())) {
+                        crate::progress::eprint_line(w);
+                    }
+                }
             }
         }
+        let stderr = &output.stderr;
         let run = Run {
-            code: output.status.code(),
-            stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+            code: output.code,
+            stdout: output.stdout.clone(),
             errors: stderr.lines().filter_map(|l| l.strip_prefix("error: ")).map(str::to_owned).collect(),
             other: stderr.lines().filter(|l| !l.starts_with("warning: ")).collect::<Vec<_>>().join("\n").trim().to_owned(),
             python: self.python.display().to_string(),
@@ -239,6 +342,74 @@ impl Bridge {
             return Err(run.into_error());
         }
         Ok(run)
+    }
+
+    fn unavailable(&self, why: impl std::fmt::Display) -> BridgeError {
+        BridgeError::Unavailable { python: self.python.display().to_string(), why: why.to_string() }
+    }
+
+    /// A process of its own for one command.
+    fn spawn(&self, module: &str, args: &[std::ffi::OsString]) -> Result<Output, BridgeError> {
+        let output = self.module_command(module).args(args).output().map_err(|e| self.unavailable(e))?;
+        Ok(Output {
+            code: output.status.code(),
+            stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+            stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+        })
+    }
+
+    fn start_server(&self) -> Result<Server, BridgeError> {
+        let mut child = self
+            .module_command(BRIDGE_MODULE)
+            .arg("serve")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| self.unavailable(e))?;
+        let (Some(requests), Some(replies), Some(err)) = (child.stdin.take(), child.stdout.take(), child.stderr.take()) else {
+            return Err(BridgeError::Failed("the bridge server's pipes were not opened".into()));
+        };
+        let stderr = crate::message::Tail::read(err, SERVER_STDERR_TAIL);
+        Ok(Server { child, requests, replies: BufReader::new(replies), stderr })
+    }
+
+    /// One command through the long-lived bridge. A server that died gives what a process
+    /// of its own would have (its exit and its stderr) and is started again next time.
+    fn request(&self, server: &Mutex<Option<Server>>, argv: &[&str]) -> Result<Output, BridgeError> {
+        let mut slot = server.lock().unwrap_or_else(PoisonError::into_inner);
+        if slot.as_mut().is_some_and(|s| !matches!(s.child.try_wait(), Ok(None))) {
+            *slot = None;
+        }
+        if slot.is_none() {
+            *slot = Some(self.start_server()?);
+        }
+        let s = slot.as_mut().expect("started above");
+        let line = serde_json::json!({ "argv": argv }).to_string();
+        let mut reply = String::new();
+        let sent = writeln!(s.requests, "{line}").and_then(|()| s.requests.flush());
+        let read = sent.and_then(|()| s.replies.read_line(&mut reply));
+        let output = match read {
+            Ok(1..) => {
+                let r: Reply = serde_json::from_str(&reply)
+                    .map_err(|e| BridgeError::Failed(format!("the bridge server replied {reply:?}: {e}")))?;
+                Output { code: Some(r.code), stdout: r.stdout, stderr: r.stderr }
+            }
+            _ => {
+                // It died mid-command: its exit status and last words are the command's.
+                let mut dead = slot.take().expect("running above");
+                let status = dead.child.wait().map_err(|e| BridgeError::Failed(format!("the bridge server: {e}")))?;
+                let mut stderr = dead.stderr.take_all();
+                if let Some(sig) = std::os::unix::process::ExitStatusExt::signal(&status) {
+                    stderr.push_str(&format!("\nthe bridge process was killed by signal {sig} during {}", argv[0]));
+                }
+                return Ok(Output { code: status.code(), stdout: String::new(), stderr });
+            }
+        };
+        if resident_bytes(s.child.id()).is_some_and(|(rss, _)| rss > SERVER_RESTART_BYTES) {
+            *slot = None;
+        }
+        Ok(output)
     }
 
     /// The files each stage depends on (its layers, through sublayers, references and
@@ -283,7 +454,7 @@ impl Bridge {
             opts.push(("--optional-truth", "".as_ref()));
         }
         opts.extend(self.strictness());
-        let run = self.invoke("scenegrammar.bridge", &command_line::<&Path>("export", &opts, &[]))?;
+        let run = self.invoke(BRIDGE_MODULE, &command_line::<&Path>("export", &opts, &[]))?;
         let deps = parse_dependencies(&run.stdout);
         let failures: Vec<StageFailure> = run.stdout.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
         let outcomes: Vec<Result<Exported, StageFailure>> = stages

@@ -1,21 +1,23 @@
-//! The local runner: each file converted by a child process of this binary (the hidden
-//! `batch-worker` subcommand), N at a time, with a wall-clock limit (the child's whole
-//! process group is killed when it runs over) and its peak memory read from `wait4`'s
-//! rusage (the maximum resident set of the worker and the bridge processes it waited for).
-//! Records go to the report as files finish; progress goes to stderr.
+//! The local runner: N worker processes of this binary (the hidden `batch-worker`
+//! subcommand), each converting file after file with its grammars loaded and its usd-core
+//! bridge started once. A file has a wall-clock limit: a worker that runs over is killed
+//! with its whole process group, bridge included, and the next file gets a new worker; so
+//! does the file after one that crashed the worker. Peak memory is the worker's own
+//! reading per file (its and its bridge's resident peak), or `wait4`'s rusage of a worker
+//! that died. Records go to the report as files finish; progress goes to stderr.
 
 use std::ffi::OsString;
-use std::io::{IsTerminal, Read};
+use std::io::{BufRead, BufReader, IsTerminal, Write};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{ChildStdin, Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use super::plan::{Action, Item, Plan};
 use super::report::{now_unix, FileRecord, ReportWriter, Status, SummaryRecord, FORMAT};
-use super::worker::WorkerSummary;
+use super::worker::{WorkerReply, WorkerRequest};
 use super::{hash_file, BatchError};
 
 /// How progress is shown.
@@ -47,7 +49,7 @@ pub struct WorkerCommand {
     pub exe: PathBuf,
     /// Arguments before the subcommand (global flags such as `--python`).
     pub global_args: Vec<OsString>,
-    /// Arguments of `batch-worker` before `-- INPUT OUTPUT` (grammar, method and limits).
+    /// Arguments of `batch-worker` (grammar, method and limits).
     pub job_args: Vec<OsString>,
     /// `RLIMIT_DATA` of each worker and of the bridge processes it starts, in bytes: the
     /// backstop behind the engine's own accounting of `--max-memory`.
@@ -105,11 +107,17 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
         for _ in 0..workers {
             let tx = tx.clone();
             let (todo, next) = (&todo, &next);
-            s.spawn(move || loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(item) = todo.get(i) else { break };
-                if tx.send(convert_one(item, opts)).is_err() {
-                    break;
+            s.spawn(move || {
+                let mut worker = None;
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(item) = todo.get(i) else { break };
+                    if tx.send(convert_one(item, opts, &mut worker)).is_err() {
+                        break;
+                    }
+                }
+                if let Some(w) = worker {
+                    w.retire();
                 }
             });
         }
@@ -141,15 +149,10 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
     Ok(summary)
 }
 
-/// The worker's `warning:` lines, each once, in order, each at most one bounded line.
-fn warnings(stderr: &str) -> Vec<String> {
+/// The worker's warnings, each once, in order, each at most one bounded line.
+fn bounded(warnings: Vec<String>) -> Vec<String> {
     let mut seen = std::collections::HashSet::new();
-    stderr
-        .lines()
-        .filter(|l| l.starts_with("warning: "))
-        .map(crate::message::one_line)
-        .filter(|w| seen.insert(w.clone()))
-        .collect()
+    warnings.iter().map(|w| crate::message::one_line(w)).filter(|w| seen.insert(w.clone())).collect()
 }
 
 fn failed_record(item: &Item, error: String, seconds: f64, peak: Option<u64>) -> FileRecord {
@@ -175,7 +178,96 @@ fn remove_stale_temporaries(output: &Path) {
     }
 }
 
-fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
+/// A worker process converting file after file: its requests pipe, its reply lines and
+/// the end of its stderr since the current file began.
+struct Worker {
+    pid: libc::pid_t,
+    requests: ChildStdin,
+    replies: mpsc::Receiver<String>,
+    stderr: crate::message::Tail,
+}
+
+/// The most of a worker's stderr kept per file, from its end.
+const WORKER_STDERR_TAIL: usize = 64 * 1024;
+
+impl Worker {
+    fn start(opts: &RunOptions) -> std::io::Result<Worker> {
+        let mut cmd = Command::new(&opts.worker.exe);
+        cmd.args(&opts.worker.global_args)
+            .arg("--threads")
+            .arg(opts.threads_per_job.to_string())
+            .arg("batch-worker")
+            .args(&opts.worker.job_args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .process_group(0);
+        let ceiling = opts.worker.memory_ceiling;
+        // SAFETY: prctl and setrlimit are async-signal-safe. The first asks the kernel to
+        // kill the worker when this process dies (a killed batch leaves no workers
+        // behind), the second caps the worker's heap and its bridge's.
+        unsafe {
+            cmd.pre_exec(move || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                if let Some(bytes) = ceiling {
+                    let limit = libc::rlimit { rlim_cur: bytes as libc::rlim_t, rlim_max: bytes as libc::rlim_t };
+                    libc::setrlimit(libc::RLIMIT_DATA, &limit);
+                }
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn()?;
+        let pid = child.id() as libc::pid_t;
+        let (Some(requests), Some(out), Some(err)) = (child.stdin.take(), child.stdout.take(), child.stderr.take()) else {
+            return Err(std::io::Error::other("the worker's pipes were not opened"));
+        };
+        let (tx, replies) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(out).lines() {
+                if line.map(|l| tx.send(l)).is_err() {
+                    break;
+                }
+            }
+        });
+        let stderr = crate::message::Tail::read(err, WORKER_STDERR_TAIL);
+        Ok(Worker { pid, requests, replies, stderr })
+    }
+
+    /// The reply to one file, or why there is none: `Err(true)` when the deadline passed,
+    /// `Err(false)` when the worker ended.
+    fn convert(&mut self, item: &Item, deadline: Instant) -> Result<WorkerReply, bool> {
+        self.stderr.take();
+        let request = WorkerRequest { input: item.input.clone(), output: item.output.clone() };
+        let line = serde_json::to_string(&request).expect("paths serialize");
+        if writeln!(self.requests, "{line}").and_then(|()| self.requests.flush()).is_err() {
+            return Err(false);
+        }
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.replies.recv_timeout(left) {
+                // Anything else on its stdout is not a reply.
+                Ok(line) => match serde_json::from_str(&line) {
+                    Ok(reply) => return Ok(reply),
+                    Err(_) => continue,
+                },
+                Err(mpsc::RecvTimeoutError::Timeout) => return Err(true),
+                Err(mpsc::RecvTimeoutError::Disconnected) => return Err(false),
+            }
+        }
+    }
+
+    /// Ends an idle worker: its input closed, it exits.
+    fn retire(self) {
+        let Worker { pid, requests, .. } = self;
+        drop(requests);
+        wait_with_timeout(pid, Duration::from_secs(30));
+    }
+}
+
+/// Converts one file on the slot's worker, starting one if there is none; a worker that
+/// ran over the time limit, died, or holds more than half its memory ceiling afterwards
+/// is gone from the slot.
+fn convert_one(item: &Item, opts: &RunOptions, slot: &mut Option<Worker>) -> FileRecord {
     let started = Instant::now();
     let fail = |msg: String, peak| {
         // A failed file has no output: a stale one from an earlier run of this batch would
@@ -191,88 +283,47 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         }
     }
     remove_stale_temporaries(&item.output);
-    let mut cmd = Command::new(&opts.worker.exe);
-    cmd.args(&opts.worker.global_args)
-        .arg("--threads")
-        .arg(opts.threads_per_job.to_string())
-        .arg("batch-worker")
-        .args(&opts.worker.job_args)
-        .arg("--") // a file named -x.usda stays a file
-        .arg(&item.input)
-        .arg(&item.output)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0);
-    let ceiling = opts.worker.memory_ceiling;
-    // SAFETY: prctl and setrlimit are async-signal-safe. The first asks the kernel to kill
-    // the worker when this process dies (a killed batch leaves no workers behind), the
-    // second caps the worker's heap.
-    unsafe {
-        cmd.pre_exec(move || {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-            if let Some(bytes) = ceiling {
-                let limit = libc::rlimit { rlim_cur: bytes as libc::rlim_t, rlim_max: bytes as libc::rlim_t };
-                libc::setrlimit(libc::RLIMIT_DATA, &limit);
-            }
-            Ok(())
-        });
-    }
-    let mut child = match cmd.spawn() {
-        Ok(c) => c,
+    let mut worker = match slot.take().map_or_else(|| Worker::start(opts), Ok) {
+        Ok(w) => w,
         Err(e) => return fail(format!("cannot start the worker {}: {e}", opts.worker.exe.display()), None),
     };
-    let pid = child.id() as libc::pid_t;
-    let mut out_pipe = child.stdout.take();
-    let mut err_pipe = child.stderr.take();
-    let out_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        if let Some(p) = out_pipe.as_mut() {
-            let _ = p.read_to_string(&mut s);
+    let reply = match worker.convert(item, started + opts.timeout) {
+        Ok(reply) => reply,
+        Err(timed_out) => {
+            if timed_out {
+                // SAFETY: signals the worker's own process group (it was started with
+                // process_group(0)), so its bridge dies with it.
+                unsafe {
+                    libc::kill(-worker.pid, libc::SIGKILL);
+                }
+            }
+            let (status, rusage, _) = wait_with_timeout(worker.pid, Duration::from_secs(10));
+            let peak = rusage.map(|r| (r.ru_maxrss.max(0) as u64) * 1024);
+            if timed_out {
+                return fail(
+                    format!(
+                        "{}: timed out after {:.0} s (per-file limit --timeout); the worker was killed",
+                        item.input.display(),
+                        opts.timeout.as_secs_f64()
+                    ),
+                    peak,
+                );
+            }
+            return fail(died(item, status, &worker.stderr.take_all(), opts.worker.memory_ceiling), peak);
         }
-        s
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        if let Some(p) = err_pipe.as_mut() {
-            let _ = p.read_to_string(&mut s);
-        }
-        s
-    });
-    let (status, rusage, timed_out) = wait_with_timeout(pid, opts.timeout);
-    let stdout = out_reader.join().unwrap_or_default();
-    let stderr = err_reader.join().unwrap_or_default();
-    let peak = rusage.map(|r| (r.ru_maxrss.max(0) as u64) * 1024);
+    };
+    // Memory a worker kept from a huge file is given back before the next.
+    let ceiling = opts.worker.memory_ceiling.unwrap_or(u64::MAX);
+    if crate::bridge::resident_bytes(worker.pid as u32).is_some_and(|(rss, _)| rss > ceiling / 2) {
+        worker.retire();
+    } else {
+        *slot = Some(worker);
+    }
     let seconds = started.elapsed().as_secs_f64();
-    if timed_out {
-        return fail(
-            format!(
-                "{}: timed out after {:.0} s (per-file limit --timeout); the worker was killed",
-                item.input.display(),
-                opts.timeout.as_secs_f64()
-            ),
-            peak,
-        );
-    }
-    let status = std::process::ExitStatus::from_raw(status);
-    if !status.success() {
-        let out_of_memory = stderr.contains("memory allocation of") || stderr.contains("MemoryError");
-        let msg = match status.signal() {
-            Some(_) if out_of_memory => format!(
-                "{}: the worker ran out of its memory ceiling ({}, from --max-memory); raise --max-memory",
-                item.input.display(),
-                crate::limits::format_bytes(ceiling.unwrap_or(0) as usize)
-            ),
-            Some(sig) => format!("{}: the worker was killed by signal {sig}", item.input.display()),
-            None => error_message(&stderr).unwrap_or_else(|| {
-                format!("{}: the worker failed with exit code {}", item.input.display(), status.code().unwrap_or(-1))
-            }),
-        };
-        return FileRecord { warnings: warnings(&stderr), ..fail(msg, peak) };
-    }
-    let summary: WorkerSummary = match stdout.lines().rev().find_map(|l| serde_json::from_str(l).ok()) {
-        Some(s) => s,
-        None => return fail(format!("{}: the worker printed no summary", item.input.display()), peak),
+    let peak = reply.peak_memory_bytes;
+    let summary = match reply.result {
+        Ok(s) => s,
+        Err(msg) => return FileRecord { warnings: bounded(reply.warnings), ..fail(msg, peak) },
     };
     let (sha, bytes) = match hash_file(&item.output) {
         Ok(x) => x,
@@ -287,8 +338,25 @@ fn convert_one(item: &Item, opts: &RunOptions) -> FileRecord {
         output_sha256: Some(sha),
         phases: Some(summary.phases),
         output_depends_on: summary.depends_on,
-        warnings: warnings(&stderr),
+        warnings: bounded(reply.warnings),
         ..FileRecord::local(item, Status::Done, seconds, peak)
+    }
+}
+
+/// Why a worker ended in the middle of a file, from its exit and its last words.
+fn died(item: &Item, status: i32, stderr: &str, ceiling: Option<u64>) -> String {
+    let status = std::process::ExitStatus::from_raw(status);
+    let out_of_memory = stderr.contains("memory allocation of") || stderr.contains("MemoryError");
+    match status.signal() {
+        Some(_) if out_of_memory => format!(
+            "{}: the worker ran out of its memory ceiling ({}, from --max-memory); raise --max-memory",
+            item.input.display(),
+            crate::limits::format_bytes(ceiling.unwrap_or(0) as usize)
+        ),
+        Some(sig) => format!("{}: the worker was killed by signal {sig}", item.input.display()),
+        None => error_message(stderr).unwrap_or_else(|| {
+            format!("{}: the worker failed with exit code {}", item.input.display(), status.code().unwrap_or(-1))
+        }),
     }
 }
 

@@ -1,8 +1,11 @@
 //! One file's conversion, as a batch worker process runs it: export through the usd-core
 //! bridge, parse with the engine, author the labeled stage (which the bridge writes to a
-//! temporary file and renames, so the output is complete or absent).
+//! temporary file and renames, so the output is complete or absent). A worker converts
+//! file after file ([`serve`]), its grammars loaded and its bridge started once.
 
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -31,6 +34,27 @@ pub struct WorkerSummary {
     /// The input layer the output names (it sublayers the input by relative path), or
     /// none for a self-contained or usdz output.
     pub depends_on: Vec<PathBuf>,
+}
+
+/// One file for a worker: a JSON line on its stdin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorkerRequest {
+    /// The input stage.
+    pub input: PathBuf,
+    /// The output stage.
+    pub output: PathBuf,
+}
+
+/// A worker's answer for one file: a JSON line on its stdout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorkerReply {
+    /// The conversion, or why it failed (the message names the file).
+    pub result: Result<WorkerSummary, String>,
+    /// The bridge's warnings about this file, each once.
+    pub warnings: Vec<String>,
+    /// The largest resident set of the worker and its bridge during this file, where the
+    /// kernel lets a process's peak be reset (`/proc/PID/clear_refs`); else since start.
+    pub peak_memory_bytes: Option<u64>,
 }
 
 /// Why a conversion failed; the message names the file.
@@ -130,4 +154,49 @@ pub fn convert(
             author_secs: (t3 - t2).as_secs_f64(),
         },
     })
+}
+
+/// Converts the files of `requests` (JSON lines) one after another, a reply line each on
+/// `replies`, until `requests` ends. A failed file is a reply, not the end of the worker.
+pub fn serve(
+    requests: impl BufRead,
+    mut replies: impl Write,
+    job: &ParseJob,
+    grammars: &[Grammar],
+    bridge: &Bridge,
+    self_contained: bool,
+) -> std::io::Result<()> {
+    let sink = Arc::new(Mutex::new(Vec::new()));
+    let bridge = bridge.clone().collect_warnings(Arc::clone(&sink));
+    for line in requests.lines() {
+        let line = line?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let result = match serde_json::from_str::<WorkerRequest>(&line) {
+            Ok(r) => {
+                let pids = [Some(std::process::id()), bridge.server_pid()];
+                pids.iter().flatten().for_each(|&pid| reset_peak(pid));
+                let result = convert(&r.input, &r.output, job, grammars.to_vec(), &bridge, self_contained);
+                let peak = [Some(std::process::id()), bridge.server_pid()]
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|pid| crate::bridge::resident_bytes(pid).map(|(_, peak)| peak))
+                    .max();
+                (result.map_err(|e| e.to_string()), peak)
+            }
+            Err(e) => (Err(format!("batch-worker: bad request {line:?}: {e}")), None),
+        };
+        let warnings = std::mem::take(&mut *sink.lock().unwrap_or_else(PoisonError::into_inner));
+        let reply = WorkerReply { result: result.0, warnings, peak_memory_bytes: result.1 };
+        writeln!(replies, "{}", serde_json::to_string(&reply).map_err(std::io::Error::other)?)?;
+        replies.flush()?;
+    }
+    Ok(())
+}
+
+/// Starts a process's peak resident set afresh (`VmHWM`), so that the next reading is of
+/// one file; a kernel that refuses leaves the peak since the process started.
+fn reset_peak(pid: u32) {
+    let _ = std::fs::write(format!("/proc/{pid}/clear_refs"), "5");
 }

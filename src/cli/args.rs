@@ -86,7 +86,8 @@ pub enum Command {
     Bench(BenchArgs),
     /// Convert many stages into labeled stages, resumably (see docs/batch.md).
     Batch(super::batch::BatchArgs),
-    /// One file of a batch (internal: run by `batch` in a child process).
+    /// A batch's files, one JSON line each on stdin (internal: `batch` runs it as a child
+    /// process per worker).
     #[command(hide = true)]
     BatchWorker(super::batch::WorkerArgs),
 }

@@ -96,10 +96,6 @@ pub struct BatchArgs {
 
 #[derive(Debug, Args)]
 pub struct WorkerArgs {
-    /// The input stage.
-    pub input: PathBuf,
-    /// The output stage.
-    pub output: PathBuf,
     /// As `batch --grammar`.
     #[arg(long, default_value = "auto")]
     pub grammar: String,
@@ -346,7 +342,6 @@ pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
         ..ParseJob::default()
     };
     let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;
-    let summary = batch_worker::convert(&args.input, &args.output, &job, grammars, bridge, args.self_contained)?;
-    println!("{}", serde_json::to_string(&summary)?);
+    batch_worker::serve(std::io::stdin().lock(), std::io::stdout().lock(), &job, &grammars, bridge, args.self_contained)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -29,9 +29,12 @@ use super::{json, note, print_json, BadInput};
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
     let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict).taxonomy(&cli.taxonomy).verbose(cli.verbose);
+    // A command's bridge commands share one long-lived bridge process; `batch` runs one
+    // (the inputs' dependencies), and its workers serve their own.
+    let served = || bridge.clone().served();
     match cli.command {
-        Command::Describe { input } => describe(&input, &bridge),
-        Command::Train(args) => train(args, &bridge),
+        Command::Describe { input } => describe(&input, &served()),
+        Command::Train(args) => train(args, &served()),
         Command::Grammar { command: GrammarCommand::Show { grammar } } => {
             let g = load_grammar_or_default(&grammar)?;
             if json() {
@@ -42,15 +45,15 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Energy { grammar, inputs } => energy(&grammar, &inputs, &bridge),
-        Command::Parse(args) => parse_command(args, &bridge),
-        Command::Eval(args) => eval_command(args, &bridge),
-        Command::Render(args) => render(args, &bridge),
-        Command::Review(args) => review(args, &bridge),
-        Command::Correct(args) => correct(args, &bridge),
-        Command::Bench(args) => bench(args, &bridge),
+        Command::Energy { grammar, inputs } => energy(&grammar, &inputs, &served()),
+        Command::Parse(args) => parse_command(args, &served()),
+        Command::Eval(args) => eval_command(args, &served()),
+        Command::Render(args) => render(args, &served()),
+        Command::Review(args) => review(args, &served()),
+        Command::Correct(args) => correct(args, &served()),
+        Command::Bench(args) => bench(args, &served()),
         Command::Batch(args) => super::batch::batch(args, &bridge, cli.python.as_deref()),
-        Command::BatchWorker(args) => super::batch::worker(args, &bridge),
+        Command::BatchWorker(args) => super::batch::worker(args, &served()),
     }
 }
 

@@ -202,6 +202,30 @@ def test_min_confidence_writes_unsure_nodes_unknown_and_is_part_of_the_job(scene
     assert "--min-confidence" in p.stderr
 
 
+def test_a_file_over_the_time_limit_is_killed_with_its_bridge_and_the_next_gets_a_new_worker(scenes, tmp_path):
+    """A worker's long-lived bridge that never answers (an interpreter that sleeps) holds
+    each file past --timeout: the worker is killed with its whole process group, the
+    bridge included, and the next file is tried on a new worker."""
+    marker = f"sg-hang-{os.getpid()}-{tmp_path.name}"
+    python = tmp_path / "python"
+    python.write_text(f'#!/bin/sh\ncase "$*" in *" serve"*) exec {sys.executable} -c "import time; time.sleep(600)" {marker};; esac\n'
+                      f'exec {sys.executable} "$@"\n')
+    python.chmod(0o755)
+    rooms = [scenes["in"] / "a" / "room_01.usda", scenes["in"] / "b" / "room_00.usda"]
+    out = tmp_path / "out"
+    started = time.perf_counter()
+    p = subprocess.run([str(BIN), "--python", str(python), "batch", *map(str, rooms), "--out", str(out),
+                        "--timeout", "1", "--jobs", "1"], capture_output=True, text=True, env=env(), timeout=120)
+    assert p.returncode == 1, p.stderr
+    assert time.perf_counter() - started < 60
+    failed = [r for r in records(out) if r["record"] == "file"]
+    assert len(failed) == 2 and all("timed out after 1 s" in r["error"] for r in failed), failed
+    assert not list(out.glob("room_*.usda"))
+    time.sleep(0.5)
+    left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True)
+    assert left.stdout == "", f"bridges left running: {left.stdout}"
+
+
 def test_size_limit_fails_a_file_without_opening_it(scenes, tmp_path):
     p = batch(scenes["in"] / "b" / "room_00.usda", "--out", tmp_path, "--max-size", "100", check_rc=1)
     r = records(tmp_path)[0]

@@ -7,6 +7,7 @@
         [--leaves LEAVES.json] [--time T]
     python -m scenegrammar.bridge deps STAGE [STAGE ...]
     python -m scenegrammar.bridge check
+    python -m scenegrammar.bridge serve     (commands as JSON lines on stdin: serve.py)
 
 `export` and `deps` print, one JSON line per stage on stdout, the files the stage depends
 on (`{"stage": ..., "depends_on": [...]}`), so the engine can refuse an output that would
@@ -73,6 +74,7 @@ def _parser() -> argparse.ArgumentParser:
     d = sub.add_parser("deps", help="list the files each stage depends on, as JSON lines")
     d.add_argument("stages", nargs="+", metavar="STAGE")
     sub.add_parser("check", help="print the usd-core and bridge versions as JSON")
+    sub.add_parser("serve", help="run the commands of JSON lines on stdin in this one process (serve.py)")
     return p
 
 
@@ -214,6 +216,10 @@ def _check() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "serve":
+        from .serve import serve
+
+        return serve(main)
     from . import schema  # registers the USD schema before any stage is opened
 
     schema.register()
