@@ -7,7 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex, PoisonError};
 
+use crate::interchange::hierarchy::HierarchyFile;
 use crate::limits::Limits;
+use crate::pipeline::ConvertError;
+use crate::scene::Scene;
 
 /// Warnings already printed by this process.
 static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync::Mutex::new(std::collections::BTreeSet::new());
@@ -550,6 +553,34 @@ impl Bridge {
         opts.extend(self.strictness());
         self.run(&command_line("author", &opts, &[stage, hierarchy]))?;
         Ok(())
+    }
+}
+
+/// The bridge as a conversion's usd-core side: the stage exported to a leaves file in a
+/// temporary folder, which authoring reads again instead of the stage's meshes.
+impl crate::pipeline::SceneIo for Bridge {
+    type Read = (tempfile::TempDir, PathBuf);
+
+    fn read(&self, input: &Path, limits: &Limits) -> Result<(Scene, Vec<PathBuf>, Self::Read), ConvertError> {
+        let tmp = tempfile::tempdir().map_err(ConvertError::Temp)?;
+        let stem = input.file_stem().unwrap_or_default().to_string_lossy();
+        let exported = self.export(&[(input, &stem)], tmp.path(), Some(limits)).map_err(ConvertError::io)?.remove(0);
+        let exported = exported.map_err(|f| ConvertError::io(BridgeError::from(f)))?;
+        let scene = crate::interchange::leaves::read_exported(&exported.leaves, input).map_err(ConvertError::io)?;
+        Ok((scene, exported.depends_on, (tmp, exported.leaves)))
+    }
+
+    fn author(
+        &self,
+        input: &Path,
+        (tmp, leaves): &Self::Read,
+        hierarchy: &HierarchyFile,
+        output: &Path,
+        self_contained: bool,
+    ) -> Result<(), ConvertError> {
+        let file = tmp.path().join("hierarchy.json");
+        crate::interchange::hierarchy::write(&file, hierarchy).map_err(ConvertError::io)?;
+        Bridge::author(self, input, &file, Some(leaves), output, self_contained).map_err(ConvertError::io)
     }
 }
 

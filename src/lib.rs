@@ -25,6 +25,7 @@ pub mod limits;
 pub mod mesh;
 pub mod message;
 pub mod parse;
+pub mod pipeline;
 pub mod progress;
 #[cfg(feature = "python")]
 mod python;

@@ -7,11 +7,17 @@ use std::path::{Path, PathBuf};
 use numpy::PyReadonlyArray2;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{IntoPyDict, PyList};
 
+use crate::batch::attempt::{self, Attempt};
+use crate::batch::worker::WorkerSummary;
+use crate::batch::Item;
 use crate::grammar::{file, GrammarError, LearnOptions};
 use crate::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWire};
 use crate::interchange::{hierarchy, InterchangeError};
 use crate::job::{self, GrammarSource, JobError, Method, ParseJob};
+use crate::limits::Limits;
+use crate::pipeline::{self, ConvertError, SceneIo};
 use crate::scene::Scene;
 
 fn to_py_err(e: impl std::fmt::Display, bad_input: bool) -> PyErr {
@@ -22,8 +28,13 @@ fn to_py_err(e: impl std::fmt::Display, bad_input: bool) -> PyErr {
     }
 }
 
+/// Whether the engine's error is the caller's (a grammar that cannot be read or chosen).
+fn is_bad_input(e: &JobError) -> bool {
+    matches!(e, JobError::BadGrammarChoice(_) | JobError::Grammar(_))
+}
+
 fn job_err(e: JobError) -> PyErr {
-    let bad_input = matches!(e, JobError::BadGrammarChoice(_) | JobError::Grammar(_));
+    let bad_input = is_bad_input(&e);
     to_py_err(e, bad_input)
 }
 
@@ -109,6 +120,15 @@ fn grammar_source(grammar: Option<PathBuf>, scene_type: Option<String>) -> Gramm
     }
 }
 
+/// A parse job of the Python API's arguments, checked.
+fn job_of(grammar: Option<PathBuf>, scene_type: Option<String>, method: &str, min_confidence: Option<f64>) -> PyResult<ParseJob> {
+    let method = Method::from_name(method).ok_or_else(|| PyValueError::new_err(format!("unknown method {method:?}")))?;
+    if let Some(p) = min_confidence.filter(|p| !(0.0..=1.0).contains(p)) {
+        return Err(PyValueError::new_err(format!("min_confidence {p} is not a probability in [0, 1]")));
+    }
+    Ok(ParseJob { grammar: grammar_source(grammar, scene_type), method, min_confidence, ..ParseJob::default() })
+}
+
 /// Parses one scene; returns the hierarchy document as JSON text. Nodes less confident
 /// than `min_confidence` are written `unknown`.
 #[pyfunction]
@@ -121,11 +141,7 @@ fn parse(
     method: &str,
     min_confidence: Option<f64>,
 ) -> PyResult<String> {
-    let method = Method::from_name(method).ok_or_else(|| PyValueError::new_err(format!("unknown method {method:?}")))?;
-    if let Some(p) = min_confidence.filter(|p| !(0.0..=1.0).contains(p)) {
-        return Err(PyValueError::new_err(format!("min_confidence {p} is not a probability in [0, 1]")));
-    }
-    let job = ParseJob { grammar: grammar_source(grammar, scene_type), method, min_confidence, ..ParseJob::default() };
+    let job = job_of(grammar, scene_type, method, min_confidence)?;
     let scene = scene.scene()?;
     py.detach(move || {
         let grammars = job::load_grammar(&job.grammar).map_err(job_err)?;
@@ -133,6 +149,183 @@ fn parse(
         let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
         serde_json::to_string(&h).map_err(|e| to_py_err(e, false))
     })
+}
+
+/// usd-core in this Python process as a conversion's [`SceneIo`]: the bridge package's
+/// `export_stage` and `author_stage`, the leaves document kept between them so the stage's
+/// meshes are read once.
+struct InProcess;
+
+impl SceneIo for InProcess {
+    type Read = Py<PyAny>;
+
+    /// The counts are not capped: `export_stage` reads the whole stage.
+    fn read(&self, input: &Path, _limits: &Limits) -> Result<(Scene, Vec<PathBuf>, Py<PyAny>), ConvertError> {
+        Python::attach(|py| {
+            let kwargs = [("truth_optional", true)].into_py_dict(py)?;
+            let doc = py.import("scenegrammar.bridge")?.getattr("export_stage")?.call((input,), Some(&kwargs))?;
+            let arrays = py.import("scenegrammar.engine")?.getattr("_scene_arrays")?.call1((&doc,))?;
+            let scene = arrays.extract::<SceneArrays<'_>>()?.scene()?;
+            Ok((scene, Vec::new(), doc.unbind()))
+        })
+        .map_err(|e: PyErr| ConvertError::io(e))
+    }
+
+    fn author(
+        &self,
+        input: &Path,
+        doc: &Py<PyAny>,
+        hierarchy: &hierarchy::HierarchyFile,
+        output: &Path,
+        self_contained: bool,
+    ) -> Result<(), ConvertError> {
+        let text = serde_json::to_string(hierarchy).map_err(ConvertError::io)?;
+        Python::attach(|py| {
+            let h = py.import("json")?.getattr("loads")?.call1((text,))?;
+            let kwargs = pyo3::types::PyDict::new(py);
+            kwargs.set_item("leaves_doc", doc.bind(py))?;
+            kwargs.set_item("self_contained", self_contained)?;
+            py.import("scenegrammar.bridge")?.getattr("author_stage")?.call((input, h, output), Some(&kwargs))?;
+            Ok(())
+        })
+        .map_err(|e: PyErr| ConvertError::io(e))
+    }
+}
+
+/// As `parse`: the parse's memory is accounted, the stage's counts are not capped
+/// (`export_stage` reads the whole stage).
+fn uncapped(job: ParseJob) -> ParseJob {
+    let n = usize::MAX;
+    ParseJob { limits: Limits { max_meshes: n, max_triangles: n, max_instances: n, max_depth: n, ..job.limits }, ..job }
+}
+
+/// A conversion's error as Python's: what the bridge raised as it was raised.
+fn convert_err(e: ConvertError) -> PyErr {
+    match e {
+        ConvertError::Io(e) => match e.downcast::<PyErr>() {
+            Ok(original) => *original,
+            Err(other) => to_py_err(other, false),
+        },
+        ConvertError::Engine { ref error, .. } => {
+            let bad_input = is_bad_input(error);
+            to_py_err(e, bad_input)
+        }
+        ConvertError::Temp(_) => to_py_err(e, false),
+        ConvertError::Guard(_) | ConvertError::OverLimit { .. } => to_py_err(e, true),
+    }
+}
+
+/// Converts the stage `input` to the labeled stage `output` (as a batch worker does, in
+/// this process); returns `{"hierarchy", "depends_on", "phases"}` as JSON text. The
+/// bridge's exceptions come back as they were raised.
+#[pyfunction]
+#[pyo3(signature = (input, output, *, grammar=None, scene_type=None, method="hierarchical", min_confidence=None,
+                    self_contained=false))]
+#[allow(clippy::too_many_arguments)]
+fn convert(
+    py: Python<'_>,
+    input: PathBuf,
+    output: PathBuf,
+    grammar: Option<PathBuf>,
+    scene_type: Option<String>,
+    method: &str,
+    min_confidence: Option<f64>,
+    self_contained: bool,
+) -> PyResult<String> {
+    let job = uncapped(job_of(grammar, scene_type, method, min_confidence)?);
+    py.detach(move || {
+        let path = input.display().to_string();
+        let grammars = job::load_grammar(&job.grammar).map_err(|error| convert_err(ConvertError::Engine { path, error }))?;
+        let c = pipeline::convert(&input, &output, &job, grammars, &InProcess, self_contained).map_err(convert_err)?;
+        let doc = serde_json::json!({"hierarchy": c.hierarchy, "depends_on": c.depends_on, "phases": c.phases});
+        serde_json::to_string(&doc).map_err(|e| to_py_err(e, false))
+    })
+}
+
+/// Converts one planned file of a batch (an item of `scenegrammar batch --dry-run
+/// --json`) in this process, as a local worker does, and returns its report record as JSON
+/// text. Never raises for a bad file: the error is in the record. `warnings` is the list
+/// the bridge collected this file's warnings in, read when the file is done.
+#[pyfunction]
+#[pyo3(signature = (item_json, *, grammar=None, scene_type=None, method="hierarchical", timeout_secs=600.0,
+                    warnings=None))]
+fn convert_planned(
+    py: Python<'_>,
+    item_json: &str,
+    grammar: Option<PathBuf>,
+    scene_type: Option<String>,
+    method: &str,
+    timeout_secs: f64,
+    warnings: Option<Py<PyList>>,
+) -> PyResult<String> {
+    let item: Item = serde_json::from_str(item_json).map_err(|e| to_py_err(format!("not a plan item: {e}"), true))?;
+    let job = uncapped(job_of(grammar, scene_type, method, None)?);
+    let record = py.detach(move || {
+        let attempt = match Attempt::begin(&item, "dask") {
+            Ok(a) => a,
+            Err(record) => return *record,
+        };
+        let converted = job::load_grammar(&job.grammar)
+            .map_err(|error| ConvertError::Engine { path: item.input.display().to_string(), error })
+            .and_then(|grammars| pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, false));
+        let warnings: Vec<String> =
+            warnings.map(|w| Python::attach(|py| w.bind(py).extract().unwrap_or_default())).unwrap_or_default();
+        let peak = peak_resident_bytes();
+        match converted {
+            Ok(_) if attempt.seconds() > timeout_secs => {
+                // A failed file leaves no output; this one is the attempt's own.
+                let _ = std::fs::remove_file(&item.output);
+                attempt.failed(
+                    format!(
+                        "{}: took {:.0} s, over the per-file limit of {timeout_secs:.0} s (--timeout)",
+                        item.input.display(),
+                        attempt.seconds()
+                    ),
+                    peak,
+                    warnings,
+                )
+            }
+            Ok(c) => attempt.done(WorkerSummary::of(c), peak, warnings),
+            Err(e) => attempt.failed(failure_message(e, &item.input), peak, warnings),
+        }
+    });
+    serde_json::to_string(&record).map_err(|e| to_py_err(e, false))
+}
+
+/// The report record of a planned file that failed without an attempt (refused by the
+/// plan, or its Dask task lost with its worker), as JSON text.
+#[pyfunction]
+fn failed_record(item_json: &str, error: String) -> PyResult<String> {
+    let item: Item = serde_json::from_str(item_json).map_err(|e| to_py_err(format!("not a plan item: {e}"), true))?;
+    serde_json::to_string(&attempt::failure(&item, "dask", error)).map_err(|e| to_py_err(e, false))
+}
+
+/// A failed conversion's record message, naming the file: the bridge's own, the engine's,
+/// or an unexpected exception's type and text.
+fn failure_message(e: ConvertError, input: &Path) -> String {
+    let ConvertError::Io(e) = e else { return e.to_string() };
+    let e = match e.downcast::<PyErr>() {
+        Ok(e) => *e,
+        Err(other) => return format!("{}: {other}", input.display()),
+    };
+    Python::attach(|py| {
+        let bridge_error = py.import("scenegrammar.bridge").and_then(|m| m.getattr("BridgeError"));
+        if bridge_error.is_ok_and(|cls| e.matches(py, cls).unwrap_or(false)) {
+            return e.value(py).to_string();
+        }
+        if e.is_instance_of::<PyValueError>(py) || e.is_instance_of::<PyRuntimeError>(py) {
+            return format!("{}: {}", input.display(), e.value(py));
+        }
+        let kind = e.get_type(py).name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+        format!("{}: internal error ({kind}): {}", input.display(), crate::message::one_line(&e.value(py).to_string()))
+    })
+}
+
+/// This process's peak resident set so far (Linux reports `ru_maxrss` in KiB).
+fn peak_resident_bytes() -> Option<u64> {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    (unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } == 0).then(|| (usage.ru_maxrss.max(0) as u64) * 1024)
 }
 
 /// Learns a grammar from annotated scenes (as `scenegrammar train`, default learning
@@ -212,6 +405,9 @@ fn scene_types() -> Vec<&'static str> {
 #[pymodule]
 fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(parse, m)?)?;
+    m.add_function(wrap_pyfunction!(convert, m)?)?;
+    m.add_function(wrap_pyfunction!(convert_planned, m)?)?;
+    m.add_function(wrap_pyfunction!(failed_record, m)?)?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(energy, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;

@@ -7,6 +7,7 @@
 //! `run`, which isolates, limits and measures it. The Dask runner (Python,
 //! `scenegrammar.batch`) takes its plan from `plan` and writes the same report.
 
+pub mod attempt;
 pub mod glob;
 pub mod plan;
 pub mod report;

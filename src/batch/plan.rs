@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Component, Path, PathBuf};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sha2::Digest;
 
 use super::report::{self, FileRecord, Status};
@@ -82,7 +82,7 @@ impl BatchOptions {
 }
 
 /// What the batch will do with one file.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "action", content = "reason")]
 pub enum Action {
     /// Convert it.
@@ -97,8 +97,8 @@ pub enum Action {
     Quarantine(String),
 }
 
-/// One file of the plan.
-#[derive(Debug, Clone, Serialize)]
+/// One file of the plan (the Dask runner hands it back to `python.rs` as JSON).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Item {
     /// 1-based position in the discovered list (stable for a given set of inputs).
     pub index: usize,

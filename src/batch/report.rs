@@ -25,16 +25,7 @@ pub enum Status {
     Failed,
 }
 
-/// Seconds per phase of one conversion.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct PhaseSecs {
-    /// usd-core open and export to leaves (including the bridge's start-up).
-    pub export_secs: f64,
-    /// The engine: grammar choice and parse.
-    pub engine_secs: f64,
-    /// usd-core authoring of the labeled stage.
-    pub author_secs: f64,
-}
+pub use crate::pipeline::PhaseSecs;
 
 /// One conversion attempt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -87,8 +78,14 @@ pub struct FileRecord {
 }
 
 impl FileRecord {
-    /// A record of an attempt at `item` by the local runner, with every outcome field empty.
-    pub fn local(item: &super::plan::Item, status: Status, seconds: f64, peak_memory_bytes: Option<u64>) -> FileRecord {
+    /// A record of an attempt at `item` by `runner`, with every outcome field empty.
+    pub fn empty(
+        item: &super::plan::Item,
+        runner: &str,
+        status: Status,
+        seconds: f64,
+        peak_memory_bytes: Option<u64>,
+    ) -> FileRecord {
         FileRecord {
             format: FORMAT.into(),
             record: "file".into(),
@@ -108,7 +105,7 @@ impl FileRecord {
             output_bytes: None,
             output_sha256: None,
             phases: None,
-            runner: "local".into(),
+            runner: runner.into(),
             finished_unix: now_unix(),
         }
     }

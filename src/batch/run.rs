@@ -9,16 +9,20 @@
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, IsTerminal, Write};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{ChildStdin, Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use super::attempt::{self, Attempt};
 use super::plan::{Action, Item, Plan};
 use super::report::{now_unix, FileRecord, ReportWriter, Status, SummaryRecord, FORMAT};
 use super::worker::{WorkerReply, WorkerRequest};
-use super::{hash_file, BatchError};
+use super::BatchError;
+
+/// The report's name of this runner.
+const RUNNER: &str = "local";
 
 /// How progress is shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,7 +95,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
     for item in &plan.items {
         match &item.action {
             Action::Reject(why) => {
-                let r = failed_record(item, format!("{}: {why}", item.input.display()), 0.0, None);
+                let r = attempt::failure(item, RUNNER, format!("{}: {why}", item.input.display()));
                 report.append(&r)?;
                 bar.file(&r);
             }
@@ -141,41 +145,12 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
         quarantined: counts.quarantine,
         seconds,
         files_per_sec: if seconds > 0.0 { bar.done as f64 / seconds } else { 0.0 },
-        runner: "local".into(),
+        runner: RUNNER.into(),
         workers,
         finished_unix: now_unix(),
     };
     report.append(&summary)?;
     Ok(summary)
-}
-
-/// The worker's warnings, each once, in order, each at most one bounded line.
-fn bounded(warnings: Vec<String>) -> Vec<String> {
-    let mut seen = std::collections::HashSet::new();
-    warnings.iter().map(|w| crate::message::one_line(w)).filter(|w| seen.insert(w.clone())).collect()
-}
-
-fn failed_record(item: &Item, error: String, seconds: f64, peak: Option<u64>) -> FileRecord {
-    let error = crate::message::one_line(&error);
-    FileRecord { error: Some(error), ..FileRecord::local(item, Status::Failed, seconds, peak) }
-}
-
-/// Author's temporary files (`.<stem>.XXXXXXXX<ext>`, or a folder for usdz) left by a
-/// worker killed mid-write.
-fn remove_stale_temporaries(output: &Path) {
-    let (Some(dir), Some(stem)) = (output.parent(), output.file_stem()) else { return };
-    let prefix = format!(".{}.", stem.to_string_lossy());
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
-    for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if let Some(rest) = name.strip_prefix(&prefix) {
-            // mkstemp/mkdtemp names: 8 random characters, then the extension if any.
-            if rest.len() >= 8 && !rest[..8].contains('.') {
-                let p = e.path();
-                let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
-            }
-        }
-    }
 }
 
 /// A worker process converting file after file: its requests pipe, its reply lines and
@@ -268,26 +243,15 @@ impl Worker {
 /// ran over the time limit, died, or holds more than half its memory ceiling afterwards
 /// is gone from the slot.
 fn convert_one(item: &Item, opts: &RunOptions, slot: &mut Option<Worker>) -> FileRecord {
-    let started = Instant::now();
-    let fail = |msg: String, peak| {
-        // A failed file has no output: a stale one from an earlier run of this batch would
-        // not match. Only that one is removed: never a file this batch did not write.
-        if item.stale_output {
-            let _ = std::fs::remove_file(&item.output);
-        }
-        failed_record(item, msg, started.elapsed().as_secs_f64(), peak)
+    let attempt = match Attempt::begin(item, RUNNER) {
+        Ok(a) => a,
+        Err(record) => return *record,
     };
-    if let Some(dir) = item.output.parent() {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            return fail(format!("{}: cannot create the output folder: {e}", dir.display()), None);
-        }
-    }
-    remove_stale_temporaries(&item.output);
     let mut worker = match slot.take().map_or_else(|| Worker::start(opts), Ok) {
         Ok(w) => w,
-        Err(e) => return fail(format!("cannot start the worker {}: {e}", opts.worker.exe.display()), None),
+        Err(e) => return attempt.failed(format!("cannot start the worker {}: {e}", opts.worker.exe.display()), None, Vec::new()),
     };
-    let reply = match worker.convert(item, started + opts.timeout) {
+    let reply = match worker.convert(item, attempt.deadline(opts.timeout)) {
         Ok(reply) => reply,
         Err(timed_out) => {
             if timed_out {
@@ -299,17 +263,16 @@ fn convert_one(item: &Item, opts: &RunOptions, slot: &mut Option<Worker>) -> Fil
             }
             let (status, rusage, _) = wait_with_timeout(worker.pid, Duration::from_secs(10));
             let peak = rusage.map(|r| (r.ru_maxrss.max(0) as u64) * 1024);
-            if timed_out {
-                return fail(
-                    format!(
-                        "{}: timed out after {:.0} s (per-file limit --timeout); the worker was killed",
-                        item.input.display(),
-                        opts.timeout.as_secs_f64()
-                    ),
-                    peak,
-                );
-            }
-            return fail(died(item, status, &worker.stderr.take_all(), opts.worker.memory_ceiling), peak);
+            let msg = if timed_out {
+                format!(
+                    "{}: timed out after {:.0} s (per-file limit --timeout); the worker was killed",
+                    item.input.display(),
+                    opts.timeout.as_secs_f64()
+                )
+            } else {
+                died(item, status, &worker.stderr.take_all(), opts.worker.memory_ceiling)
+            };
+            return attempt.failed(msg, peak, Vec::new());
         }
     };
     // Memory a worker kept from a huge file is given back before the next.
@@ -319,27 +282,9 @@ fn convert_one(item: &Item, opts: &RunOptions, slot: &mut Option<Worker>) -> Fil
     } else {
         *slot = Some(worker);
     }
-    let seconds = started.elapsed().as_secs_f64();
-    let peak = reply.peak_memory_bytes;
-    let summary = match reply.result {
-        Ok(s) => s,
-        Err(msg) => return FileRecord { warnings: bounded(reply.warnings), ..fail(msg, peak) },
-    };
-    let (sha, bytes) = match hash_file(&item.output) {
-        Ok(x) => x,
-        Err(e) => return fail(format!("{}: the output cannot be read back: {e}", item.output.display()), peak),
-    };
-    FileRecord {
-        scene_type: Some(summary.scene_type),
-        leaves: Some(summary.leaves),
-        labels: Some(summary.labels),
-        energy: Some(summary.energy),
-        output_bytes: Some(bytes),
-        output_sha256: Some(sha),
-        phases: Some(summary.phases),
-        output_depends_on: summary.depends_on,
-        warnings: bounded(reply.warnings),
-        ..FileRecord::local(item, Status::Done, seconds, peak)
+    match reply.result {
+        Ok(summary) => attempt.done(summary, reply.peak_memory_bytes, reply.warnings),
+        Err(msg) => attempt.failed(msg, reply.peak_memory_bytes, reply.warnings),
     }
 }
 

@@ -1,22 +1,19 @@
-//! One file's conversion, as a batch worker process runs it: export through the usd-core
-//! bridge, parse with the engine, author the labeled stage (which the bridge writes to a
-//! temporary file and renames, so the output is complete or absent). A worker converts
-//! file after file ([`serve`]), its grammars loaded and its bridge started once.
+//! A batch worker process: file after file ([`serve`]), each converted by
+//! [`pipeline::convert`] through the usd-core bridge, the grammars loaded and the bridge
+//! started once.
 
 use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
-use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
 use super::report::PhaseSecs;
-use crate::bridge::{Bridge, BridgeError};
+use crate::bridge::Bridge;
 use crate::grammar::Grammar;
-use crate::guard::{GuardError, Protected};
-use crate::interchange::hierarchy::{self, HNode, HierarchyFile};
-use crate::interchange::{leaves, InterchangeError};
-use crate::job::{self, JobError, ParseJob};
+use crate::interchange::hierarchy::HNode;
+use crate::job::ParseJob;
+use crate::pipeline::{self, Converted};
 
 /// What a worker prints on stdout (one JSON line) after a conversion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -57,39 +54,6 @@ pub struct WorkerReply {
     pub peak_memory_bytes: Option<u64>,
 }
 
-/// Why a conversion failed; the message names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum WorkerError {
-    /// The bridge refused or failed.
-    #[error(transparent)]
-    Bridge(#[from] BridgeError),
-    /// A leaves or hierarchy file could not be read or written.
-    #[error(transparent)]
-    Interchange(#[from] InterchangeError),
-    /// The engine failed on this scene.
-    #[error("{path}: {error}")]
-    Engine {
-        /// The input.
-        path: String,
-        /// The engine's error (not a `source`: the message already holds it once).
-        error: JobError,
-    },
-    /// The output would replace the input or a file it depends on.
-    #[error(transparent)]
-    Guard(#[from] GuardError),
-    /// The scene is over a per-file limit.
-    #[error("{path}: {error}")]
-    OverLimit {
-        /// The input.
-        path: String,
-        /// The limit.
-        error: crate::limits::OverLimit,
-    },
-    /// A temporary folder could not be made.
-    #[error("cannot create a temporary folder: {0}")]
-    Temp(std::io::Error),
-}
-
 /// Distinct labels below the root of a hierarchy, sorted.
 pub fn labels_below_root(root: &HNode) -> Vec<String> {
     fn walk(n: &HNode, out: &mut std::collections::BTreeSet<String>) {
@@ -103,57 +67,18 @@ pub fn labels_below_root(root: &HNode) -> Vec<String> {
     set.into_iter().collect()
 }
 
-/// Converts `input` to the labeled stage `output` with already-loaded grammars.
-pub fn convert(
-    input: &Path,
-    output: &Path,
-    job: &ParseJob,
-    grammars: Vec<Grammar>,
-    bridge: &Bridge,
-    self_contained: bool,
-) -> Result<WorkerSummary, WorkerError> {
-    let mut protected = Protected::inputs([input]);
-    protected.check(output)?;
-    let tmp = tempfile::tempdir().map_err(WorkerError::Temp)?;
-    let t0 = Instant::now();
-    let stem = input.file_stem().unwrap_or_default().to_string_lossy();
-    let exported = bridge.export(&[(input, &stem)], tmp.path(), Some(&job.limits))?.remove(0).map_err(BridgeError::from)?;
-    for dep in &exported.depends_on {
-        protected.add_dependency(dep, input);
+impl WorkerSummary {
+    /// The summary of a conversion, as a report record takes it.
+    pub fn of(c: Converted) -> WorkerSummary {
+        WorkerSummary {
+            scene_type: c.hierarchy.root.label.clone(),
+            leaves: c.hierarchy.stats.leaves,
+            labels: labels_below_root(&c.hierarchy.root),
+            energy: c.hierarchy.energy.total,
+            phases: c.phases,
+            depends_on: c.depends_on,
+        }
     }
-    protected.check(output)?;
-    let leaves_file = exported.leaves;
-    let mut scene = leaves::read_exported(&leaves_file, input)?;
-    if scene.source.path.is_none() {
-        scene.source.path = Some(input.display().to_string());
-    }
-    job.limits.check_scene(&scene).map_err(|error| WorkerError::OverLimit { path: input.display().to_string(), error })?;
-    let t1 = Instant::now();
-    let parsed = job::run_rooms(job, grammars, &scene)
-        .map_err(|error| WorkerError::Engine { path: input.display().to_string(), error })?;
-    // No timing in the file: outputs must be byte-identical run to run.
-    let h: HierarchyFile = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
-    let hfile = tmp.path().join("hierarchy.json");
-    hierarchy::write(&hfile, &h)?;
-    let t2 = Instant::now();
-    bridge.author(input, &hfile, Some(&leaves_file), output, self_contained)?;
-    let t3 = Instant::now();
-    Ok(WorkerSummary {
-        scene_type: h.root.label.clone(),
-        leaves: h.stats.leaves,
-        labels: labels_below_root(&h.root),
-        energy: h.energy.total,
-        depends_on: if self_contained || output.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz")) {
-            Vec::new()
-        } else {
-            vec![crate::guard::absolute(input)]
-        },
-        phases: PhaseSecs {
-            export_secs: (t1 - t0).as_secs_f64(),
-            engine_secs: (t2 - t1).as_secs_f64(),
-            author_secs: (t3 - t2).as_secs_f64(),
-        },
-    })
 }
 
 /// Converts the files of `requests` (JSON lines) one after another, a reply line each on
@@ -177,7 +102,8 @@ pub fn serve(
             Ok(r) => {
                 let pids = [Some(std::process::id()), bridge.server_pid()];
                 pids.iter().flatten().for_each(|&pid| reset_peak(pid));
-                let result = convert(&r.input, &r.output, job, grammars.to_vec(), &bridge, self_contained);
+                let result = pipeline::convert(&r.input, &r.output, job, grammars.to_vec(), &bridge, self_contained)
+                    .map(WorkerSummary::of);
                 let peak = [Some(std::process::id()), bridge.server_pid()]
                     .into_iter()
                     .flatten()

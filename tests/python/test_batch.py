@@ -276,8 +276,24 @@ def test_dask_local_cluster_outputs_are_byte_identical_to_the_local_runner(scene
     for r in done:
         twin = local[r["input"]]
         assert Path(r["output"]).read_bytes() == Path(twin["output"]).read_bytes(), r["input"]
+    # One pipeline behind both runners: a bad file fails with the same message.
+    local_errors = {r["input"]: r["error"] for r in local_run["records"] if r.get("status") == "failed"}
+    for r in rs:
+        if r["status"] == "failed":
+            assert r["error"] == local_errors[r["input"]], r["input"]
     again = batch(scenes["in"], "--out", out, "--grammar", "bedroom", "--include", "room_0?.usda", "--dask", "local")
     assert f"{len(done)} skipped" in again.stderr, "the Dask runner resumes from the same plan"
+
+
+def test_a_dask_task_over_the_time_limit_fails_and_leaves_no_output(scenes, tmp_path):
+    pytest.importorskip("distributed", reason="dask[distributed] is not installed (usd_plugin/requirements.txt)")
+    pytest.importorskip("scenegrammar._engine", reason="the extension is not built (scripts/build-python-extension)")
+    out = tmp_path / "late"
+    batch(scenes["in"], "--out", out, "--grammar", "bedroom", "--include", "room_00.usda", "--dask", "local",
+          "--jobs", 1, "--timeout", "0.001", check_rc=1)
+    (r,) = [r for r in records(out) if r["record"] == "file"]
+    assert r["status"] == "failed" and "over the per-file limit" in r["error"] and r["runner"] == "dask", r
+    assert not Path(r["output"]).exists(), "a failed file leaves no output"
 
 
 # --- Open Job Description ---------------------------------------------------------------

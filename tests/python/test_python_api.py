@@ -83,6 +83,23 @@ def test_a_live_stage_parses_as_its_file_does(tmp_path):
 
 
 @needs_engine
+def test_convert_is_the_batch_workers_pipeline_and_keeps_the_bridges_exceptions(tmp_path):
+    from scenegrammar import engine
+
+    got = engine.convert(RAW, tmp_path / "api.usda", scene_type="bedroom")
+    sg("parse", RAW, "-o", tmp_path / "cli.usda", "--scene-type", "bedroom")
+    assert (tmp_path / "api.usda").read_bytes() == (tmp_path / "cli.usda").read_bytes()
+    assert got["depends_on"] == [str(RAW.resolve())] and got["hierarchy"]["root"]["label"] == "bedroom"
+    assert set(got["phases"]) == {"export_secs", "engine_secs", "author_secs"}
+    # What the bridge raised comes back as it was raised, through the engine.
+    with pytest.raises(BridgeError, match="missing.usda: no such file"):
+        engine.convert(tmp_path / "missing.usda", tmp_path / "out.usda", scene_type="bedroom")
+    with pytest.raises(scenegrammar.InputError, match="refusing to write the output over the input"):
+        engine.convert(RAW, RAW, scene_type="bedroom")
+    assert not (tmp_path / "out.usda").exists()
+
+
+@needs_engine
 def test_a_live_stage_with_unsaved_edits_parses_them_but_is_not_sublayered(tmp_path):
     from scenegrammar import engine
 

@@ -15,10 +15,8 @@ See docs/batch.md.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -35,99 +33,27 @@ PLAN_FORMAT = "scenegrammar.batch-plan/1"
 # --- the task: runs on a Dask worker ------------------------------------------------------
 
 
-def _sha256(path: str | os.PathLike[str]) -> tuple[str, int]:
-    h = hashlib.sha256()
-    n = 0
-    with open(path, "rb") as f:
-        while block := f.read(1 << 16):
-            h.update(block)
-            n += len(block)
-    return h.hexdigest(), n
-
-
-def _labels_below_root(root: dict[str, Any]) -> list[str]:
-    out: set[str] = set()
-
-    def walk(n: dict[str, Any]) -> None:
-        for c in n.get("children") or ():
-            out.add(c["label"])
-            walk(c)
-
-    walk(root)
-    return sorted(out)
-
-
-def _remove_stale_temporaries(output: Path) -> None:
-    """The bridge's temporaries (`.<stem>.XXXXXXXX<ext>`) left by a killed worker; the same
-    rule as the local runner."""
-    prefix = f".{output.stem}."
-    if not output.parent.is_dir():
-        return
-    for p in output.parent.iterdir():
-        rest = p.name[len(prefix):] if p.name.startswith(prefix) else None
-        if rest is not None and len(rest) >= 8 and "." not in rest[:8]:
-            shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
-
-
-def _record(item: dict[str, Any], status: str, seconds: float, **fields: Any) -> dict[str, Any]:
-    r: dict[str, Any] = {
-        "format": REPORT_FORMAT, "record": "file", "key": item["key"], "input": item["input"],
-        "output": item["output"], "status": status, "scene_type": None, "leaves": None, "labels": None,
-        "energy": None, "seconds": seconds, "peak_memory_bytes": None, "error": None, "warnings": [], "output_depends_on": [], "output_bytes": None,
-        "output_sha256": None, "phases": None, "runner": "dask", "finished_unix": time.time(),
-    }
-    r.update(fields)
-    return r
-
-
 def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, timeout_secs: float) -> dict[str, Any]:
-    """Converts one planned file in this process; returns its report record. Never raises
-    for a bad file: the error is in the record."""
-    from .bridge import BridgeError, author_stage, export_stage
-    from .bridge.errors import collecting_warnings, one_line
-    from .engine import parse_document
-
-    started = time.perf_counter()
-    inp, out = item["input"], Path(item["output"])
-    peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # noqa: E731  (KiB on Linux)
-
-    def failed(msg: str) -> dict[str, Any]:
-        # A failed file has no output, as in the local runner; only an output this batch
-        # wrote earlier is removed, never another file.
-        if item.get("stale_output"):
-            out.unlink(missing_ok=True)
-        return _record(item, "failed", time.perf_counter() - started, error=one_line(msg), warnings=warnings,
-                       peak_memory_bytes=peak())
+    """Converts one planned file in this process through the pipeline a local worker runs
+    (`src/pipeline.rs`, usd-core in-process); returns its report record, built by the
+    engine as the local runner's are. Never raises for a bad file: the error is in the
+    record."""
+    from . import _engine
+    from .bridge.errors import collecting_warnings
 
     kind, value = grammar["kind"], grammar.get("value")
     with collecting_warnings() as warnings:
-        try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            _remove_stale_temporaries(out)
-            doc = export_stage(inp, truth_optional=True)
-            t1 = time.perf_counter()
-            h = parse_document(doc, grammar=value if kind == "file" else None,
-                               scene_type=value if kind == "scene_type" else None, method=method)
-            t2 = time.perf_counter()
-            author_stage(inp, h, out, leaves_doc=doc)
-            t3 = time.perf_counter()
-        except BridgeError as exc:
-            return failed(str(exc))
-        except (ValueError, RuntimeError) as exc:  # the engine's errors (src/python.rs)
-            return failed(f"{inp}: {exc}")
-        except Exception as exc:  # a bug: one line, the batch goes on
-            return failed(f"{inp}: internal error ({type(exc).__name__}): {' '.join(str(exc).split())}")
-    seconds = time.perf_counter() - started
-    if seconds > timeout_secs:
-        return failed(f"{inp}: took {seconds:.0f} s, over the per-file limit of {timeout_secs:.0f} s (--timeout)")
-    sha, size = _sha256(out)
-    return _record(
-        item, "done", seconds, scene_type=h["root"]["label"], leaves=h["stats"]["leaves"],
-        labels=_labels_below_root(h["root"]), energy=h["energy"]["total"], peak_memory_bytes=peak(),
-        output_bytes=size, output_sha256=sha, warnings=warnings,
-        output_depends_on=[] if out.suffix.lower() == ".usdz" else [os.path.abspath(inp)],
-        phases={"export_secs": t1 - started, "engine_secs": t2 - t1, "author_secs": t3 - t2},
-    )
+        text = _engine.convert_planned(json.dumps(item), grammar=value if kind == "file" else None,
+                                       scene_type=value if kind == "scene_type" else None, method=method,
+                                       timeout_secs=timeout_secs, warnings=warnings)
+    return json.loads(text)
+
+
+def _failed(item: dict[str, Any], error: str) -> dict[str, Any]:
+    """The record of a file that failed without a task's own record."""
+    from . import _engine
+
+    return json.loads(_engine.failed_record(json.dumps(item), error))
 
 
 # --- the client ---------------------------------------------------------------------------
@@ -231,7 +157,7 @@ def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_sec
     quarantined = 0
     for it in items:
         if it["action"] == "reject":
-            r = _record(it, "failed", 0.0, error=f"{it['input']}: {it['reason']}")
+            r = _failed(it, f"{it['input']}: {it['reason']}")
             report.append(r)
             progress.file(r)
         elif it["action"] == "quarantine":  # failed too often with this key: left, unrecorded
@@ -258,7 +184,7 @@ def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_sec
                 r = fut.result()
             except Exception as exc:  # the worker died (memory, signal): the file fails alone
                 it = todo[futures.index(fut)]
-                r = _record(it, "failed", 0.0, error=f"{it['input']}: the Dask task failed: {exc}")
+                r = _failed(it, f"{it['input']}: the Dask task failed: {exc}")
             report.append(r)
             progress.file(r)
     finally:

@@ -22,13 +22,16 @@ T = TypeVar("T")
 
 def _engine_call(call: Callable[[], T]) -> T:
     """The compiled engine's ValueError (bad input) and RuntimeError (a bug) as
-    scenegrammar's own errors."""
+    scenegrammar's own errors. What the bridge raised inside a `convert` comes back as
+    it was: the engine raises exactly those two types, never a subclass."""
     try:
         return call()
-    except ValueError as exc:
-        raise InputError(str(exc)) from exc
-    except RuntimeError as exc:
-        raise InternalError(str(exc)) from exc
+    except Exception as exc:
+        if type(exc) is ValueError:
+            raise InputError(str(exc)) from exc
+        if type(exc) is RuntimeError:
+            raise InternalError(str(exc)) from exc
+        raise
 
 
 def _points(value: Any, leaf_id: str) -> np.ndarray:
@@ -158,6 +161,27 @@ def energy(
     return json.loads(text)
 
 
+def convert(
+    input: str | os.PathLike[str],
+    output: str | os.PathLike[str],
+    *,
+    grammar: str | os.PathLike[str] | None = None,
+    scene_type: str | None = None,
+    method: str = "hierarchical",
+    min_confidence: float | None = None,
+    self_contained: bool = False,
+) -> dict[str, Any]:
+    """Converts the stage file `input` to the labeled stage `output` through the one
+    pipeline a batch worker runs (`src/pipeline.rs`), with usd-core in this process.
+    Returns `{"hierarchy": the hierarchy document, "depends_on": the input layer the
+    output sublayers, "phases": seconds of export, engine and author}`. An error names
+    the file; the output may not replace the input or a layer it depends on."""
+    text = _engine_call(lambda: _engine.convert(os.fspath(input), os.fspath(output), grammar=_fspath(grammar),
+                                                scene_type=scene_type, method=method, min_confidence=min_confidence,
+                                                self_contained=self_contained))
+    return json.loads(text)
+
+
 def parse_stage(
     stage: str | os.PathLike[str] | Any,
     out_path: str | os.PathLike[str] | None,
@@ -175,6 +199,9 @@ def parse_stage(
     must be saved first: a root layer with unsaved edits, or in memory only, is refused."""
     if out_path is not None and layer is not None:
         raise InputError("give out_path or layer, not both")
+    if out_path is not None and isinstance(stage, (str, os.PathLike)):
+        return convert(stage, out_path, grammar=grammar, scene_type=scene_type, method=method,
+                       min_confidence=min_confidence)["hierarchy"]
     doc = export_stage(stage, truth_optional=True)
     hierarchy = parse_document(doc, grammar=grammar, scene_type=scene_type, method=method,
                                min_confidence=min_confidence)
