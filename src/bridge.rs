@@ -9,8 +9,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use crate::interchange::hierarchy::HierarchyFile;
 use crate::limits::Limits;
-use crate::pipeline::ConvertError;
-use crate::scene::Scene;
+use crate::pipeline::{ConvertError, Opened, SceneIo};
 
 /// Warnings already printed by this process.
 static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync::Mutex::new(std::collections::BTreeSet::new());
@@ -556,31 +555,39 @@ impl Bridge {
     }
 }
 
-/// The bridge as a conversion's usd-core side: the stage exported to a leaves file in a
-/// temporary folder, which authoring reads again instead of the stage's meshes.
-impl crate::pipeline::SceneIo for Bridge {
+/// The bridge as a conversion's usd-core side: a stage exported to a leaves file in a
+/// temporary folder, which authoring reads again instead of the stage's meshes; a leaves
+/// file read as it is, authored over the stage it records.
+impl SceneIo for Bridge {
+    /// The temporary folder and the leaves file.
     type Read = (tempfile::TempDir, PathBuf);
 
-    fn read(&self, input: &Path, limits: &Limits) -> Result<(Scene, Vec<PathBuf>, Self::Read), ConvertError> {
+    fn read(&self, input: &Path, limits: &Limits) -> Result<Opened<Self::Read>, ConvertError> {
         let tmp = tempfile::tempdir().map_err(ConvertError::Temp)?;
+        if !is_usd(input) {
+            let scene = crate::interchange::leaves::read(input).map_err(ConvertError::io)?;
+            let stage = scene.source.path.as_ref().map(PathBuf::from);
+            return Ok(Opened { scene, stage, depends_on: Vec::new(), read: (tmp, input.to_path_buf()) });
+        }
         let stem = input.file_stem().unwrap_or_default().to_string_lossy();
         let exported = self.export(&[(input, &stem)], tmp.path(), Some(limits)).map_err(ConvertError::io)?.remove(0);
         let exported = exported.map_err(|f| ConvertError::io(BridgeError::from(f)))?;
         let scene = crate::interchange::leaves::read_exported(&exported.leaves, input).map_err(ConvertError::io)?;
-        Ok((scene, exported.depends_on, (tmp, exported.leaves)))
+        let stage = Some(input.to_path_buf());
+        Ok(Opened { scene, stage, depends_on: exported.depends_on, read: (tmp, exported.leaves) })
     }
 
     fn author(
         &self,
-        input: &Path,
+        stage: &Path,
         (tmp, leaves): &Self::Read,
         hierarchy: &HierarchyFile,
         output: &Path,
         self_contained: bool,
     ) -> Result<(), ConvertError> {
         let file = tmp.path().join("hierarchy.json");
-        crate::interchange::hierarchy::write(&file, hierarchy).map_err(ConvertError::io)?;
-        Bridge::author(self, input, &file, Some(leaves), output, self_contained).map_err(ConvertError::io)
+        crate::interchange::hierarchy::write(&file, hierarchy)?;
+        Bridge::author(self, stage, &file, Some(leaves), output, self_contained).map_err(ConvertError::io)
     }
 }
 

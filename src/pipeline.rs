@@ -22,20 +22,42 @@ pub trait SceneIo {
     type Read;
 
     /// Reads `input` for a parse, refusing what is over `limits` where it can tell
-    /// before reading all of it: the scene, the files the stage depends on (its layers,
-    /// which no output may replace) and what authoring needs.
-    fn read(&self, input: &Path, limits: &Limits) -> Result<(Scene, Vec<PathBuf>, Self::Read), ConvertError>;
+    /// before reading all of it.
+    fn read(&self, input: &Path, limits: &Limits) -> Result<Opened<Self::Read>, ConvertError>;
 
-    /// Writes `output`, complete or not at all: `input` with `hierarchy`'s nodes as
+    /// Writes `output`, complete or not at all: `stage` with `hierarchy`'s nodes as
     /// labeled prims, sublayering it unless `self_contained`.
     fn author(
         &self,
-        input: &Path,
+        stage: &Path,
         read: &Self::Read,
         hierarchy: &HierarchyFile,
         output: &Path,
         self_contained: bool,
     ) -> Result<(), ConvertError>;
+}
+
+/// An input, read.
+pub struct Opened<R> {
+    /// Its scene.
+    pub scene: Scene,
+    /// The stage a labeled output is authored over: the input itself, or the stage a
+    /// leaves file was exported from (none if it records none).
+    pub stage: Option<PathBuf>,
+    /// The files the stage depends on (its layers), which no output may replace.
+    pub depends_on: Vec<PathBuf>,
+    /// What authoring needs.
+    pub read: R,
+}
+
+/// How a conversion writes its output.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options {
+    /// A labeled stage that holds the input's prims instead of sublayering the input.
+    pub self_contained: bool,
+    /// Seconds of reading and parsing in the hierarchy (`timing`), which makes a
+    /// hierarchy file differ run to run; a labeled stage never holds them.
+    pub timing: bool,
 }
 
 /// Why a conversion failed; the message names the file.
@@ -67,6 +89,12 @@ pub enum ConvertError {
     /// A temporary folder could not be made.
     #[error("cannot create a temporary folder: {0}")]
     Temp(std::io::Error),
+    /// A leaves file to be authored as a stage names no stage it came from.
+    #[error("{0}: records no source stage to author from")]
+    NoStage(String),
+    /// The hierarchy file could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::interchange::InterchangeError),
 }
 
 impl ConvertError {
@@ -92,47 +120,69 @@ pub struct PhaseSecs {
 pub struct Converted {
     /// The parse, as the output holds it.
     pub hierarchy: HierarchyFile,
-    /// The input layer the output names (it sublayers the input by relative path), or
-    /// none for a self-contained or usdz output.
+    /// Rooms parsed (1 unless the stage holds several).
+    pub rooms: usize,
+    /// The input layer a labeled stage names (it sublayers it by relative path); none
+    /// for a self-contained or usdz output, or a hierarchy file.
     pub depends_on: Vec<PathBuf>,
     /// Seconds per phase.
     pub phases: PhaseSecs,
 }
 
-/// Converts `input` to the labeled stage `output` with already-loaded grammars. The
-/// output may not replace the input or any layer it depends on.
+/// Converts `input` to `output` with already-loaded grammars: a labeled stage, or the
+/// hierarchy file for a `.json` output. The output may not replace the input, the stage
+/// it is authored over, or any layer they depend on.
 pub fn convert<Io: SceneIo>(
     input: &Path,
     output: &Path,
     job: &ParseJob,
     grammars: Vec<Grammar>,
     io: &Io,
-    self_contained: bool,
+    options: Options,
 ) -> Result<Converted, ConvertError> {
     let mut protected = Protected::inputs([input]);
     protected.check(output)?;
     let t0 = Instant::now();
-    let (mut scene, depends_on, read) = io.read(input, &job.limits)?;
-    for dep in &depends_on {
+    crate::progress::phase(&format!("reading {}", input.display()));
+    let Opened { mut scene, stage, depends_on, read } = io.read(input, &job.limits)?;
+    for dep in depends_on.iter().chain(&stage) {
         protected.add_dependency(dep, input);
     }
     protected.check(output)?;
-    if scene.source.path.is_none() {
-        scene.source.path = Some(input.display().to_string());
-    }
     let path = || input.display().to_string();
     job.limits.check_scene(&scene).map_err(|error| ConvertError::OverLimit { path: path(), error })?;
+    let stage = stage.ok_or_else(|| ConvertError::NoStage(path()));
+    if let Ok(s) = &stage {
+        scene.source.path.get_or_insert_with(|| s.display().to_string());
+    }
     let t1 = Instant::now();
     let parsed = job::run_rooms(job, grammars, &scene).map_err(|error| ConvertError::Engine { path: path(), error })?;
-    // No timing in the output: outputs must be byte-identical run to run.
-    let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
     let t2 = Instant::now();
-    io.author(input, &read, &h, output, self_contained)?;
-    let t3 = Instant::now();
+    let timing = options.timing.then(|| {
+        let secs = |name: &str, d: std::time::Duration| (name.to_owned(), d.as_secs_f64());
+        std::collections::BTreeMap::from([secs("read_secs", t1 - t0), secs("parse_secs", t2 - t1)])
+    });
+    let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), timing);
+    crate::progress::phase(&format!("writing {}", output.display()));
+    let json = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let usdz = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
+    let depends_on = if json {
+        hierarchy::write(output, &h)?;
+        Vec::new()
+    } else {
+        let stage = stage?;
+        io.author(&stage, &read, &h, output, options.self_contained)?;
+        if options.self_contained || usdz {
+            Vec::new()
+        } else {
+            vec![crate::guard::absolute(&stage)]
+        }
+    };
+    let t3 = Instant::now();
     Ok(Converted {
         hierarchy: h,
-        depends_on: if self_contained || usdz { Vec::new() } else { vec![crate::guard::absolute(input)] },
+        rooms: parsed.rooms.len(),
+        depends_on,
         phases: PhaseSecs {
             export_secs: (t1 - t0).as_secs_f64(),
             engine_secs: (t2 - t1).as_secs_f64(),

@@ -17,7 +17,7 @@ use crate::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWir
 use crate::interchange::{hierarchy, InterchangeError};
 use crate::job::{self, GrammarSource, JobError, Method, ParseJob};
 use crate::limits::Limits;
-use crate::pipeline::{self, ConvertError, SceneIo};
+use crate::pipeline::{self, ConvertError, Opened, SceneIo};
 use crate::scene::Scene;
 
 fn to_py_err(e: impl std::fmt::Display, bad_input: bool) -> PyErr {
@@ -160,20 +160,20 @@ impl SceneIo for InProcess {
     type Read = Py<PyAny>;
 
     /// The counts are not capped: `export_stage` reads the whole stage.
-    fn read(&self, input: &Path, _limits: &Limits) -> Result<(Scene, Vec<PathBuf>, Py<PyAny>), ConvertError> {
+    fn read(&self, input: &Path, _limits: &Limits) -> Result<Opened<Py<PyAny>>, ConvertError> {
         Python::attach(|py| {
             let kwargs = [("truth_optional", true)].into_py_dict(py)?;
             let doc = py.import("scenegrammar.bridge")?.getattr("export_stage")?.call((input,), Some(&kwargs))?;
             let arrays = py.import("scenegrammar.engine")?.getattr("_scene_arrays")?.call1((&doc,))?;
             let scene = arrays.extract::<SceneArrays<'_>>()?.scene()?;
-            Ok((scene, Vec::new(), doc.unbind()))
+            Ok(Opened { scene, stage: Some(input.to_path_buf()), depends_on: Vec::new(), read: doc.unbind() })
         })
         .map_err(|e: PyErr| ConvertError::io(e))
     }
 
     fn author(
         &self,
-        input: &Path,
+        stage: &Path,
         doc: &Py<PyAny>,
         hierarchy: &hierarchy::HierarchyFile,
         output: &Path,
@@ -185,7 +185,7 @@ impl SceneIo for InProcess {
             let kwargs = pyo3::types::PyDict::new(py);
             kwargs.set_item("leaves_doc", doc.bind(py))?;
             kwargs.set_item("self_contained", self_contained)?;
-            py.import("scenegrammar.bridge")?.getattr("author_stage")?.call((input, h, output), Some(&kwargs))?;
+            py.import("scenegrammar.bridge")?.getattr("author_stage")?.call((stage, h, output), Some(&kwargs))?;
             Ok(())
         })
         .map_err(|e: PyErr| ConvertError::io(e))
@@ -211,7 +211,9 @@ fn convert_err(e: ConvertError) -> PyErr {
             to_py_err(e, bad_input)
         }
         ConvertError::Temp(_) => to_py_err(e, false),
-        ConvertError::Guard(_) | ConvertError::OverLimit { .. } => to_py_err(e, true),
+        ConvertError::Guard(_) | ConvertError::OverLimit { .. } | ConvertError::NoStage(_) | ConvertError::Write(_) => {
+            to_py_err(e, true)
+        }
     }
 }
 
@@ -236,7 +238,9 @@ fn convert(
     py.detach(move || {
         let path = input.display().to_string();
         let grammars = job::load_grammar(&job.grammar).map_err(|error| convert_err(ConvertError::Engine { path, error }))?;
-        let c = pipeline::convert(&input, &output, &job, grammars, &InProcess, self_contained).map_err(convert_err)?;
+        let c =
+            pipeline::convert(&input, &output, &job, grammars, &InProcess, pipeline::Options { self_contained, timing: false })
+                .map_err(convert_err)?;
         let doc = serde_json::json!({"hierarchy": c.hierarchy, "depends_on": c.depends_on, "phases": c.phases});
         serde_json::to_string(&doc).map_err(|e| to_py_err(e, false))
     })
@@ -267,7 +271,9 @@ fn convert_planned(
         };
         let converted = job::load_grammar(&job.grammar)
             .map_err(|error| ConvertError::Engine { path: item.input.display().to_string(), error })
-            .and_then(|grammars| pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, false));
+            .and_then(|grammars| {
+                pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, pipeline::Options::default())
+            });
         let warnings: Vec<String> =
             warnings.map(|w| Python::attach(|py| w.bind(py).extract().unwrap_or_default())).unwrap_or_default();
         let peak = peak_resident_bytes();

@@ -13,7 +13,7 @@ use crate::bridge::Bridge;
 use crate::grammar::Grammar;
 use crate::interchange::hierarchy::HNode;
 use crate::job::ParseJob;
-use crate::pipeline::{self, Converted};
+use crate::pipeline::{self, Converted, Options};
 
 /// What a worker prints on stdout (one JSON line) after a conversion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -102,8 +102,15 @@ pub fn serve(
             Ok(r) => {
                 let pids = [Some(std::process::id()), bridge.server_pid()];
                 pids.iter().flatten().for_each(|&pid| reset_peak(pid));
-                let result = pipeline::convert(&r.input, &r.output, job, grammars.to_vec(), &bridge, self_contained)
-                    .map(WorkerSummary::of);
+                let result = pipeline::convert(
+                    &r.input,
+                    &r.output,
+                    job,
+                    grammars.to_vec(),
+                    &bridge,
+                    Options { self_contained, timing: false },
+                )
+                .map(WorkerSummary::of);
                 let peak = [Some(std::process::id()), bridge.server_pid()]
                     .into_iter()
                     .flatten()

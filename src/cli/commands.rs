@@ -7,17 +7,18 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use scenegrammar::bridge::{is_usd, Bridge};
+use scenegrammar::bridge::{is_usd, Bridge, BridgeError};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
 use scenegrammar::experiment::{self, Experiment, InputHierarchy, Protocol};
 use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
 use scenegrammar::guard::Protected;
-use scenegrammar::interchange::{hierarchy, leaves};
+use scenegrammar::interchange::{hierarchy, leaves, InterchangeError};
 use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
 use scenegrammar::limits::Limits;
 use scenegrammar::parse::objects::ObjectOptions;
 use scenegrammar::parse::rooms::{annotated_rooms, found_rooms, RoomOptions, RoomsFound};
 use scenegrammar::parse::{CandidateOptions, ChildrenBound, DpOptions, RefineOptions};
+use scenegrammar::pipeline::{self, ConvertError};
 use scenegrammar::scene::Scene;
 
 use super::args::{
@@ -303,61 +304,50 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         shortlist: args.shortlist,
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
-    let started = Instant::now();
-    let progress = super::progress::Progress::start();
-    scenegrammar::progress::phase(&format!("reading {}", args.input.display()));
-    let scene = load_one(&args.input, bridge, &[&args.output], Some(&job.limits))?;
-    // A USD output is authored over the stage the scene came from: never over that stage.
-    let stage = if out_is_usd && is_usd(&args.input) {
-        Some(args.input.clone())
-    } else if out_is_usd {
-        let source = scene.source.path.clone().map(std::path::PathBuf::from);
-        let source =
-            source.ok_or_else(|| BadInput(format!("{}: records no source stage to author from", args.input.display())))?;
-        check_outputs(&Protected::inputs([&source]), &[&args.output])?;
-        Some(source)
-    } else {
-        None
-    };
-    let read_secs = started.elapsed().as_secs_f64();
-    let parse_start = Instant::now();
-    let parsed = job::run_rooms(&job, grammars, &scene).map_err(|e| match e {
-        JobError::Parse(e) => anyhow::Error::new(e).context(args.input.display().to_string()),
-        other => bad_choice(other),
-    })?;
-    let parse_secs = parse_start.elapsed().as_secs_f64();
-    let timing =
-        args.timing.then(|| BTreeMap::from([("read_secs".to_owned(), read_secs), ("parse_secs".to_owned(), parse_secs)]));
-    let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), timing);
-    let result = json().then(|| parse_result(&args, &h, read_secs, parse_secs));
-    scenegrammar::progress::phase(&format!("writing {}", args.output.display()));
-    match stage {
-        None => hierarchy::write(&args.output, &h)?,
-        Some(stage) => {
-            let tmp = tempfile::tempdir().context("cannot create a temporary folder")?;
-            let hfile = tmp.path().join("hierarchy.json");
-            hierarchy::write(&hfile, &h)?;
-            bridge.author(&stage, &hfile, None, &args.output, args.self_contained)?;
-        }
+    if !args.input.exists() {
+        return Err(BadInput(format!("{}: no such file", args.input.display())).into());
     }
+    let progress = super::progress::Progress::start();
+    let options = pipeline::Options { self_contained: args.self_contained, timing: args.timing };
+    let c = pipeline::convert(&args.input, &args.output, &job, grammars, bridge, options).map_err(convert_error)?;
     drop(progress);
-    let rooms = parsed.rooms.len();
+    let h = &c.hierarchy;
     note!(
         "parsed {} as {}{} ({}): {} leaves, {} candidates, energy {:.3}, parse {:.3} s → {}",
-        scene.id,
+        h.scene_id,
         h.root.label,
-        if rooms > 1 { format!(" of {rooms} rooms") } else { String::new() },
+        if c.rooms > 1 { format!(" of {} rooms", c.rooms) } else { String::new() },
         job.method.name(),
         h.stats.leaves,
         h.stats.candidates,
         h.energy.total,
-        parse_secs,
+        c.phases.engine_secs,
         args.output.display()
     );
-    if let Some(r) = result {
-        print_json(&r)?;
+    if json() {
+        print_json(&parse_result(&args, h, c.phases.export_secs, c.phases.engine_secs))?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A conversion's error for the command line: the bridge's and the files' own errors
+/// kept whole (the exit code follows from them), the rest as bad input or the engine's.
+fn convert_error(e: ConvertError) -> anyhow::Error {
+    match e {
+        // Downcast, so the exit code's test sees the bridge's or the file's own error.
+        ConvertError::Io(inner) => match inner.downcast::<BridgeError>() {
+            Ok(e) => anyhow::Error::new(*e),
+            Err(inner) => match inner.downcast::<InterchangeError>() {
+                Ok(e) => anyhow::Error::new(*e),
+                Err(other) => anyhow::Error::from_boxed(other),
+            },
+        },
+        ConvertError::Engine { path, error: JobError::Parse(e) } => anyhow::Error::new(e).context(path),
+        ConvertError::Engine { error, .. } => bad_choice(error),
+        ConvertError::Guard(_) | ConvertError::OverLimit { .. } | ConvertError::NoStage(_) => BadInput(e.to_string()).into(),
+        ConvertError::Write(e) => e.into(),
+        ConvertError::Temp(e) => anyhow::Error::new(e).context("cannot create a temporary folder"),
+    }
 }
 
 /// `parse --json`: what was written and what it holds, objects counted by label.
