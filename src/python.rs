@@ -3,6 +3,7 @@
 //! adapter ([`to_py_err`]) turns engine errors into Python exceptions.
 
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 
 use numpy::PyReadonlyArray2;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -12,7 +13,7 @@ use pyo3::types::{IntoPyDict, PyList};
 use crate::batch::attempt::{self, Attempt};
 use crate::batch::worker::WorkerSummary;
 use crate::batch::Item;
-use crate::grammar::{file, GrammarError, LearnOptions};
+use crate::grammar::{file, Grammar, GrammarError, LearnOptions};
 use crate::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWire};
 use crate::interchange::{hierarchy, InterchangeError};
 use crate::job::{self, GrammarSource, JobError, Method, ParseJob};
@@ -112,6 +113,27 @@ impl SceneArrays<'_> {
     }
 }
 
+/// The grammars of `source`, loaded once per process: a Dask worker or a DCC session
+/// parses file after file with the same grammar, and clones share the layout tables a
+/// parse tabulates. A grammar file is loaded again when its size or modification time
+/// changes.
+fn loaded(source: &GrammarSource) -> Result<Vec<Grammar>, JobError> {
+    type Stamp = Option<(std::time::SystemTime, u64)>;
+    static CACHE: Mutex<Vec<(GrammarSource, Stamp, Vec<Grammar>)>> = Mutex::new(Vec::new());
+    let stamp: Stamp = match source {
+        GrammarSource::File(p) => std::fs::metadata(p).ok().and_then(|m| Some((m.modified().ok()?, m.len()))),
+        _ => None,
+    };
+    let mut cache = CACHE.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some((_, _, g)) = cache.iter().find(|(s, st, _)| s == source && *st == stamp) {
+        return Ok(g.clone());
+    }
+    let grammars = job::load_grammar(source)?;
+    cache.retain(|(s, _, _)| s != source);
+    cache.push((source.clone(), stamp, grammars.clone()));
+    Ok(grammars)
+}
+
 fn grammar_source(grammar: Option<PathBuf>, scene_type: Option<String>) -> GrammarSource {
     match (grammar, scene_type) {
         (Some(path), _) => GrammarSource::File(path),
@@ -144,7 +166,7 @@ fn parse(
     let job = job_of(grammar, scene_type, method, min_confidence)?;
     let scene = scene.scene()?;
     py.detach(move || {
-        let grammars = job::load_grammar(&job.grammar).map_err(job_err)?;
+        let grammars = loaded(&job.grammar).map_err(job_err)?;
         let parsed = job::run_rooms(&job, grammars, &scene).map_err(job_err)?;
         let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
         serde_json::to_string(&h).map_err(|e| to_py_err(e, false))
@@ -237,7 +259,7 @@ fn convert(
     let job = uncapped(job_of(grammar, scene_type, method, min_confidence)?);
     py.detach(move || {
         let path = input.display().to_string();
-        let grammars = job::load_grammar(&job.grammar).map_err(|error| convert_err(ConvertError::Engine { path, error }))?;
+        let grammars = loaded(&job.grammar).map_err(|error| convert_err(ConvertError::Engine { path, error }))?;
         let c =
             pipeline::convert(&input, &output, &job, grammars, &InProcess, pipeline::Options { self_contained, timing: false })
                 .map_err(convert_err)?;
@@ -269,7 +291,7 @@ fn convert_planned(
             Ok(a) => a,
             Err(record) => return *record,
         };
-        let converted = job::load_grammar(&job.grammar)
+        let converted = loaded(&job.grammar)
             .map_err(|error| ConvertError::Engine { path: item.input.display().to_string(), error })
             .and_then(|grammars| {
                 pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, pipeline::Options::default())
@@ -377,7 +399,7 @@ fn energy(
         if source == GrammarSource::Auto {
             return Err(PyValueError::new_err("energy scores under one grammar: give grammar or scene_type"));
         }
-        let g = job::load_grammar(&source).map_err(job_err)?.remove(0);
+        let g = loaded(&source).map_err(job_err)?.remove(0);
         let name = Path::new("<hierarchy>");
         let tree = match hierarchy_json {
             Some(text) => {

@@ -174,6 +174,22 @@ def test_train_from_python_learns_the_grammar_the_command_line_learns(tmp_path):
 
 
 @needs_engine
+def test_a_grammar_file_changed_on_disk_is_loaded_again(tmp_path):
+    from scenegrammar import engine
+
+    doc = export_stage(RAW, truth_optional=True)
+    path = tmp_path / "g.json"
+    second = tmp_path / "second_bedroom.usda"
+    second.write_text(ANNOTATED.read_text())
+    first = engine.train([ANNOTATED, second], path, calibrate=False)
+    assert engine.parse_document(doc, grammar=path)["grammar_id"] == first["id"]
+    # The engine keeps loaded grammars for the next file; a new one under the same name is read.
+    other = engine.train([ANNOTATED, second], path, flat=True, calibrate=False)
+    assert other["id"] != first["id"]
+    assert engine.parse_document(doc, grammar=path)["grammar_id"] == other["id"]
+
+
+@needs_engine
 def test_energy_from_python_scores_as_the_command_line_does(tmp_path):
     from scenegrammar import engine
 
