@@ -162,6 +162,11 @@ struct Worker {
     stderr: crate::message::Tail,
 }
 
+/// usd-core's thread count (its work dispatcher's limit).
+const USD_THREADS_ENV: &str = "PXR_WORK_THREAD_LIMIT";
+/// numpy's OpenBLAS thread count.
+const BLAS_THREADS_ENV: &str = "OPENBLAS_NUM_THREADS";
+
 /// The most of a worker's stderr kept per file, from its end.
 const WORKER_STDERR_TAIL: usize = 64 * 1024;
 
@@ -177,6 +182,14 @@ impl Worker {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .process_group(0);
+        // The bridge's usd-core and numpy get the worker's share of the cores too: their
+        // idle threads spin, and took a sixth of a batch's CPU time from the other workers.
+        let threads = opts.threads_per_job.to_string();
+        for (var, value) in [(USD_THREADS_ENV, threads.as_str()), (BLAS_THREADS_ENV, "1")] {
+            if std::env::var_os(var).is_none() {
+                cmd.env(var, value);
+            }
+        }
         let ceiling = opts.worker.memory_ceiling;
         // SAFETY: prctl and setrlimit are async-signal-safe. The first asks the kernel to
         // kill the worker when this process dies (a killed batch leaves no workers

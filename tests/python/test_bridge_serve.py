@@ -61,3 +61,31 @@ def test_a_bad_request_gets_an_error_reply_and_the_server_goes_on():
     assert [r["code"] for r in replies] == [1, 1, 1, 0]
     assert all("bad request" in r["stderr"] for r in replies[:3])
     assert json.loads(replies[3]["stdout"])["bridge"]
+
+
+def test_a_stage_changed_on_disk_between_commands_is_read_again(tmp_path):
+    """A layer the server kept loaded would be reused, not read: each command's stages
+    are released when it returns."""
+    stage = tmp_path / "room.usda"
+    stage.write_text(EXAMPLE.read_text())
+    p = subprocess.Popen([sys.executable, "-m", "scenegrammar.bridge", "serve"], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True, env=env())
+    assert p.stdin and p.stdout
+
+    def export(name: str) -> int:
+        out = tmp_path / name
+        assert p.stdin and p.stdout
+        p.stdin.write(json.dumps({"argv": ["export", f"--output={out}", "--", str(stage)]}) + "\n")
+        p.stdin.flush()
+        assert json.loads(p.stdout.readline())["code"] == 0
+        return len(json.loads(out.read_text())["leaves"])
+
+    try:
+        first = export("first.leaves.json")
+        # The same file, one mesh fewer: the first Mesh prim made a plain Xform.
+        text = stage.read_text()
+        stage.write_text(text.replace('def Mesh "', 'def Xform "', 1))
+        assert export("second.leaves.json") == first - 1
+    finally:
+        p.stdin.close()
+        p.wait(timeout=60)

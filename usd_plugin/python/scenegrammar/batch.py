@@ -171,7 +171,11 @@ def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_sec
         # One thread per worker process; the engine's own threads sized so that
         # workers × threads ≈ cores.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               env={"RAYON_NUM_THREADS": str(threads)})
+                               env={"RAYON_NUM_THREADS": str(threads),
+                                    # usd-core's and numpy's threads too, as the local
+                                    # runner's (their idle threads spin).
+                                    "PXR_WORK_THREAD_LIMIT": os.environ.get("PXR_WORK_THREAD_LIMIT", str(threads)),
+                                    "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")})
         client = Client(cluster)
     else:
         client = Client(dask)

@@ -57,8 +57,15 @@ def _exit_code(exc: SystemExit) -> int:
     return 1
 
 
+def _loaded_layers() -> set[str]:
+    from pxr import Sdf
+
+    return {layer.identifier for layer in Sdf.Layer.GetLoadedLayers()}
+
+
 def run_captured(command: Callable[[list[str]], int], argv: list[str]) -> dict[str, object]:
     """`command(argv)` with everything it writes to fd 1 and 2 captured: the reply."""
+    before = _loaded_layers()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         with _captured(out, err):
             try:
@@ -69,7 +76,12 @@ def run_captured(command: Callable[[list[str]], int], argv: list[str]) -> dict[s
                 traceback.print_exc()
                 code = 1
         reply = {"code": code, "stdout": _read(out), "stderr": _read(err)}
-    gc.collect()  # stages and layers of this command are released before the next opens them
+    # A command's stages and layers are released before the next command opens them (a
+    # layer still loaded would be reused, not read again). Reference counting frees them
+    # at once; the cycle collector, a sixth of the bridge's time on small files when run
+    # after every command, runs only when a layer this command loaded is still loaded.
+    if _loaded_layers() - before:
+        gc.collect()
     return reply
 
 
