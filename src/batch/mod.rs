@@ -3,9 +3,11 @@
 //!
 //! `plan` discovers inputs, mirrors their paths under the output folder and gives every
 //! file a job key; `report` reads and appends the report (`schemas/batch-report.schema.json`);
-//! `worker` is one file's conversion (export, parse, author), run in a child process by
-//! `run`, which isolates, limits and measures it. The Dask runner (Python,
-//! `scenegrammar.batch`) takes its plan from `plan` and writes the same report.
+//! `worker` is a child process converting file after file ([`crate::pipeline::convert`]),
+//! started by `run`, which isolates, limits and measures it; `attempt` is one file's
+//! attempt and its record, for either runner. The Dask runner (Python,
+//! `scenegrammar.batch`) takes its plan from `plan`, converts each file through the same
+//! pipeline and attempt in-process (`python.rs`), and writes the same report.
 
 pub mod attempt;
 pub mod glob;
