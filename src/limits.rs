@@ -7,7 +7,7 @@
 use crate::scene::Scene;
 
 /// The limits of one file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Limits {
     /// Meshes (leaves, point instances included).
     pub max_meshes: usize,

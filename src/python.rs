@@ -181,10 +181,25 @@ struct InProcess;
 impl SceneIo for InProcess {
     type Read = Py<PyAny>;
 
-    /// The counts are not capped: `export_stage` reads the whole stage.
-    fn read(&self, input: &Path, _limits: &Limits) -> Result<Opened<Py<PyAny>>, ConvertError> {
+    /// `export_stage` stops at the first prim past a cap, as the bridge process does.
+    fn read(&self, input: &Path, limits: &Limits) -> Result<Opened<Py<PyAny>>, ConvertError> {
         Python::attach(|py| {
-            let kwargs = [("truth_optional", true)].into_py_dict(py)?;
+            let cap = |n: usize| (n != usize::MAX).then_some(n);
+            let caps = py.import("scenegrammar.bridge.export")?.getattr("Limits")?.call(
+                (),
+                Some(
+                    &[
+                        ("meshes", cap(limits.max_meshes)),
+                        ("triangles", cap(limits.max_triangles)),
+                        ("instances", cap(limits.max_instances)),
+                        ("depth", cap(limits.max_depth)),
+                    ]
+                    .into_py_dict(py)?,
+                ),
+            )?;
+            let kwargs = pyo3::types::PyDict::new(py);
+            kwargs.set_item("truth_optional", true)?;
+            kwargs.set_item("limits", caps)?;
             let doc = py.import("scenegrammar.bridge")?.getattr("export_stage")?.call((input,), Some(&kwargs))?;
             let arrays = py.import("scenegrammar.engine")?.getattr("_scene_arrays")?.call1((&doc,))?;
             let scene = arrays.extract::<SceneArrays<'_>>()?.scene()?;
@@ -214,8 +229,7 @@ impl SceneIo for InProcess {
     }
 }
 
-/// As `parse`: the parse's memory is accounted, the stage's counts are not capped
-/// (`export_stage` reads the whole stage).
+/// As `parse`: the parse's memory is accounted, the stage's counts are not capped.
 fn uncapped(job: ParseJob) -> ParseJob {
     let n = usize::MAX;
     ParseJob { limits: Limits { max_meshes: n, max_triangles: n, max_instances: n, max_depth: n, ..job.limits }, ..job }
@@ -272,9 +286,13 @@ fn convert(
 /// --json`) in this process, as a local worker does, and returns its report record as JSON
 /// text. Never raises for a bad file: the error is in the record. `warnings` is the list
 /// the bridge collected this file's warnings in, read when the file is done.
+///
+/// `self_contained`, `min_confidence` and `limits_json` (the plan's `limits`) are the
+/// batch's options; the stage's counts are checked once it is read.
 #[pyfunction]
 #[pyo3(signature = (item_json, *, grammar=None, scene_type=None, method="hierarchical", timeout_secs=600.0,
-                    warnings=None))]
+                    warnings=None, self_contained=false, min_confidence=None, limits_json=None))]
+#[allow(clippy::too_many_arguments)]
 fn convert_planned(
     py: Python<'_>,
     item_json: &str,
@@ -283,9 +301,19 @@ fn convert_planned(
     method: &str,
     timeout_secs: f64,
     warnings: Option<Py<PyList>>,
+    self_contained: bool,
+    min_confidence: Option<f64>,
+    limits_json: Option<&str>,
 ) -> PyResult<String> {
     let item: Item = serde_json::from_str(item_json).map_err(|e| to_py_err(format!("not a plan item: {e}"), true))?;
-    let job = uncapped(job_of(grammar, scene_type, method, None)?);
+    let job = job_of(grammar, scene_type, method, min_confidence)?;
+    let job = match limits_json {
+        Some(text) => {
+            let limits = serde_json::from_str(text).map_err(|e| to_py_err(format!("not a plan's limits: {e}"), true))?;
+            ParseJob { limits, ..job }
+        }
+        None => uncapped(job),
+    };
     let record = py.detach(move || {
         let attempt = match Attempt::begin(&item, "dask") {
             Ok(a) => a,
@@ -294,7 +322,8 @@ fn convert_planned(
         let converted = loaded(&job.grammar)
             .map_err(|error| ConvertError::Engine { path: item.input.display().to_string(), error })
             .and_then(|grammars| {
-                pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, pipeline::Options::default())
+                let options = pipeline::Options { self_contained, timing: false };
+                pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, options)
             });
         let warnings: Vec<String> =
             warnings.map(|w| Python::attach(|py| w.bind(py).extract().unwrap_or_default())).unwrap_or_default();

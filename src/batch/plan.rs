@@ -163,6 +163,8 @@ impl Plan {
             "output_format": o.format,
             "method": o.method.name(),
             "grammar": {"kind": kind, "value": value, "id": self.grammar_id},
+            "self_contained": o.self_contained,
+            "min_confidence": o.min_confidence,
             "max_input_bytes": o.max_input_bytes,
             "items": self.items,
         })

@@ -160,11 +160,8 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         if args.dry_run {
             return Err(BadInput("--dask and --dry-run: the plan is the same; drop --dask".into()).into());
         }
-        if args.self_contained || bridge.is_strict() || args.min_confidence.is_some() {
-            return Err(BadInput(
-                "--dask runs none of --self-contained, --strict and --min-confidence yet; use the local runner".into(),
-            )
-            .into());
+        if bridge.is_strict() {
+            return Err(BadInput("--dask does not run --strict yet; use the local runner".into()).into());
         }
         return dask(&args, address, bridge);
     }
@@ -177,7 +174,10 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
     );
     if args.dry_run {
         if super::json() {
-            super::print_json(&plan.to_json())?;
+            // The Dask runner's tasks take the per-file limits from the plan.
+            let mut doc = plan.to_json();
+            doc["limits"] = serde_json::to_value(args.limits.limits()).expect("limits serialize");
+            super::print_json(&doc)?;
         } else {
             for it in &plan.items {
                 match &it.action {
@@ -330,6 +330,13 @@ fn plan_args(a: &BatchArgs) -> Vec<OsString> {
     if let Some(i) = &a.items {
         flag("--items", i.into());
     }
+    if let Some(p) = a.min_confidence {
+        flag("--min-confidence", p.to_string().into());
+    }
+    if a.self_contained {
+        v.push("--self-contained".into());
+    }
+    v.extend(a.limits.limits().flags().into_iter().map(OsString::from));
     v
 }
 

@@ -198,8 +198,8 @@ def test_min_confidence_writes_unsure_nodes_unknown_and_is_part_of_the_job(scene
     assert unsure and all(p.GetAttribute("semantic:parsedAs").Get() for p in unsure)
     again = batch(room, "--out", out, "--grammar", "bedroom", "--min-confidence", "0.5")
     assert "1 to convert" in again.stderr, "another P is another job"
-    p = batch(room, "--out", tmp_path / "d", "--dask", "local", "--min-confidence", "0.5", check_rc=2)
-    assert "--min-confidence" in p.stderr
+    p = batch(room, "--out", tmp_path / "d", "--dask", "local", "--strict", check_rc=2)
+    assert "--strict" in p.stderr
 
 
 def test_a_file_over_the_time_limit_is_killed_with_its_bridge_and_the_next_gets_a_new_worker(scenes, tmp_path):
@@ -283,6 +283,29 @@ def test_dask_local_cluster_outputs_are_byte_identical_to_the_local_runner(scene
             assert r["error"] == local_errors[r["input"]], r["input"]
     again = batch(scenes["in"], "--out", out, "--grammar", "bedroom", "--include", "room_0?.usda", "--dask", "local")
     assert f"{len(done)} skipped" in again.stderr, "the Dask runner resumes from the same plan"
+
+
+def test_dask_runs_the_local_runners_options_with_the_same_outputs_and_messages(scenes, tmp_path):
+    """One pipeline: --self-contained, --min-confidence and the per-file limits mean the
+    same in both runners."""
+    pytest.importorskip("distributed", reason="dask[distributed] is not installed (usd_plugin/requirements.txt)")
+    pytest.importorskip("scenegrammar._engine", reason="the extension is not built (scripts/build-python-extension)")
+    opts = ["--grammar", "bedroom", "--include", "room_0?.usda", "--self-contained", "--min-confidence", "0.9"]
+    batch(scenes["in"], "--out", tmp_path / "local", *opts, "--jobs", 2)
+    batch(scenes["in"], "--out", tmp_path / "dask", *opts, "--dask", "local", "--jobs", 2)
+    local = {Path(r["input"]).name: r for r in records(tmp_path / "local") if r["record"] == "file"}
+    dask = {Path(r["input"]).name: r for r in records(tmp_path / "dask") if r["record"] == "file"}
+    assert set(dask) == set(local) and len(dask) >= 3
+    for name, r in dask.items():
+        assert r["status"] == "done" and r["output_depends_on"] == [], r
+        assert Path(r["output"]).read_bytes() == Path(local[name]["output"]).read_bytes(), name
+    # Over a limit: the same refusal from either runner.
+    few = ["--grammar", "bedroom", "--include", "room_00.usda", "--max-meshes", "3"]
+    batch(scenes["in"], "--out", tmp_path / "local_few", *few, check_rc=1)
+    batch(scenes["in"], "--out", tmp_path / "dask_few", *few, "--dask", "local", "--jobs", 1, check_rc=1)
+    (lr,) = [r for r in records(tmp_path / "local_few") if r["record"] == "file"]
+    (dr,) = [r for r in records(tmp_path / "dask_few") if r["record"] == "file"]
+    assert "--max-meshes" in lr["error"] and dr["error"] == lr["error"], (lr["error"], dr["error"])
 
 
 def test_a_dask_task_over_the_time_limit_fails_and_leaves_no_output(scenes, tmp_path):

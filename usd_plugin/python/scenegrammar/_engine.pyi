@@ -56,6 +56,9 @@ def convert_planned(
     method: str = "hierarchical",
     timeout_secs: float = 600.0,
     warnings: list[str] | None = None,
+    self_contained: bool = False,
+    min_confidence: float | None = None,
+    limits_json: str | None = None,
 ) -> str:
     """Convert one planned batch file in this process, as a local worker does; returns its report
     record (scenegrammar.batch-report/1) as JSON. A bad file's error is in the record."""

@@ -33,7 +33,7 @@ PLAN_FORMAT = "scenegrammar.batch-plan/1"
 # --- the task: runs on a Dask worker ------------------------------------------------------
 
 
-def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, timeout_secs: float) -> dict[str, Any]:
+def convert_task(item: dict[str, Any], plan: dict[str, Any], timeout_secs: float) -> dict[str, Any]:
     """Converts one planned file in this process through the pipeline a local worker runs
     (`src/pipeline.rs`, usd-core in-process); returns its report record, built by the
     engine as the local runner's are. Never raises for a bad file: the error is in the
@@ -41,11 +41,15 @@ def convert_task(item: dict[str, Any], grammar: dict[str, Any], method: str, tim
     from . import _engine
     from .bridge.errors import collecting_warnings
 
-    kind, value = grammar["kind"], grammar.get("value")
+    kind, value = plan["grammar"]["kind"], plan["grammar"].get("value")
+    limits = plan.get("limits")
     with collecting_warnings() as warnings:
         text = _engine.convert_planned(json.dumps(item), grammar=value if kind == "file" else None,
-                                       scene_type=value if kind == "scene_type" else None, method=method,
-                                       timeout_secs=timeout_secs, warnings=warnings)
+                                       scene_type=value if kind == "scene_type" else None, method=plan["method"],
+                                       timeout_secs=timeout_secs, warnings=warnings,
+                                       self_contained=plan.get("self_contained", False),
+                                       min_confidence=plan.get("min_confidence"),
+                                       limits_json=json.dumps(limits) if limits is not None else None)
     return json.loads(text)
 
 
@@ -181,7 +185,8 @@ def run(plan: dict[str, Any], *, dask: str, jobs: int | None = None, timeout_sec
         client = Client(dask)
     try:
         workers = sum(client.nthreads().values())
-        futures = [client.submit(convert_task, it, plan["grammar"], plan["method"], timeout_secs,
+        job = {k: plan.get(k) for k in ("grammar", "method", "self_contained", "min_confidence", "limits")}
+        futures = [client.submit(convert_task, it, job, timeout_secs,
                                  key=f"scenegrammar-batch-{it['key']}", pure=False) for it in todo]
         for fut in as_completed(futures):
             try:

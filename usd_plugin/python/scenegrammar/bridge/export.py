@@ -621,6 +621,7 @@ def export_stage(
     truth_optional: bool = False,
     taxonomy: str = DEFAULT_TAXONOMY,
     truth_prims: bool = False,
+    limits: Limits = NO_LIMITS,
 ) -> dict[str, Any]:
     """The leaves document of the stage at `path`, or of a live `Usd.Stage`. Leaves carry `points` as (N, 3)
     float64 and `triangles` as (T, 3) uint32 numpy arrays; `write_json_atomic` writes
@@ -628,8 +629,9 @@ def export_stage(
     annotation that breaks the convention is ignored with a warning, not refused (a parse
     needs no annotation, so its conventions must not stop one). Labels are read in every
     convention (`hierarchy.label_attributes`), UsdSemantics' in `taxonomy`. With
-    `truth_prims` each truth node names its prim (`"prim"`), outside the leaves schema."""
-    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient,
+    `truth_prims` each truth node names its prim (`"prim"`), outside the leaves schema.
+    A stage over one of `limits` is refused at the first prim past it."""
+    ex = _Export(path, time_code=time_code, purposes=purposes, scene_id=scene_id, lenient=lenient, limits=limits,
                  truth_optional=truth_optional, taxonomy=taxonomy)
     doc = ex.header()
     doc["leaves"] = list(ex.leaves())
