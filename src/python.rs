@@ -253,6 +253,23 @@ fn convert_err(e: ConvertError) -> PyErr {
     }
 }
 
+/// [`pipeline::convert`] with usd-core in this process and the job's grammars as loaded
+/// once ([`loaded`]); a grammar that cannot be loaded is this file's failure.
+fn convert_in_process(
+    input: &Path,
+    output: &Path,
+    job: &ParseJob,
+    self_contained: bool,
+) -> Result<pipeline::Converted, ConvertError> {
+    let grammars = loaded(&job.grammar).map_err(|error| ConvertError::Engine { path: input.display().to_string(), error })?;
+    pipeline::convert(input, output, job, grammars, &InProcess, pipeline::Options { self_contained, timing: false })
+}
+
+/// An item of a batch plan, as the Dask runner hands it back.
+fn plan_item(json: &str) -> PyResult<Item> {
+    serde_json::from_str(json).map_err(|e| to_py_err(format!("not a plan item: {e}"), true))
+}
+
 /// Converts the stage `input` to the labeled stage `output` (as a batch worker does, in
 /// this process); returns `{"hierarchy", "depends_on", "phases"}` as JSON text. The
 /// bridge's exceptions come back as they were raised.
@@ -272,11 +289,7 @@ fn convert(
 ) -> PyResult<String> {
     let job = uncapped(job_of(grammar, scene_type, method, min_confidence)?);
     py.detach(move || {
-        let path = input.display().to_string();
-        let grammars = loaded(&job.grammar).map_err(|error| convert_err(ConvertError::Engine { path, error }))?;
-        let c =
-            pipeline::convert(&input, &output, &job, grammars, &InProcess, pipeline::Options { self_contained, timing: false })
-                .map_err(convert_err)?;
+        let c = convert_in_process(&input, &output, &job, self_contained).map_err(convert_err)?;
         let doc = serde_json::json!({"hierarchy": c.hierarchy, "depends_on": c.depends_on, "phases": c.phases});
         serde_json::to_string(&doc).map_err(|e| to_py_err(e, false))
     })
@@ -305,7 +318,7 @@ fn convert_planned(
     min_confidence: Option<f64>,
     limits_json: Option<&str>,
 ) -> PyResult<String> {
-    let item: Item = serde_json::from_str(item_json).map_err(|e| to_py_err(format!("not a plan item: {e}"), true))?;
+    let item = plan_item(item_json)?;
     let job = job_of(grammar, scene_type, method, min_confidence)?;
     let job = match limits_json {
         Some(text) => {
@@ -319,12 +332,7 @@ fn convert_planned(
             Ok(a) => a,
             Err(record) => return *record,
         };
-        let converted = loaded(&job.grammar)
-            .map_err(|error| ConvertError::Engine { path: item.input.display().to_string(), error })
-            .and_then(|grammars| {
-                let options = pipeline::Options { self_contained, timing: false };
-                pipeline::convert(&item.input, &item.output, &job, grammars, &InProcess, options)
-            });
+        let converted = convert_in_process(&item.input, &item.output, &job, self_contained);
         let warnings: Vec<String> =
             warnings.map(|w| Python::attach(|py| w.bind(py).extract().unwrap_or_default())).unwrap_or_default();
         let peak = peak_resident_bytes();
@@ -353,7 +361,7 @@ fn convert_planned(
 /// plan, or its Dask task lost with its worker), as JSON text.
 #[pyfunction]
 fn failed_record(item_json: &str, error: String) -> PyResult<String> {
-    let item: Item = serde_json::from_str(item_json).map_err(|e| to_py_err(format!("not a plan item: {e}"), true))?;
+    let item = plan_item(item_json)?;
     serde_json::to_string(&attempt::failure(&item, "dask", error)).map_err(|e| to_py_err(e, false))
 }
 

@@ -100,8 +100,9 @@ pub fn serve(
         }
         let result = match serde_json::from_str::<WorkerRequest>(&line) {
             Ok(r) => {
-                let pids = [Some(std::process::id()), bridge.server_pid()];
-                pids.iter().flatten().for_each(|&pid| reset_peak(pid));
+                // This process and its bridge (started by the first file, restarted if it died).
+                let pids = || [Some(std::process::id()), bridge.server_pid()].into_iter().flatten();
+                pids().for_each(reset_peak);
                 let result = pipeline::convert(
                     &r.input,
                     &r.output,
@@ -111,11 +112,7 @@ pub fn serve(
                     Options { self_contained, timing: false },
                 )
                 .map(WorkerSummary::of);
-                let peak = [Some(std::process::id()), bridge.server_pid()]
-                    .into_iter()
-                    .flatten()
-                    .filter_map(|pid| crate::bridge::resident_bytes(pid).map(|(_, peak)| peak))
-                    .max();
+                let peak = pids().filter_map(|pid| crate::bridge::resident_bytes(pid).map(|(_, peak)| peak)).max();
                 (result.map_err(|e| e.to_string()), peak)
             }
             Err(e) => (Err(format!("batch-worker: bad request {line:?}: {e}")), None),
