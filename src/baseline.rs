@@ -2,8 +2,8 @@
 //! grammar (one rule from the axiom to every object), which is the DP parser run with a
 //! grammar learned from flattened annotations.
 
-use crate::descriptor::{sample_scene, shape_descriptor};
-use crate::grammar::{Grammar, LabelKind, ParseNode, Terms};
+use crate::grammar::energy::{best_object, leaf_log_geometry};
+use crate::grammar::{Grammar, ParseNode, Terms};
 use crate::parse::{Parse, ParseStats};
 use crate::scene::{Content, Node, Scene};
 
@@ -19,30 +19,6 @@ pub fn flatten(truth: &Node) -> Node {
         return truth.clone();
     }
     Node { label: truth.label.clone(), content: Content::Children(objects) }
-}
-
-/// Each leaf's log-likelihood under the geometry term of every object and part label
-/// (−∞ for the other labels), indexed `[leaf][label]`.
-pub fn leaf_log_geometry(g: &Grammar, scene: &Scene) -> Vec<Vec<f64>> {
-    let samples = sample_scene(scene, g.options.sample_seed);
-    (0..scene.leaves.len())
-        .map(|leaf| {
-            let d = shape_descriptor(&samples, &[leaf]);
-            (0..g.labels.len())
-                .map(|l| match g.labels[l].kind {
-                    LabelKind::Object | LabelKind::Part => g.geometry[l].log_pdf(&d),
-                    _ => f64::NEG_INFINITY,
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// The object label of highest log-likelihood in a row of [`leaf_log_geometry`], with it
-/// (the first such label on ties).
-pub fn best_object(g: &Grammar, row: &[f64]) -> (usize, f64) {
-    let objects: Vec<usize> = (0..g.labels.len()).filter(|&l| g.labels[l].kind == LabelKind::Object).collect();
-    objects.iter().fold((objects[0], f64::NEG_INFINITY), |best, &l| if row[l] > best.1 { (l, row[l]) } else { best })
 }
 
 /// A scene with its annotation flattened, for learning a flat grammar.

@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use crate::interchange::hierarchy::HierarchyFile;
 use crate::limits::Limits;
-use crate::pipeline::{ConvertError, Opened, SceneIo};
+use crate::pipeline::{is_usd, ConvertError, Opened, SceneIo};
 
 /// Warnings already printed by this process.
 static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync::Mutex::new(std::collections::BTreeSet::new());
@@ -40,14 +40,6 @@ pub enum BridgeError {
     /// The bridge failed otherwise.
     #[error("usd-core bridge failed: {0}")]
     Failed(String),
-}
-
-/// Whether a path names a USD stage by its extension.
-pub fn is_usd(path: &Path) -> bool {
-    matches!(
-        path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
-        Some("usd" | "usda" | "usdc" | "usdz")
-    )
 }
 
 /// The files one stage depends on, as the bridge lists them (`deps`, `export`).

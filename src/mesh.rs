@@ -49,6 +49,11 @@ impl Aabb {
         dx * dy
     }
 
+    /// Distance between two boxes in 3-d (0 when they touch or overlap).
+    pub fn distance(&self, other: &Aabb) -> f64 {
+        (self.min - other.max).max(other.min - self.max).max(DVec3::ZERO).length()
+    }
+
     /// Distance between the two footprints on the ground plane (0 when they touch or overlap).
     pub fn ground_distance(&self, other: &Aabb) -> f64 {
         let dx = (self.min.x - other.max.x).max(other.min.x - self.max.x).max(0.0);

@@ -162,7 +162,7 @@ pub fn convert<Io: SceneIo>(
         let secs = |name: &str, d: std::time::Duration| (name.to_owned(), d.as_secs_f64());
         std::collections::BTreeMap::from([secs("read_secs", t1 - t0), secs("parse_secs", t2 - t1)])
     });
-    let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), timing);
+    let h = job::wire::rooms_to_wire(&parsed, &scene, job.method.name(), timing);
     crate::progress::phase(&format!("writing {}", output.display()));
     let json = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let usdz = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
@@ -189,4 +189,12 @@ pub fn convert<Io: SceneIo>(
             author_secs: (t3 - t2).as_secs_f64(),
         },
     })
+}
+
+/// Whether a path names a USD stage by its extension.
+pub fn is_usd(path: &Path) -> bool {
+    matches!(
+        path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+        Some("usd" | "usda" | "usdc" | "usdz")
+    )
 }

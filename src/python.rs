@@ -10,8 +10,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{IntoPyDict, PyList};
 
+use crate::batch::attempt::WorkerSummary;
 use crate::batch::attempt::{self, Attempt};
-use crate::batch::worker::WorkerSummary;
 use crate::batch::Item;
 use crate::grammar::{file, Grammar, GrammarError, LearnOptions};
 use crate::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWire};
@@ -168,7 +168,7 @@ fn parse(
     py.detach(move || {
         let grammars = loaded(&job.grammar).map_err(job_err)?;
         let parsed = job::run_rooms(&job, grammars, &scene).map_err(job_err)?;
-        let h = hierarchy::rooms_to_wire(&parsed, &scene, job.method.name(), None);
+        let h = job::wire::rooms_to_wire(&parsed, &scene, job.method.name(), None);
         serde_json::to_string(&h).map_err(|e| to_py_err(e, false))
     })
 }
@@ -451,7 +451,7 @@ fn energy(
                 .ok_or_else(|| PyValueError::new_err(format!("{}: has no annotated hierarchy; give hierarchy_json", scene.id)))?,
         };
         let p = job::score_hierarchy(&g, &scene, &tree).map_err(|e| to_py_err(format!("{}: {e}", scene.id), true))?;
-        serde_json::to_string(&hierarchy::to_wire(&g, &scene, &p, "truth", None)).map_err(|e| to_py_err(e, false))
+        serde_json::to_string(&job::wire::to_wire(&g, &scene, &p, "truth", None)).map_err(|e| to_py_err(e, false))
     })
 }
 

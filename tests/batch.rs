@@ -46,7 +46,7 @@ fn done_record(item: &scenegrammar::batch::Item, output_text: &str) -> FileRecor
         energy: Some(-1.0),
         output_bytes: Some(bytes),
         output_sha256: Some(sha),
-        ..FileRecord::empty(item, "local", Status::Done, 0.1, Some(1))
+        ..item.empty_record("local", Status::Done, 0.1, Some(1))
     }
 }
 
@@ -219,7 +219,7 @@ fn resume_skips_only_done_records_whose_output_is_intact() {
 }
 
 fn failed_record(item: &scenegrammar::batch::Item, error: &str, at: f64) -> FileRecord {
-    FileRecord { error: Some(error.into()), finished_unix: at, ..FileRecord::empty(item, "local", Status::Failed, 0.1, Some(1)) }
+    FileRecord { error: Some(error.into()), finished_unix: at, ..item.empty_record("local", Status::Failed, 0.1, Some(1)) }
 }
 
 #[test]

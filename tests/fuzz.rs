@@ -216,7 +216,7 @@ fn fuzz_leaves_reader_and_the_parse_of_what_it_accepts() {
         }
         let p = parse_scene(&g, &scene, &DpOptions::default()).expect("the minimal grammar parses any scene");
         assert!(p.energy.total().is_finite(), "energy {:?} of an accepted scene", p.energy);
-        let h = hierarchy::to_wire(&g, &scene, &p, "hierarchical", None);
+        let h = scenegrammar::job::wire::to_wire(&g, &scene, &p, "hierarchical", None);
         serde_json::to_string(&h).expect("the hierarchy serialises");
         true
     });
@@ -240,7 +240,7 @@ fn fuzz_hierarchy_reader() {
     let g = small_grammar();
     let scene = leaves::read(&repo().join("tests/fixtures/leaves/tiny_bedroom.leaves.json")).unwrap();
     let p = parse_scene(&g, &scene, &DpOptions::default()).unwrap();
-    let h = hierarchy::to_wire(&g, &scene, &p, "hierarchical", None);
+    let h = scenegrammar::job::wire::to_wire(&g, &scene, &p, "hierarchical", None);
     let s = vec![serde_json::to_string_pretty(&h).unwrap()];
     fuzz("hierarchy", &s, |text| hierarchy::parse_str(text, Path::new("fuzz.hierarchy.json")).is_ok());
 }

@@ -6,7 +6,8 @@ mod common;
 
 use glam::DVec3;
 use scenegrammar::grammar::{learn, LearnOptions};
-use scenegrammar::interchange::hierarchy::{rooms_to_wire, to_wire, HNode};
+use scenegrammar::interchange::hierarchy::HNode;
+use scenegrammar::job::wire::{rooms_to_wire, to_wire};
 use scenegrammar::job::{run_rooms, run_with, train, GrammarSource, ParseJob};
 use scenegrammar::parse::rooms::{find_rooms, found_rooms, RoomOptions, RoomsFound, HOUSE};
 use scenegrammar::scene::{Content, Leaf, Node, Scene};

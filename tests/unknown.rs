@@ -120,7 +120,7 @@ fn the_hierarchy_file_writes_unknown_with_the_label_the_grammar_gave() {
     let hidden = common::hidden(scene);
     let mut p = parse_with_structure(&g, &hidden, &DpOptions::default()).unwrap();
     mark_unknown(&g, &hidden, &mut p, UnknownThreshold::Learned);
-    let h = hierarchy::to_wire(&g, &hidden, &p, "hierarchical", None);
+    let h = scenegrammar::job::wire::to_wire(&g, &hidden, &p, "hierarchical", None);
     let unknown: Vec<&hierarchy::HNode> = h.root.children.iter().flatten().filter(|n| n.label == UNKNOWN).collect();
     assert!(!unknown.is_empty());
     for n in unknown {
@@ -133,7 +133,7 @@ fn the_hierarchy_file_writes_unknown_with_the_label_the_grammar_gave() {
     }
     // A threshold below every ratio leaves only the grammar's own `unknown` label unknown.
     mark_unknown(&g, &hidden, &mut p, UnknownThreshold::At(-1e9));
-    let h = hierarchy::to_wire(&g, &hidden, &p, "hierarchical", None);
+    let h = scenegrammar::job::wire::to_wire(&g, &hidden, &p, "hierarchical", None);
     let mut parsed_as = Vec::new();
     fn walk<'a>(n: &'a hierarchy::HNode, out: &mut Vec<&'a hierarchy::HNode>) {
         out.push(n);

@@ -3,12 +3,15 @@
 //! report record, and on failure the stale output of an earlier run of this batch removed
 //! (never a file this batch did not write).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use serde::{Deserialize, Serialize};
+
 use super::plan::Item;
-use super::report::{FileRecord, Status};
-use super::worker::WorkerSummary;
+use super::report::{FileRecord, PhaseSecs, Status};
+use crate::interchange::hierarchy::HNode;
+use crate::pipeline::Converted;
 
 /// An attempt under way.
 pub struct Attempt<'a> {
@@ -51,7 +54,7 @@ impl<'a> Attempt<'a> {
         FileRecord {
             error: Some(crate::message::one_line(&error)),
             warnings: bounded(warnings),
-            ..FileRecord::empty(self.item, self.runner, Status::Failed, self.seconds(), peak)
+            ..self.item.empty_record(self.runner, Status::Failed, self.seconds(), peak)
         }
     }
 
@@ -74,7 +77,7 @@ impl<'a> Attempt<'a> {
             phases: Some(summary.phases),
             output_depends_on: summary.depends_on,
             warnings: bounded(warnings),
-            ..FileRecord::empty(self.item, self.runner, Status::Done, self.seconds(), peak)
+            ..self.item.empty_record(self.runner, Status::Done, self.seconds(), peak)
         }
     }
 }
@@ -82,7 +85,7 @@ impl<'a> Attempt<'a> {
 /// The record of a file that failed without an attempt: refused by the plan, or whose
 /// attempt ended with its worker.
 pub fn failure(item: &Item, runner: &str, error: String) -> FileRecord {
-    FileRecord { error: Some(crate::message::one_line(&error)), ..FileRecord::empty(item, runner, Status::Failed, 0.0, None) }
+    FileRecord { error: Some(crate::message::one_line(&error)), ..item.empty_record(runner, Status::Failed, 0.0, None) }
 }
 
 /// Warnings each once, in order, each at most one bounded line.
@@ -105,6 +108,51 @@ fn remove_stale_temporaries(output: &Path) {
                 let p = e.path();
                 let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
             }
+        }
+    }
+}
+
+/// What a conversion yields for the report (a local worker sends it in its reply line).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorkerSummary {
+    /// The root label.
+    pub scene_type: String,
+    /// Leaves parsed.
+    pub leaves: usize,
+    /// Distinct labels below the root, sorted.
+    pub labels: Vec<String>,
+    /// Total energy.
+    pub energy: f64,
+    /// Seconds per phase.
+    pub phases: PhaseSecs,
+    /// The input layer the output names (it sublayers the input by relative path), or
+    /// none for a self-contained or usdz output.
+    pub depends_on: Vec<PathBuf>,
+}
+
+/// Distinct labels below the root of a hierarchy, sorted.
+pub fn labels_below_root(root: &HNode) -> Vec<String> {
+    fn walk(n: &HNode, out: &mut std::collections::BTreeSet<String>) {
+        for c in n.children.iter().flatten() {
+            out.insert(c.label.clone());
+            walk(c, out);
+        }
+    }
+    let mut set = std::collections::BTreeSet::new();
+    walk(root, &mut set);
+    set.into_iter().collect()
+}
+
+impl WorkerSummary {
+    /// The summary of a conversion, as a report record takes it.
+    pub fn of(c: Converted) -> WorkerSummary {
+        WorkerSummary {
+            scene_type: c.hierarchy.root.label.clone(),
+            leaves: c.hierarchy.stats.leaves,
+            labels: labels_below_root(&c.hierarchy.root),
+            energy: c.hierarchy.energy.total,
+            phases: c.phases,
+            depends_on: c.depends_on,
         }
     }
 }

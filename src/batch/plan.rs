@@ -10,9 +10,9 @@ use sha2::Digest;
 
 use super::report::{self, FileRecord, Status};
 use super::{glob, hash_file, hex, BatchError};
-use crate::bridge::is_usd;
 use crate::guard::{absolute, Protected};
 use crate::job::{self, GrammarSource, Method};
+use crate::pipeline::is_usd;
 
 /// The `format` of the plan document (`--dry-run --json`).
 pub const PLAN_FORMAT: &str = "scenegrammar.batch-plan/1";
@@ -480,4 +480,31 @@ pub fn parse_items(spec: &str) -> Result<Vec<(usize, usize)>, BatchError> {
             Ok((a, b))
         })
         .collect()
+}
+impl Item {
+    /// A record of an attempt at this file by `runner`, with every outcome field empty.
+    pub fn empty_record(&self, runner: &str, status: Status, seconds: f64, peak_memory_bytes: Option<u64>) -> FileRecord {
+        FileRecord {
+            format: report::FORMAT.into(),
+            record: "file".into(),
+            key: self.key.clone(),
+            input: self.input.clone(),
+            output: self.output.clone(),
+            status,
+            scene_type: None,
+            leaves: None,
+            labels: None,
+            energy: None,
+            seconds,
+            peak_memory_bytes,
+            error: None,
+            warnings: Vec::new(),
+            output_depends_on: Vec::new(),
+            output_bytes: None,
+            output_sha256: None,
+            phases: None,
+            runner: runner.into(),
+            finished_unix: report::now_unix(),
+        }
+    }
 }

@@ -77,40 +77,6 @@ pub struct FileRecord {
     pub finished_unix: f64,
 }
 
-impl FileRecord {
-    /// A record of an attempt at `item` by `runner`, with every outcome field empty.
-    pub fn empty(
-        item: &super::plan::Item,
-        runner: &str,
-        status: Status,
-        seconds: f64,
-        peak_memory_bytes: Option<u64>,
-    ) -> FileRecord {
-        FileRecord {
-            format: FORMAT.into(),
-            record: "file".into(),
-            key: item.key.clone(),
-            input: item.input.clone(),
-            output: item.output.clone(),
-            status,
-            scene_type: None,
-            leaves: None,
-            labels: None,
-            energy: None,
-            seconds,
-            peak_memory_bytes,
-            error: None,
-            warnings: Vec::new(),
-            output_depends_on: Vec::new(),
-            output_bytes: None,
-            output_sha256: None,
-            phases: None,
-            runner: runner.into(),
-            finished_unix: now_unix(),
-        }
-    }
-}
-
 /// The end of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SummaryRecord {

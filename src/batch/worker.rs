@@ -8,30 +8,11 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use serde::{Deserialize, Serialize};
 
-use super::report::PhaseSecs;
+use super::attempt::WorkerSummary;
 use crate::bridge::Bridge;
 use crate::grammar::Grammar;
-use crate::interchange::hierarchy::HNode;
 use crate::job::ParseJob;
-use crate::pipeline::{self, Converted, Options};
-
-/// What a worker prints on stdout (one JSON line) after a conversion.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WorkerSummary {
-    /// The root label.
-    pub scene_type: String,
-    /// Leaves parsed.
-    pub leaves: usize,
-    /// Distinct labels below the root, sorted.
-    pub labels: Vec<String>,
-    /// Total energy.
-    pub energy: f64,
-    /// Seconds per phase.
-    pub phases: PhaseSecs,
-    /// The input layer the output names (it sublayers the input by relative path), or
-    /// none for a self-contained or usdz output.
-    pub depends_on: Vec<PathBuf>,
-}
+use crate::pipeline::{self, Options};
 
 /// One file for a worker: a JSON line on its stdin.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -52,33 +33,6 @@ pub struct WorkerReply {
     /// The largest resident set of the worker and its bridge during this file, where the
     /// kernel lets a process's peak be reset (`/proc/PID/clear_refs`); else since start.
     pub peak_memory_bytes: Option<u64>,
-}
-
-/// Distinct labels below the root of a hierarchy, sorted.
-pub fn labels_below_root(root: &HNode) -> Vec<String> {
-    fn walk(n: &HNode, out: &mut std::collections::BTreeSet<String>) {
-        for c in n.children.iter().flatten() {
-            out.insert(c.label.clone());
-            walk(c, out);
-        }
-    }
-    let mut set = std::collections::BTreeSet::new();
-    walk(root, &mut set);
-    set.into_iter().collect()
-}
-
-impl WorkerSummary {
-    /// The summary of a conversion, as a report record takes it.
-    pub fn of(c: Converted) -> WorkerSummary {
-        WorkerSummary {
-            scene_type: c.hierarchy.root.label.clone(),
-            leaves: c.hierarchy.stats.leaves,
-            labels: labels_below_root(&c.hierarchy.root),
-            energy: c.hierarchy.energy.total,
-            phases: c.phases,
-            depends_on: c.depends_on,
-        }
-    }
 }
 
 /// Converts the files of `requests` (JSON lines) one after another, a reply line each on

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use scenegrammar::job;
 use scenegrammar::limits::{parse_bytes, Limits};
 use scenegrammar::parse::UnknownThreshold;
 
@@ -85,11 +86,11 @@ pub enum Command {
     /// Print speed and memory figures of the descriptors and the parser.
     Bench(BenchArgs),
     /// Convert many stages into labeled stages, resumably (see docs/batch.md).
-    Batch(super::batch::BatchArgs),
+    Batch(BatchArgs),
     /// A batch's files, one JSON line each on stdin (internal: `batch` runs it as a child
     /// process per worker).
     #[command(hide = true)]
-    BatchWorker(super::batch::WorkerArgs),
+    BatchWorker(WorkerArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -184,6 +185,17 @@ pub enum Method {
     ShapeOnly,
     /// Exhaustive search over every hierarchy (at most 10 leaves): the DP's reference.
     Exact,
+}
+
+impl From<Method> for job::Method {
+    fn from(m: Method) -> job::Method {
+        match m {
+            Method::Hierarchical => job::Method::Hierarchical,
+            Method::Flat => job::Method::Flat,
+            Method::ShapeOnly => job::Method::ShapeOnly,
+            Method::Exact => job::Method::Exact,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -491,4 +503,94 @@ fn parse_share(v: &str) -> Result<f64, String> {
         Ok(s) if (0.0..1.0).contains(&s) => Ok(s),
         _ => Err(format!("{v:?} is not a share in [0, 1)")),
     }
+}
+
+/// Output format of a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FormatArg {
+    /// Text USD.
+    Usda,
+    /// Binary USD.
+    Usdc,
+    /// A usdz package.
+    Usdz,
+}
+
+#[derive(Debug, Args)]
+pub struct BatchArgs {
+    /// USD stages, folders (searched recursively for .usd/.usda/.usdc/.usdz) and manifests
+    /// (a dataset manifest.json, or a .txt/.list file with one path per line).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output folder: each output mirrors its input's path relative to its folder or manifest.
+    #[arg(short = 'o', long, visible_alias = "output")]
+    pub out: PathBuf,
+    /// Grammar: a grammar file, the name of an embedded grammar (bedroom, classroom,
+    /// library), or `auto` (every embedded grammar, lowest energy wins).
+    #[arg(long, default_value = "auto")]
+    pub grammar: String,
+    /// Parsing method.
+    #[arg(long, value_enum, default_value_t = Method::Hierarchical)]
+    pub method: Method,
+    /// Output stage format.
+    #[arg(long, value_enum, default_value_t = FormatArg::Usda)]
+    pub format: FormatArg,
+    /// Keep only files whose relative path matches (`*`, `?`, `**`; repeatable).
+    #[arg(long)]
+    pub include: Vec<String>,
+    /// Drop files whose relative path matches (repeatable).
+    #[arg(long)]
+    pub exclude: Vec<String>,
+    /// Files converted at once (default: all cores); each parse gets cores / jobs threads.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Per-file wall-clock limit in seconds; a file over it is killed and fails.
+    #[arg(long, default_value_t = 600.0)]
+    pub timeout: f64,
+    /// Per-file size limit (bytes, or with a K/M/G suffix); larger inputs fail unopened.
+    #[arg(long, default_value = "2G")]
+    pub max_size: String,
+    /// Report to append to (default: OUT/batch-report.jsonl).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Quarantine a file that failed this many times in a row with the same input and
+    /// options: later runs leave it, and say so, rather than fail it again (0: no limit).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub max_attempts: usize,
+    /// Only these 1-based positions of the discovered list, e.g. `1-25` (render-farm chunks).
+    #[arg(long)]
+    pub items: Option<String>,
+    /// List what would be done, convert nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Run on Dask distributed: a scheduler address (tcp://host:8786) or `local` for a
+    /// LocalCluster, through the Python package with the engine in-process.
+    #[arg(long, value_name = "ADDRESS")]
+    pub dask: Option<String>,
+    /// Outputs that name no input layer (see `parse --self-contained`).
+    #[arg(long)]
+    pub self_contained: bool,
+    /// As `parse --min-confidence`: every node below P is written `unknown`.
+    #[arg(long, value_name = "P", value_parser = parse_probability)]
+    pub min_confidence: Option<f64>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct WorkerArgs {
+    /// As `batch --grammar`.
+    #[arg(long, default_value = "auto")]
+    pub grammar: String,
+    /// Parsing method.
+    #[arg(long, value_enum, default_value_t = Method::Hierarchical)]
+    pub method: Method,
+    /// As `batch --self-contained`.
+    #[arg(long)]
+    pub self_contained: bool,
+    /// As `batch --min-confidence`.
+    #[arg(long, value_name = "P", value_parser = parse_probability)]
+    pub min_confidence: Option<f64>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }

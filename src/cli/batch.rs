@@ -8,7 +8,6 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use clap::{Args, ValueEnum};
 use scenegrammar::batch::plan::{self, parse_items};
 use scenegrammar::batch::run::{self, Progress, RunOptions, WorkerCommand};
 use scenegrammar::batch::{worker as batch_worker, Action, BatchError, BatchOptions, OutputFormat};
@@ -18,99 +17,8 @@ use scenegrammar::job::{self, GrammarSource, ParseJob};
 
 use scenegrammar::limits::parse_bytes;
 
-use super::args::{parse_probability, LimitArgs, Method as MethodArg};
-use super::commands::method;
+use super::args::{BatchArgs, FormatArg, Method as MethodArg, WorkerArgs};
 use super::BadInput;
-
-/// Output format of a batch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FormatArg {
-    /// Text USD.
-    Usda,
-    /// Binary USD.
-    Usdc,
-    /// A usdz package.
-    Usdz,
-}
-
-#[derive(Debug, Args)]
-pub struct BatchArgs {
-    /// USD stages, folders (searched recursively for .usd/.usda/.usdc/.usdz) and manifests
-    /// (a dataset manifest.json, or a .txt/.list file with one path per line).
-    #[arg(required = true)]
-    pub inputs: Vec<PathBuf>,
-    /// Output folder: each output mirrors its input's path relative to its folder or manifest.
-    #[arg(short = 'o', long, visible_alias = "output")]
-    pub out: PathBuf,
-    /// Grammar: a grammar file, the name of an embedded grammar (bedroom, classroom,
-    /// library), or `auto` (every embedded grammar, lowest energy wins).
-    #[arg(long, default_value = "auto")]
-    pub grammar: String,
-    /// Parsing method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Hierarchical)]
-    pub method: MethodArg,
-    /// Output stage format.
-    #[arg(long, value_enum, default_value_t = FormatArg::Usda)]
-    pub format: FormatArg,
-    /// Keep only files whose relative path matches (`*`, `?`, `**`; repeatable).
-    #[arg(long)]
-    pub include: Vec<String>,
-    /// Drop files whose relative path matches (repeatable).
-    #[arg(long)]
-    pub exclude: Vec<String>,
-    /// Files converted at once (default: all cores); each parse gets cores / jobs threads.
-    #[arg(long)]
-    pub jobs: Option<usize>,
-    /// Per-file wall-clock limit in seconds; a file over it is killed and fails.
-    #[arg(long, default_value_t = 600.0)]
-    pub timeout: f64,
-    /// Per-file size limit (bytes, or with a K/M/G suffix); larger inputs fail unopened.
-    #[arg(long, default_value = "2G")]
-    pub max_size: String,
-    /// Report to append to (default: OUT/batch-report.jsonl).
-    #[arg(long)]
-    pub report: Option<PathBuf>,
-    /// Quarantine a file that failed this many times in a row with the same input and
-    /// options: later runs leave it, and say so, rather than fail it again (0: no limit).
-    #[arg(long, default_value_t = 3, value_name = "N")]
-    pub max_attempts: usize,
-    /// Only these 1-based positions of the discovered list, e.g. `1-25` (render-farm chunks).
-    #[arg(long)]
-    pub items: Option<String>,
-    /// List what would be done, convert nothing.
-    #[arg(long)]
-    pub dry_run: bool,
-    /// Run on Dask distributed: a scheduler address (tcp://host:8786) or `local` for a
-    /// LocalCluster, through the Python package with the engine in-process.
-    #[arg(long, value_name = "ADDRESS")]
-    pub dask: Option<String>,
-    /// Outputs that name no input layer (see `parse --self-contained`).
-    #[arg(long)]
-    pub self_contained: bool,
-    /// As `parse --min-confidence`: every node below P is written `unknown`.
-    #[arg(long, value_name = "P", value_parser = parse_probability)]
-    pub min_confidence: Option<f64>,
-    #[command(flatten)]
-    pub limits: LimitArgs,
-}
-
-#[derive(Debug, Args)]
-pub struct WorkerArgs {
-    /// As `batch --grammar`.
-    #[arg(long, default_value = "auto")]
-    pub grammar: String,
-    /// Parsing method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Hierarchical)]
-    pub method: MethodArg,
-    /// As `batch --self-contained`.
-    #[arg(long)]
-    pub self_contained: bool,
-    /// As `batch --min-confidence`.
-    #[arg(long, value_name = "P", value_parser = parse_probability)]
-    pub min_confidence: Option<f64>,
-    #[command(flatten)]
-    pub limits: LimitArgs,
-}
 
 fn grammar_source(g: &str) -> GrammarSource {
     if g == "auto" {
@@ -123,7 +31,7 @@ fn grammar_source(g: &str) -> GrammarSource {
 }
 
 fn method_name(m: MethodArg) -> &'static str {
-    method(m).name()
+    job::Method::from(m).name()
 }
 
 /// Batch errors that are the user's doing exit 2.
@@ -146,7 +54,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             FormatArg::Usdz => OutputFormat::Usdz,
         },
         grammar: grammar_source(&args.grammar),
-        method: method(args.method),
+        method: args.method.into(),
         include: args.include.clone(),
         exclude: args.exclude.clone(),
         max_input_bytes: parse_bytes(&args.max_size).map_err(|e| BadInput(format!("--max-size: {e}")))? as u64,
@@ -343,7 +251,7 @@ fn plan_args(a: &BatchArgs) -> Vec<OsString> {
 pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
     let job = ParseJob {
         grammar: grammar_source(&args.grammar),
-        method: method(args.method),
+        method: args.method.into(),
         limits: args.limits.limits(),
         min_confidence: args.min_confidence,
         ..ParseJob::default()

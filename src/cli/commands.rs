@@ -7,17 +7,18 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use scenegrammar::bridge::{is_usd, Bridge, BridgeError};
+use scenegrammar::bridge::{Bridge, BridgeError};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
 use scenegrammar::experiment::{self, Experiment, InputHierarchy, Protocol};
 use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
 use scenegrammar::guard::Protected;
 use scenegrammar::interchange::{hierarchy, leaves, InterchangeError};
-use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
+use scenegrammar::job::{self, GrammarSource, JobError, ParseJob};
 use scenegrammar::limits::Limits;
 use scenegrammar::parse::objects::ObjectOptions;
 use scenegrammar::parse::rooms::{annotated_rooms, found_rooms, RoomOptions, RoomsFound};
 use scenegrammar::parse::{CandidateOptions, ChildrenBound, DpOptions, RefineOptions};
+use scenegrammar::pipeline::is_usd;
 use scenegrammar::pipeline::{self, ConvertError};
 use scenegrammar::scene::Scene;
 
@@ -230,7 +231,7 @@ fn energy(grammar: &str, inputs: &[std::path::PathBuf], bridge: &Bridge) -> Resu
     };
     let parse = job::score_hierarchy(&g, &scene, &tree).map_err(|e| BadInput(format!("{}: {e}", inputs[0].display())))?;
     if json() {
-        print_json(&hierarchy::to_wire(&g, &scene, &parse, "truth", None))?;
+        print_json(&job::wire::to_wire(&g, &scene, &parse, "truth", None))?;
     } else {
         let mut energies = parse.node_energies.iter();
         print_energies(&g, &parse.tree, 0, &mut energies);
@@ -286,7 +287,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             (None, Some(t)) => GrammarSource::SceneType(t.clone()),
             (None, None) => GrammarSource::Auto,
         },
-        method: method(args.method),
+        method: args.method.into(),
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
@@ -379,15 +380,6 @@ fn parse_result(args: &ParseArgs, h: &hierarchy::HierarchyFile, read_secs: f64, 
     })
 }
 
-pub(super) fn method(m: MethodArg) -> Method {
-    match m {
-        MethodArg::Hierarchical => Method::Hierarchical,
-        MethodArg::Flat => Method::Flat,
-        MethodArg::ShapeOnly => Method::ShapeOnly,
-        MethodArg::Exact => Method::Exact,
-    }
-}
-
 fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     let files = expand(&args.inputs)?;
     let scenes = load_scenes(&files, bridge, &[], None, Unreadable::in_library(&files, bridge))?;
@@ -420,7 +412,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             ProtocolArg::Split => Protocol::Split { test_share: args.test_share },
             ProtocolArg::Kfold => Protocol::KFold { folds: args.folds },
         },
-        methods: args.methods.iter().map(|&m| method(m)).collect(),
+        methods: args.methods.iter().map(|&m| m.into()).collect(),
         train_fraction: args.train_fraction,
         terms: term_mask(&args.disable_term),
         learn: learn_options(&args.learning),

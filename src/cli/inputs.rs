@@ -3,10 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use scenegrammar::bridge::{is_usd, Bridge, BridgeError, StageFailure};
+use scenegrammar::bridge::{Bridge, BridgeError, StageFailure};
 use scenegrammar::guard::Protected;
 use scenegrammar::interchange::leaves;
 use scenegrammar::limits::Limits;
+use scenegrammar::pipeline::is_usd;
 use scenegrammar::scene::Scene;
 
 use super::BadInput;

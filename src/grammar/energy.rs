@@ -1,9 +1,9 @@
 //! The energy of a hierarchy under a grammar (Eq. 2-9): E(H) = Σ_x E(x) with
 //! E(x) = −T(x) log(P_prod(x) P_g(x) P*_s(x)). The parser minimises exactly this.
 
-use crate::descriptor::{layout_descriptor, reversed, shape_descriptor, LeafSamples, LAYOUT_DIMS, SHAPE_DIMS};
+use crate::descriptor::{layout_descriptor, reversed, sample_scene, shape_descriptor, LeafSamples, LAYOUT_DIMS, SHAPE_DIMS};
 use crate::mesh::Aabb;
-use crate::scene::{Content, Node};
+use crate::scene::{Content, Node, Scene};
 
 use super::model::{Grammar, LabelId, LabelKind};
 use super::GrammarError;
@@ -316,4 +316,28 @@ pub fn build_parse_node(
             }
         }
     })
+}
+
+/// Each leaf's log-likelihood under the geometry term of every object and part label
+/// (−∞ for the other labels), indexed `[leaf][label]`.
+pub fn leaf_log_geometry(g: &Grammar, scene: &Scene) -> Vec<Vec<f64>> {
+    let samples = sample_scene(scene, g.options.sample_seed);
+    (0..scene.leaves.len())
+        .map(|leaf| {
+            let d = shape_descriptor(&samples, &[leaf]);
+            (0..g.labels.len())
+                .map(|l| match g.labels[l].kind {
+                    LabelKind::Object | LabelKind::Part => g.geometry[l].log_pdf(&d),
+                    _ => f64::NEG_INFINITY,
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The object label of highest log-likelihood in a row of [`leaf_log_geometry`], with it
+/// (the first such label on ties).
+pub fn best_object(g: &Grammar, row: &[f64]) -> (usize, f64) {
+    let objects: Vec<usize> = (0..g.labels.len()).filter(|&l| g.labels[l].kind == LabelKind::Object).collect();
+    objects.iter().fold((objects[0], f64::NEG_INFINITY), |best, &l| if row[l] > best.1 { (l, row[l]) } else { best })
 }

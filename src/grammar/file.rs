@@ -11,8 +11,8 @@ use crate::density::{DiagGaussian, DiagMixture};
 use crate::descriptor::{LAYOUT_DIMS, SHAPE_DIMS};
 use crate::interchange::{parse_json, read_json, write_json_atomic};
 
-use super::learn::LearnOptions;
 use super::model::{Calibration, Grammar, Label, LabelId, LabelKind, NullModel, Rule, SpatialModel};
+use super::options::LearnOptions;
 use super::{GrammarError, UNKNOWN};
 
 /// The `format` value this build reads and writes.
@@ -411,7 +411,7 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
         {
             return Err(bad(format!("{at}: exemplars must be finite and bandwidths positive")));
         }
-        let bandwidths = s.ground_bandwidths.iter().map(|&g| super::learn::bandwidth_row(&w.options, g)).collect();
+        let bandwidths = s.ground_bandwidths.iter().map(|&g| w.options.bandwidth_row(g)).collect();
         spatial.push(SpatialModel::new(p, x, y, s.exemplars.clone(), bandwidths, floor));
     }
     check_not_recursive(&rules, &labels).map_err(bad)?;

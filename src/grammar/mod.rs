@@ -1,17 +1,19 @@
 //! The probabilistic grammar G = <L, R, P> of paper Sec. 4: the model ([`model`]),
 //! learning it from annotated scenes ([`learn`]), scoring any hierarchy with the energy of
-//! Eq. 2-9 ([`energy`]), and its file ([`file`]).
+//! Eq. 2-9 ([`energy`]), its file ([`file`]) and the learning constants both read ([`options`]).
 
 pub mod energy;
 pub mod file;
 pub mod learn;
 pub mod model;
 pub mod null;
+pub mod options;
 pub mod show;
 
 pub use energy::{ParseNode, Terms};
-pub use learn::{learn, LearnOptions};
+pub use learn::learn;
 pub use model::{Calibration, Grammar, LabelId, LabelKind, NullModel, TermMask};
+pub use options::LearnOptions;
 
 /// The label of an object outside the grammar's vocabulary: written by the parser where
 /// the grammar explains a shape worse than its null model, and used by annotators for

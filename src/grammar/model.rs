@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 use crate::density::{DiagGaussian, DiagMixture, Kde1d};
 use crate::descriptor::LAYOUT_DIMS;
 
-use super::learn::LearnOptions;
+use super::options::LearnOptions;
 use super::UNKNOWN;
 
 /// Index of a label in [`Grammar::labels`].

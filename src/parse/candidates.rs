@@ -229,7 +229,7 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
             let (i, j) = (ij / n, ij % n);
             let (a, b) = (&boxes[i], &boxes[j]);
             let centre = ((a.min + a.max) * 0.5).distance((b.min + b.max) * 0.5);
-            (box_distance(a, b) + options.centre_tiebreak * centre) as f32
+            (a.distance(b) + options.centre_tiebreak * centre) as f32
         })
         .collect();
     let mut c = Candidates {
@@ -341,12 +341,6 @@ fn record_partitions(c: &mut Candidates, x: CandId, parent: CandId, v: usize, ca
             c.add_partition(x, a, bv, cap);
         }
     }
-}
-
-/// Distance between two boxes in 3-d (0 when they touch or overlap).
-pub fn box_distance(a: &Aabb, b: &Aabb) -> f64 {
-    let gap = (a.min - b.max).max(b.min - a.max).max(glam::DVec3::ZERO);
-    gap.length()
 }
 
 #[cfg(test)]

@@ -34,8 +34,6 @@ use std::collections::{BinaryHeap, HashMap};
 
 use crate::mesh::Aabb;
 
-use super::candidates::box_distance;
-
 /// Settings of the object proposals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObjectOptions {
@@ -147,7 +145,7 @@ pub fn propose_objects(leaves: &[Aabb], options: &ObjectOptions) -> Vec<Merge> {
         .collect();
     for i in 0..n {
         for j in i + 1..n {
-            let gap = box_distance(&leaves[i], &leaves[j]);
+            let gap = leaves[i].distance(&leaves[j]);
             let linked = repeat_link(&leaves[i], &leaves[j], gap, options);
             if gap <= options.contact || linked {
                 let r = u32::from(linked);
@@ -283,7 +281,7 @@ fn one_piece(leaves: &[u32], boxes: &[Aabb], gap: f64) -> bool {
     reached[0] = true;
     while let Some(i) = stack.pop() {
         for j in 0..leaves.len() {
-            if !reached[j] && box_distance(&boxes[leaves[i] as usize], &boxes[leaves[j] as usize]) <= gap {
+            if !reached[j] && boxes[leaves[i] as usize].distance(&boxes[leaves[j] as usize]) <= gap {
                 reached[j] = true;
                 stack.push(j);
             }

@@ -23,8 +23,6 @@ use crate::grammar::null::best_log_likelihood;
 use crate::grammar::{Grammar, LabelId, LabelKind, NullModel, ParseNode};
 use crate::mesh::Aabb;
 
-use super::candidates::box_distance;
-
 /// Settings of the refinement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineOptions {
@@ -374,7 +372,7 @@ impl<'a> Search<'a> {
         let piece_box = self.bbox(piece);
         let mut targets = Vec::new();
         for b in self.objects() {
-            if b != a && box_distance(&piece_box, &self.bbox(&self.slots[b].leaves)) <= options.reach {
+            if b != a && piece_box.distance(&self.bbox(&self.slots[b].leaves)) <= options.reach {
                 targets.push(Target::Object(b));
             }
         }
@@ -409,7 +407,7 @@ impl<'a> Search<'a> {
                 let slot = &self.slots[i];
                 slot.alive
                     && !slot.object
-                    && (i == ROOT || also.contains(&i) || box_distance(near, &self.bbox(&slot.leaves)) <= options.group_reach)
+                    && (i == ROOT || also.contains(&i) || near.distance(&self.bbox(&slot.leaves)) <= options.group_reach)
                     && !self.object_labels(i).is_empty()
             })
             .collect()
@@ -425,7 +423,7 @@ impl<'a> Search<'a> {
         let partners: Vec<usize> = self
             .objects()
             .into_iter()
-            .filter(|&b| b != a && box_distance(&a_box, &self.bbox(&self.slots[b].leaves)) <= options.reach)
+            .filter(|&b| b != a && a_box.distance(&self.bbox(&self.slots[b].leaves)) <= options.reach)
             .collect();
         let mut best: Option<(f64, usize, usize)> = None;
         for b in partners {

@@ -17,14 +17,13 @@
 //! They are joined below the root and the whole tree is scored by the energy function.
 //! Measured on ProcTHOR-1k in `docs/algorithm.md`.
 
-use crate::baseline::{best_object, leaf_log_geometry};
+use crate::grammar::energy::{best_object, leaf_log_geometry};
 use crate::grammar::{Grammar, LabelKind, ParseNode};
 use crate::scene::Scene;
 
 use crate::descriptor::sample_scene;
 use crate::mesh::Aabb;
 
-use super::candidates::box_distance;
 use super::objects::{merge_sets, propose_objects};
 use super::refine::refine;
 use super::{parse_scene, score, DpOptions, Parse, ParseError, ParseStats};
@@ -144,7 +143,7 @@ fn wall_continuations(arch: &[ParseNode], kept: &mut Vec<usize>, boxes: &[Aabb])
                 let (a, b) = (&boxes[w], &boxes[leaf]);
                 let face_to_face = (a.min[k] - b.min[k]).abs() <= WALL_FACE_TOLERANCE
                     && (a.max[k] - b.max[k]).abs() <= WALL_FACE_TOLERANCE
-                    && box_distance(a, b) <= WALL_FACE_TOLERANCE;
+                    && a.distance(b) <= WALL_FACE_TOLERANCE;
                 let inside =
                     (0..3).all(|i| b.min[i] >= a.min[i] - WALL_FACE_TOLERANCE && b.max[i] <= a.max[i] + WALL_FACE_TOLERANCE);
                 face_to_face || inside

@@ -1,6 +1,8 @@
 //! One parse job, as the CLI, the Python module and batch runs all do it: choose the
 //! grammar (a file, an embedded default, or the default with the lowest energy), run the
-//! method, and return the winning grammar with its parse.
+//! method, and return the winning grammar with its parse ([`wire`]: as the hierarchy file).
+
+pub mod wire;
 
 use std::path::PathBuf;
 
