@@ -327,7 +327,7 @@ def fig7(ctx: Ctx, main: dict[str, dict], over: dict) -> tuple[Section, list[lis
             + "\n\nObject F1 is area-weighted over the object labels at the leaves (the paper's Figure 7 measure); "
             "the look-alike F1 is the unweighted mean F1 over the annotation guide's look-alikes, the objects only "
             "context separates: each label marked ⚠ in `docs/vocabulary.md` and the labels it is marked with "
-            "(`src/eval.rs`, `lookalikes`).")
+            "(`crates/core/src/eval.rs`, `lookalikes`).")
     return Section("Figure 7 — hierarchy against flat grammar and shape only", body), rows
 
 

@@ -1,4 +1,4 @@
-"""Type stub of the compiled engine module (src/python.rs)."""
+"""Type stub of the compiled engine module (bindings/python/src/lib.rs)."""
 
 from collections.abc import Sequence
 from os import PathLike

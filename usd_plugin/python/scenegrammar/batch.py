@@ -35,7 +35,7 @@ PLAN_FORMAT = "scenegrammar.batch-plan/1"
 
 def convert_task(item: dict[str, Any], plan: dict[str, Any], timeout_secs: float) -> dict[str, Any]:
     """Converts one planned file in this process through the pipeline a local worker runs
-    (`src/pipeline.rs`, usd-core in-process); returns its report record, built by the
+    (`crates/core/src/pipeline.rs`, usd-core in-process); returns its report record, built by the
     engine as the local runner's are. Never raises for a bad file: the error is in the
     record."""
     from . import _engine

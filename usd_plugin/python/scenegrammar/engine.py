@@ -172,7 +172,7 @@ def convert(
     self_contained: bool = False,
 ) -> dict[str, Any]:
     """Converts the stage file `input` to the labeled stage `output` through the one
-    pipeline a batch worker runs (`src/pipeline.rs`), with usd-core in this process.
+    pipeline a batch worker runs (`crates/core/src/pipeline.rs`), with usd-core in this process.
     Returns `{"hierarchy": the hierarchy document, "depends_on": the input layer the
     output sublayers, "phases": seconds of export, engine and author}`. An error names
     the file; the output may not replace the input or a layer it depends on."""

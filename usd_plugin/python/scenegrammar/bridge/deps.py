@@ -1,7 +1,7 @@
 """The files a stage depends on: its root layer and every layer reached through
 sublayers, references and payloads, found by reading layers only (no composition), so
 that the engine can refuse an output that would replace one of them before doing any
-work (src/guard.rs holds the check; this only lists)."""
+work (crates/core/src/guard.rs holds the check; this only lists)."""
 
 from __future__ import annotations
 

@@ -28,7 +28,7 @@ struct Bar {
 impl Progress {
     /// A bar for this command, when stderr is a terminal and `-q` was not given.
     pub fn start() -> Option<Progress> {
-        if super::quiet() || !std::io::stderr().is_terminal() {
+        if crate::quiet() || !std::io::stderr().is_terminal() {
             return None;
         }
         let bar = Arc::new(Bar {

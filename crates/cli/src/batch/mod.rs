@@ -1,24 +1,29 @@
 //! `scenegrammar batch` and its hidden per-file worker: flags to [`scenegrammar::batch`]
-//! configuration, then plan, run (locally or through the Dask runner) and print.
-//! Exit codes: 0 every file done (or already done), 1 some files failed, 2 bad usage.
+//! configuration (the plan, the report, one file's attempt), then run it locally
+//! ([`run`], worker processes converting file after file: [`worker`]) or through the Dask
+//! runner, and print. Exit codes: 0 every file done (or already done), 1 some files
+//! failed, 2 bad usage.
+
+pub mod run;
+pub mod worker;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
+use crate::bridge::Bridge;
 use anyhow::{Context, Result};
+use run::{Progress, RunOptions, WorkerCommand};
 use scenegrammar::batch::plan::{self, parse_items};
-use scenegrammar::batch::run::{self, Progress, RunOptions, WorkerCommand};
-use scenegrammar::batch::{worker as batch_worker, Action, BatchError, BatchOptions, OutputFormat};
-use scenegrammar::bridge::Bridge;
+use scenegrammar::batch::{Action, BatchError, BatchOptions, OutputFormat};
 use scenegrammar::guard::Protected;
 use scenegrammar::job::{self, GrammarSource, ParseJob};
 
 use scenegrammar::limits::parse_bytes;
 
-use super::args::{BatchArgs, FormatArg, Method as MethodArg, WorkerArgs};
-use super::BadInput;
+use crate::args::{BatchArgs, FormatArg, Method as MethodArg, WorkerArgs};
+use crate::BadInput;
 
 fn grammar_source(g: &str) -> GrammarSource {
     if g == "auto" {
@@ -81,11 +86,11 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         plan.items.len()
     );
     if args.dry_run {
-        if super::json() {
+        if crate::json() {
             // The Dask runner's tasks take the per-file limits from the plan.
             let mut doc = plan.to_json();
             doc["limits"] = serde_json::to_value(args.limits.limits()).expect("limits serialize");
-            super::print_json(&doc)?;
+            crate::print_json(&doc)?;
         } else {
             for it in &plan.items {
                 match &it.action {
@@ -130,9 +135,9 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             .concat(),
             memory_ceiling: Some(worker_memory_ceiling(args.limits.max_memory)),
         },
-        progress: if super::quiet() { Progress::Quiet } else { Progress::auto() },
+        progress: if crate::quiet() { Progress::Quiet } else { Progress::auto() },
     };
-    if !super::quiet() {
+    if !crate::quiet() {
         eprintln!(
             "batch: {planned}; {} workers × {} threads → {}",
             opts.jobs.min(convert.max(1)),
@@ -152,8 +157,8 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         summary.files_per_sec,
         options.report_path().display()
     );
-    if super::json() {
-        super::print_json(&summary)?;
+    if crate::json() {
+        crate::print_json(&summary)?;
     }
     Ok(if summary.failed + summary.quarantined > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
@@ -190,10 +195,10 @@ fn dask(args: &BatchArgs, address: &str, bridge: &Bridge) -> Result<ExitCode> {
     if let Some(j) = args.jobs {
         cmd.arg("--jobs").arg(j.to_string());
     }
-    if super::quiet() {
+    if crate::quiet() {
         cmd.arg("--quiet");
     }
-    if super::json() {
+    if crate::json() {
         cmd.arg("--json");
     }
     cmd.arg("--");
@@ -257,6 +262,6 @@ pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
         ..ParseJob::default()
     };
     let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;
-    batch_worker::serve(std::io::stdin().lock(), std::io::stdout().lock(), &job, &grammars, bridge, args.self_contained)?;
+    worker::serve(std::io::stdin().lock(), std::io::stdout().lock(), &job, &grammars, bridge, args.self_contained)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -8,11 +8,11 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use serde::{Deserialize, Serialize};
 
-use super::attempt::WorkerSummary;
 use crate::bridge::Bridge;
-use crate::grammar::Grammar;
-use crate::job::ParseJob;
-use crate::pipeline::{self, Options};
+use scenegrammar::batch::attempt::WorkerSummary;
+use scenegrammar::grammar::Grammar;
+use scenegrammar::job::ParseJob;
+use scenegrammar::pipeline::{self, Options};
 
 /// One file for a worker: a JSON line on its stdin.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

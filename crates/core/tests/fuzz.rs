@@ -23,8 +23,9 @@ use scenegrammar::interchange::{hierarchy, leaves};
 use scenegrammar::parse::{parse_scene, DpOptions};
 use serde_json::Value;
 
+/// The checkout: fixtures, examples and schemas are shared with the Python tests.
 fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
 fn seeds(names: &[&str]) -> Vec<String> {

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex, PoisonError};
 
-use crate::interchange::hierarchy::HierarchyFile;
-use crate::limits::Limits;
-use crate::pipeline::{is_usd, ConvertError, Opened, SceneIo};
+use scenegrammar::interchange::hierarchy::HierarchyFile;
+use scenegrammar::limits::Limits;
+use scenegrammar::pipeline::{is_usd, ConvertError, Opened, SceneIo};
 
 /// Warnings already printed by this process.
 static WARNED: std::sync::Mutex<std::collections::BTreeSet<String>> = std::sync::Mutex::new(std::collections::BTreeSet::new());
@@ -98,7 +98,7 @@ struct Server {
     requests: ChildStdin,
     replies: BufReader<ChildStdout>,
     /// The end of what it printed on stderr outside a command (a failed start, a crash).
-    stderr: crate::message::Tail,
+    stderr: scenegrammar::message::Tail,
 }
 
 /// A long-lived bridge resident above this after a command is restarted before the next:
@@ -299,7 +299,7 @@ impl Bridge {
         };
         if self.verbose {
             let shown: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
-            crate::progress::eprint_line(&format!(
+            scenegrammar::progress::eprint_line(&format!(
                 "bridge: {how}{} -m {module} {} (exit {}, {:.2} s)",
                 self.python.display(),
                 shown.join(" "),
@@ -319,7 +319,7 @@ impl Bridge {
                 }
                 None => {
                     if WARNED.lock().map_or(true, |mut seen| seen.insert(w.to_owned())) {
-                        crate::progress::eprint_line(w);
+                        scenegrammar::progress::eprint_line(w);
                     }
                 }
             }
@@ -364,7 +364,7 @@ impl Bridge {
         let (Some(requests), Some(replies), Some(err)) = (child.stdin.take(), child.stdout.take(), child.stderr.take()) else {
             return Err(BridgeError::Failed("the bridge server's pipes were not opened".into()));
         };
-        let stderr = crate::message::Tail::read(err, SERVER_STDERR_TAIL);
+        let stderr = scenegrammar::message::Tail::read(err, SERVER_STDERR_TAIL);
         Ok(Server { child, requests, replies: BufReader::new(replies), stderr })
     }
 
@@ -407,7 +407,7 @@ impl Bridge {
     }
 
     /// The files each stage depends on (its layers, through sublayers, references and
-    /// payloads), in one interpreter start, for [`crate::guard`].
+    /// payloads), in one interpreter start, for [`scenegrammar::guard`].
     pub fn dependencies(&self, stages: &[PathBuf]) -> Result<Vec<Dependencies>, BridgeError> {
         if stages.is_empty() {
             return Ok(Vec::new());
@@ -557,14 +557,14 @@ impl SceneIo for Bridge {
     fn read(&self, input: &Path, limits: &Limits) -> Result<Opened<Self::Read>, ConvertError> {
         let tmp = tempfile::tempdir().map_err(ConvertError::Temp)?;
         if !is_usd(input) {
-            let scene = crate::interchange::leaves::read(input).map_err(ConvertError::io)?;
+            let scene = scenegrammar::interchange::leaves::read(input).map_err(ConvertError::io)?;
             let stage = scene.source.path.as_ref().map(PathBuf::from);
             return Ok(Opened { scene, stage, depends_on: Vec::new(), read: (tmp, input.to_path_buf()) });
         }
         let stem = input.file_stem().unwrap_or_default().to_string_lossy();
         let exported = self.export(&[(input, &stem)], tmp.path(), Some(limits)).map_err(ConvertError::io)?.remove(0);
         let exported = exported.map_err(|f| ConvertError::io(BridgeError::from(f)))?;
-        let scene = crate::interchange::leaves::read_exported(&exported.leaves, input).map_err(ConvertError::io)?;
+        let scene = scenegrammar::interchange::leaves::read_exported(&exported.leaves, input).map_err(ConvertError::io)?;
         let stage = Some(input.to_path_buf());
         Ok(Opened { scene, stage, depends_on: exported.depends_on, read: (tmp, exported.leaves) })
     }
@@ -578,7 +578,7 @@ impl SceneIo for Bridge {
         self_contained: bool,
     ) -> Result<(), ConvertError> {
         let file = tmp.path().join("hierarchy.json");
-        crate::interchange::hierarchy::write(&file, hierarchy)?;
+        scenegrammar::interchange::hierarchy::write(&file, hierarchy)?;
         Bridge::author(self, stage, &file, Some(leaves), output, self_contained).map_err(ConvertError::io)
     }
 }

@@ -1,4 +1,4 @@
-//! Python bindings (feature `python`): the engine in-process for the `scenegrammar` Python
+//! Python bindings: the engine in-process for the `scenegrammar` Python
 //! package and distributed workers. Numpy arrays come in, JSON documents go out, and one
 //! adapter ([`to_py_err`]) turns engine errors into Python exceptions.
 
@@ -10,16 +10,15 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{IntoPyDict, PyList};
 
-use crate::batch::attempt::WorkerSummary;
-use crate::batch::attempt::{self, Attempt};
-use crate::batch::Item;
-use crate::grammar::{file, Grammar, GrammarError, LearnOptions};
-use crate::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWire};
-use crate::interchange::{hierarchy, InterchangeError};
-use crate::job::{self, GrammarSource, JobError, Method, ParseJob};
-use crate::limits::Limits;
-use crate::pipeline::{self, ConvertError, Opened, SceneIo};
-use crate::scene::Scene;
+use scenegrammar::batch::attempt::{self, Attempt, WorkerSummary};
+use scenegrammar::batch::Item;
+use scenegrammar::grammar::{file, Grammar, GrammarError, LearnOptions};
+use scenegrammar::interchange::leaves::{self, LeafWire, LeavesFile, NodeWire, SourceWire};
+use scenegrammar::interchange::{hierarchy, InterchangeError};
+use scenegrammar::job::{self, GrammarSource, JobError, Method, ParseJob};
+use scenegrammar::limits::Limits;
+use scenegrammar::pipeline::{self, ConvertError, Opened, SceneIo};
+use scenegrammar::scene::Scene;
 
 fn to_py_err(e: impl std::fmt::Display, bad_input: bool) -> PyErr {
     if bad_input {
@@ -382,7 +381,7 @@ fn failure_message(e: ConvertError, input: &Path) -> String {
             return format!("{}: {}", input.display(), e.value(py));
         }
         let kind = e.get_type(py).name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
-        format!("{}: internal error ({kind}): {}", input.display(), crate::message::one_line(&e.value(py).to_string()))
+        format!("{}: internal error ({kind}): {}", input.display(), scenegrammar::message::one_line(&e.value(py).to_string()))
     })
 }
 
@@ -458,13 +457,13 @@ fn energy(
 /// The engine's version.
 #[pyfunction]
 fn version() -> &'static str {
-    crate::VERSION
+    scenegrammar::VERSION
 }
 
 /// Scene types with an embedded default grammar.
 #[pyfunction]
 fn scene_types() -> Vec<&'static str> {
-    crate::defaults::scene_types()
+    scenegrammar::defaults::scene_types()
 }
 
 #[pymodule]

@@ -7,13 +7,13 @@ use crate::grammar::{file::load_str, Grammar, GrammarError};
 
 /// (scene type, grammar JSON).
 const EMBEDDED: &[(&str, &str)] = &[
-    ("bedroom", include_str!("../grammars/bedroom.json")),
-    ("classroom", include_str!("../grammars/classroom.json")),
-    ("library", include_str!("../grammars/library.json")),
-    ("living_room", include_str!("../grammars/living_room.json")),
-    ("kitchen", include_str!("../grammars/kitchen.json")),
-    ("office", include_str!("../grammars/office.json")),
-    ("bathroom", include_str!("../grammars/bathroom.json")),
+    ("bedroom", include_str!("../../../grammars/bedroom.json")),
+    ("classroom", include_str!("../../../grammars/classroom.json")),
+    ("library", include_str!("../../../grammars/library.json")),
+    ("living_room", include_str!("../../../grammars/living_room.json")),
+    ("kitchen", include_str!("../../../grammars/kitchen.json")),
+    ("office", include_str!("../../../grammars/office.json")),
+    ("bathroom", include_str!("../../../grammars/bathroom.json")),
 ];
 
 /// Scene types with an embedded grammar.

@@ -61,8 +61,9 @@ const BAD_GRAMMARS: &[(&str, &str)] = &[
     ("grammar_zero_bandwidth.json", "spatial[0]: exemplars must be finite and bandwidths positive"),
 ];
 
+/// The checkout: fixtures, examples and schemas are shared with the Python tests.
 fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
 fn fixture(rel: &str) -> PathBuf {

@@ -1,7 +1,7 @@
 //! One file's conversion, the one pipeline behind batch workers, the Python API and Dask
 //! tasks: read the stage into a scene, parse it, write the labeled stage. The usd-core
-//! side is a [`SceneIo`]: the bridge process ([`crate::bridge::Bridge`]) in the binary,
-//! usd-core itself in a Python process (`python.rs`).
+//! side is a [`SceneIo`]: the bridge process in the CLI crate (`bridge.rs`), usd-core
+//! itself in a Python process in the binding crate.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -1,8 +1,13 @@
-//! Command-line layer: flags are parsed here and turned into engine configuration in
-//! [`commands`]. Exit codes: 0 success, 1 failure, 2 bad usage or bad input.
+//! The `scenegrammar` command: a thin layer over the `scenegrammar` crate. Flags are parsed
+//! here ([`args`]) and turned into engine configuration ([`commands`]); the usd-core bridge
+//! process ([`bridge`]), the batch runner and its workers ([`batch`]) and the benchmark
+//! figures ([`bench`]) are this crate's, since they run processes. Exit codes: 0 success,
+//! 1 failure, 2 bad usage or bad input.
 
 mod args;
 mod batch;
+mod bench;
+mod bridge;
 mod commands;
 mod inputs;
 mod progress;
@@ -37,7 +42,7 @@ pub fn print_json(v: &impl serde::Serialize) -> anyhow::Result<()> {
 /// A progress or summary line on stderr, unless `-q`.
 macro_rules! note {
     ($($arg:tt)*) => {
-        if !$crate::cli::quiet() {
+        if !$crate::quiet() {
             eprintln!($($arg)*);
         }
     };
@@ -50,7 +55,7 @@ pub(crate) use note;
 pub struct BadInput(pub String);
 
 /// Runs the command line and maps errors to exit codes, printing each error once.
-pub fn main() -> ExitCode {
+fn main() -> ExitCode {
     // A closed stdout (`scenegrammar grammar show bedroom | head`) ends the process quietly,
     // as it does every Unix tool, instead of a panic in `println!`. Safe: no thread runs yet,
     // and no child's stdin is a pipe (workers and bridges get /dev/null), so only our own
@@ -123,7 +128,7 @@ fn long_version() -> String {
         Some(v) => v.strip_prefix('=').map(std::path::PathBuf::from),
         None => None,
     });
-    match scenegrammar::bridge::Bridge::locate(python.as_deref()).check() {
+    match crate::bridge::Bridge::locate(python.as_deref()).check() {
         Ok((python, versions)) => {
             let v: serde_json::Value = serde_json::from_str(&versions).unwrap_or_default();
             let field = |k: &str| v[k].as_str().unwrap_or("unknown").to_owned();
@@ -135,7 +140,7 @@ fn long_version() -> String {
 }
 
 fn is_bad_input(e: &anyhow::Error) -> bool {
-    use scenegrammar::bridge::BridgeError;
+    use crate::bridge::BridgeError;
     use scenegrammar::grammar::GrammarError;
     e.chain().any(|c| {
         c.is::<BadInput>()

@@ -8,11 +8,11 @@ use std::time::Instant;
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::descriptor::{shape_descriptor, LeafSamples};
-use crate::grammar::{learn, LearnOptions};
-use crate::mesh::primitives::tessellated_cuboid;
-use crate::parse::{mark_confidence, parse_scene, DpOptions};
-use crate::scene::{Leaf, Scene, Source};
+use scenegrammar::descriptor::{shape_descriptor, LeafSamples};
+use scenegrammar::grammar::{learn, LearnOptions};
+use scenegrammar::mesh::primitives::tessellated_cuboid;
+use scenegrammar::parse::{mark_confidence, parse_scene, DpOptions};
+use scenegrammar::scene::{Leaf, Scene, Source};
 
 /// Leaf counts of the parse benchmark.
 pub const SIZES: [usize; 6] = [10, 25, 50, 100, 150, 300];

@@ -29,7 +29,7 @@ pub struct Cli {
     pub strict: bool,
     /// The UsdSemantics taxonomy annotations are read in (`semantics:labels:<NAME>`),
     /// beside `semantic:label` and Isaac's legacy `SemanticsAPI` of that semanticType.
-    #[arg(long, global = true, value_name = "NAME", default_value = scenegrammar::bridge::DEFAULT_TAXONOMY)]
+    #[arg(long, global = true, value_name = "NAME", default_value = crate::bridge::DEFAULT_TAXONOMY)]
     pub taxonomy: String,
     /// Quiet: only results, warnings and errors; no progress or summary lines.
     #[arg(short, long, global = true, conflicts_with = "verbose")]

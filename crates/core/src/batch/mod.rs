@@ -3,18 +3,16 @@
 //!
 //! `plan` discovers inputs, mirrors their paths under the output folder and gives every
 //! file a job key; `report` reads and appends the report (`schemas/batch-report.schema.json`);
-//! `worker` is a child process converting file after file ([`crate::pipeline::convert`]),
-//! started by `run`, which isolates, limits and measures it; `attempt` is one file's
-//! attempt and its record, for either runner. The Dask runner (Python,
-//! `scenegrammar.batch`) takes its plan from `plan`, converts each file through the same
-//! pipeline and attempt in-process (`python.rs`), and writes the same report.
+//! `attempt` is one file's attempt and its record, for either runner. The runners are
+//! outside this crate, since they run processes: the local one in the CLI crate (worker
+//! processes converting file after file through [`crate::pipeline::convert`]), the Dask
+//! one in Python (`scenegrammar.batch`), which takes its plan from `plan` and converts
+//! each file through the same pipeline and attempt in-process (the Python binding crate).
 
 pub mod attempt;
 pub mod glob;
 pub mod plan;
 pub mod report;
-pub mod run;
-pub mod worker;
 
 pub use plan::{Action, BatchOptions, Counts, Item, OutputFormat, Plan};
 pub use report::{FileRecord, Status, SummaryRecord};
@@ -63,7 +61,8 @@ pub enum BatchError {
 }
 
 impl BatchError {
-    pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> BatchError {
+    /// An I/O failure on `path`.
+    pub fn io(path: &std::path::Path, source: std::io::Error) -> BatchError {
         BatchError::Io { path: path.to_path_buf(), source }
     }
 }

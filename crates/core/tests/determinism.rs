@@ -6,8 +6,11 @@ use scenegrammar::interchange::leaves;
 use scenegrammar::parse::{parse_scene, DpOptions};
 
 fn fixture() -> scenegrammar::scene::Scene {
-    leaves::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/leaves/tiny_bedroom.leaves.json")))
-        .unwrap()
+    leaves::read(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/fixtures/leaves/tiny_bedroom.leaves.json"
+    )))
+    .unwrap()
 }
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {

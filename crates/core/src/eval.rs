@@ -15,7 +15,7 @@ use crate::scene::{Content, Node, Scene};
 /// two cannot drift apart.
 pub fn lookalikes(scene_type: &str) -> &'static [&'static str] {
     static BY_TYPE: std::sync::OnceLock<BTreeMap<&'static str, Vec<&'static str>>> = std::sync::OnceLock::new();
-    BY_TYPE.get_or_init(|| guide_lookalikes(include_str!("../docs/vocabulary.md"))).get(scene_type).map_or(&[], |v| v)
+    BY_TYPE.get_or_init(|| guide_lookalikes(include_str!("../../../docs/vocabulary.md"))).get(scene_type).map_or(&[], |v| v)
 }
 
 /// The look-alikes of every tree (a ```-fenced block whose first line is `<type>/`) of an

@@ -2,15 +2,15 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::bridge::{Bridge, BridgeError, StageFailure};
 use anyhow::{Context, Result};
-use scenegrammar::bridge::{Bridge, BridgeError, StageFailure};
 use scenegrammar::guard::Protected;
 use scenegrammar::interchange::leaves;
 use scenegrammar::limits::Limits;
 use scenegrammar::pipeline::is_usd;
 use scenegrammar::scene::Scene;
 
-use super::BadInput;
+use crate::BadInput;
 
 /// Refuses the first output that would replace a protected file (exit 2).
 pub fn check_outputs(protected: &Protected, outputs: &[&Path]) -> Result<()> {

@@ -15,11 +15,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use super::attempt::{self, Attempt};
-use super::plan::{Action, Item, Plan};
-use super::report::{now_unix, FileRecord, ReportWriter, Status, SummaryRecord, FORMAT};
 use super::worker::{WorkerReply, WorkerRequest};
-use super::BatchError;
+use scenegrammar::batch::attempt::{self, Attempt};
+use scenegrammar::batch::plan::{Action, Item, Plan};
+use scenegrammar::batch::report::{now_unix, FileRecord, ReportWriter, Status, SummaryRecord, FORMAT};
+use scenegrammar::batch::BatchError;
 
 /// The report's name of this runner.
 const RUNNER: &str = "local";
@@ -159,7 +159,7 @@ struct Worker {
     pid: libc::pid_t,
     requests: ChildStdin,
     replies: mpsc::Receiver<String>,
-    stderr: crate::message::Tail,
+    stderr: scenegrammar::message::Tail,
 }
 
 /// usd-core's thread count (its work dispatcher's limit).
@@ -217,7 +217,7 @@ impl Worker {
                 }
             }
         });
-        let stderr = crate::message::Tail::read(err, WORKER_STDERR_TAIL);
+        let stderr = scenegrammar::message::Tail::read(err, WORKER_STDERR_TAIL);
         Ok(Worker { pid, requests, replies, stderr })
     }
 
@@ -309,7 +309,7 @@ fn died(item: &Item, status: i32, stderr: &str, ceiling: Option<u64>) -> String 
         Some(_) if out_of_memory => format!(
             "{}: the worker ran out of its memory ceiling ({}, from --max-memory); raise --max-memory",
             item.input.display(),
-            crate::limits::format_bytes(ceiling.unwrap_or(0) as usize)
+            scenegrammar::limits::format_bytes(ceiling.unwrap_or(0) as usize)
         ),
         Some(sig) => format!("{}: the worker was killed by signal {sig}", item.input.display()),
         None => error_message(stderr).unwrap_or_else(|| {

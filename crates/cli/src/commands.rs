@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use scenegrammar::bridge::{Bridge, BridgeError};
+use crate::bridge::{Bridge, BridgeError};
 use scenegrammar::descriptor::{sample_scene, shape::SHAPE_FEATURES, shape_descriptor};
 use scenegrammar::experiment::{self, Experiment, InputHierarchy, Protocol};
 use scenegrammar::grammar::{self, file, Grammar, LearnOptions, TermMask};
@@ -22,12 +22,12 @@ use scenegrammar::pipeline::is_usd;
 use scenegrammar::pipeline::{self, ConvertError};
 use scenegrammar::scene::Scene;
 
-use super::args::{
+use crate::args::{
     BenchArgs, Cli, Command, CorrectArgs, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg,
     ParseArgs, ProtocolArg, RenderArgs, ReviewArgs, Term, TrainArgs,
 };
-use super::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
-use super::{json, note, print_json, BadInput};
+use crate::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
+use crate::{json, note, print_json, BadInput};
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
     let bridge = Bridge::locate(cli.python.as_deref()).strict(cli.strict).taxonomy(&cli.taxonomy).verbose(cli.verbose);
@@ -54,8 +54,8 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Review(args) => review(args, &served()),
         Command::Correct(args) => correct(args, &served()),
         Command::Bench(args) => bench(args, &served()),
-        Command::Batch(args) => super::batch::batch(args, &bridge, cli.python.as_deref()),
-        Command::BatchWorker(args) => super::batch::worker(args, &served()),
+        Command::Batch(args) => crate::batch::batch(args, &bridge, cli.python.as_deref()),
+        Command::BatchWorker(args) => crate::batch::worker(args, &served()),
     }
 }
 
@@ -308,7 +308,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     if !args.input.exists() {
         return Err(BadInput(format!("{}: no such file", args.input.display())).into());
     }
-    let progress = super::progress::Progress::start();
+    let progress = crate::progress::Progress::start();
     let options = pipeline::Options { self_contained: args.self_contained, timing: args.timing };
     let c = pipeline::convert(&args.input, &args.output, &job, grammars, bridge, options).map_err(convert_error)?;
     drop(progress);
@@ -450,7 +450,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         annotated_only(scenes, files.len(), "eval --train", bridge)?
     };
     let started = Instant::now();
-    let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !super::quiet();
+    let interactive = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !crate::quiet();
     let progress = |done: usize, total: usize| {
         let secs = started.elapsed().as_secs_f64();
         let eta = secs / done as f64 * (total - done) as f64;
@@ -606,7 +606,7 @@ fn bad_choice(e: JobError) -> anyhow::Error {
 }
 
 fn bench(args: BenchArgs, bridge: &Bridge) -> Result<ExitCode> {
-    use scenegrammar::bench;
+    use crate::bench;
     let descriptors = bench::descriptors(args.quick);
     if !json() {
         print!("{descriptors}");
