@@ -29,7 +29,7 @@ from scenegen.__main__ import FIXTURES, main  # noqa: E402
 from scenegen.layouts import count_leaves  # noqa: E402
 from scenegen.rooms import LEAF_TARGETS, SMALL_LEAF_TARGET, generate  # noqa: E402
 from scenegen.usdwrite import Y_UP_CM, Z_UP_M, write_stage  # noqa: E402
-from scenegen.vocabulary import SCENE_TYPES, TREES, parse_guide, vocabulary  # noqa: E402
+from scenegen.vocabulary import SCENE_TYPES, TREES, all_labels, parse_guide, vocabulary, walk  # noqa: E402
 
 FIXTURE_DIR = REPO / "tests" / "fixtures" / "scenes"
 VOCABULARY_DOC = REPO / "docs" / "vocabulary.md"
@@ -154,11 +154,19 @@ def quick_datasets(tmp_path_factory) -> Path:
 
 # --- the vocabulary ---------------------------------------------------------------------
 
-def test_vocabulary_matches_docs_vocabulary():
-    parsed = parse_guide(VOCABULARY_DOC.read_text(encoding="utf-8"))
-    assert set(parsed) == set(TREES) == set(SCENE_TYPES)
-    for scene_type in TREES:
-        assert parsed[scene_type] == TREES[scene_type], f"vocabulary.py differs from docs/vocabulary.md for {scene_type}"
+def test_vocabulary_is_read_from_docs_vocabulary():
+    """The generator's trees are docs/vocabulary.md's, every one a well-formed tree: a
+    root group of its scene type, groups with children, objects without, counts in order,
+    look-alikes that are labels of the vocabulary."""
+    assert set(parse_guide(VOCABULARY_DOC.read_text(encoding="utf-8"))) == set(SCENE_TYPES)
+    assert SCENE_TYPES == ("bedroom", "classroom", "library", "living_room", "kitchen", "office", "bathroom")
+    everything = set(all_labels())
+    for scene_type, tree in TREES.items():
+        assert tree.label == scene_type and tree.is_group
+        for _parent, rule in walk(tree):
+            assert 0 <= rule.lo <= rule.hi, (scene_type, rule.label)
+            assert rule.children is None or rule.children, f"{scene_type}: group {rule.label} has no children"
+            assert set(rule.lookalikes) <= everything, (scene_type, rule.label, rule.lookalikes)
 
 
 def test_vocabulary_keeps_the_shared_guides_trees():

@@ -11,8 +11,7 @@ use crate::scene::{Content, Node, Scene};
 
 /// The annotation guide's look-alike labels per scene type: in `docs/vocabulary.md`, each
 /// label marked ⚠ and the labels it is marked with (only context separates them). Read
-/// from that file, the one the dataset generator's vocabulary is checked against, so the
-/// two cannot drift apart.
+/// from that file, which the dataset generator reads too: one vocabulary.
 pub fn lookalikes(scene_type: &str) -> &'static [&'static str] {
     static BY_TYPE: std::sync::OnceLock<BTreeMap<&'static str, Vec<&'static str>>> = std::sync::OnceLock::new();
     BY_TYPE.get_or_init(|| guide_lookalikes(include_str!("../../../docs/vocabulary.md"))).get(scene_type).map_or(&[], |v| v)
