@@ -251,8 +251,7 @@ pub struct ParseArgs {
     #[arg(long)]
     pub unbounded_children: bool,
     /// With several grammars (`auto`), parse each room in full with only this many: those
-    /// whose quick parse of it (narrower beams) has the lowest selection energy; 0 (the
-    /// default) parses it in full with every one.
+    /// whose shapes explain its meshes best (no parse); 0 parses it in full with every one.
     #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
     pub shortlist: usize,
     /// Ignore the input's prim hierarchy: by default the meshes below each prim are
@@ -389,8 +388,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub unbounded_children: bool,
     /// With several grammars (`auto`), parse each room in full with only this many: those
-    /// whose quick parse of it (narrower beams) has the lowest selection energy; 0 (the
-    /// default) parses it in full with every one.
+    /// whose shapes explain its meshes best (no parse); 0 parses it in full with every one.
     #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
     pub shortlist: usize,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null

@@ -465,7 +465,7 @@ pub fn run_given(
         .into_par_iter()
         .map(|i| {
             let mut best: Option<SceneOutcome> = None;
-            for k in select::shortlist(&given, &scenes[i], &e.dp, shortlist, "") {
+            for k in select::shortlist(&given, &scenes[i], shortlist, "") {
                 let o = run_scene(e, &grammars[k], &scenes[i]);
                 best = Some(match best {
                     None => o,

@@ -1,4 +1,4 @@
-//! Choosing a grammar among several (`--grammar auto`): the quick ranking keeps the
+//! Choosing a grammar among several (`--grammar auto`): the shape ranking keeps the
 //! room's own grammar, and a shortlist parses a room as every grammar in full would.
 
 mod common;
@@ -8,7 +8,6 @@ use scenegrammar::grammar::{learn, Grammar, LearnOptions};
 use scenegrammar::job::{run_rooms, ParseJob};
 use scenegrammar::mesh::primitives::cuboid;
 use scenegrammar::parse::select::shortlist;
-use scenegrammar::parse::DpOptions;
 use scenegrammar::scene::{Content, Leaf, Node, Scene, Source};
 
 /// A garden: groves of two or three tall thin trees and low wide benches, nothing like
@@ -49,14 +48,13 @@ fn grammars() -> Vec<Grammar> {
 }
 
 #[test]
-fn the_quick_ranking_keeps_each_scene_s_own_grammar() {
+fn the_shape_ranking_keeps_each_scene_s_own_grammar() {
     let grammars = grammars();
-    let dp = DpOptions::default();
     for seed in 100..104 {
         let room = common::hidden(common::room(seed, 9));
-        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, &dp, 1, ""), vec![1], "{}", room.id);
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, 1, ""), vec![1], "{}", room.id);
         let garden = common::hidden(garden(seed));
-        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &garden, &dp, 1, ""), vec![0], "{}", garden.id);
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &garden, 1, ""), vec![0], "{}", garden.id);
     }
 }
 
@@ -65,11 +63,7 @@ fn a_shortlist_of_none_or_of_every_grammar_keeps_every_grammar() {
     let grammars = grammars();
     let room = common::hidden(common::room(100, 9));
     for keep in [0, 2, 5] {
-        assert_eq!(
-            shortlist(&grammars.iter().collect::<Vec<_>>(), &room, &DpOptions::default(), keep, ""),
-            vec![0, 1],
-            "keep {keep}"
-        );
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, keep, ""), vec![0, 1], "keep {keep}");
     }
 }
 

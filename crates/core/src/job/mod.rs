@@ -89,7 +89,7 @@ pub struct ParseJob {
     pub limits: Limits,
     /// Nodes less confident than this are written `unknown` (`parse/confidence.rs`).
     pub min_confidence: Option<f64>,
-    /// With several grammars, how many (of the lowest quick selection energies) a room
+    /// With several grammars, how many (of the highest shape scores) a room
     /// is parsed with in full (`parse/select.rs`); 0 parses it with every one.
     pub shortlist: usize,
 }
@@ -204,7 +204,7 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
     let n = grammars.len();
     let ranked = matches!(job.method, Method::Hierarchical | Method::Flat);
     let shortlist = if ranked {
-        select::shortlist(&grammars.iter().collect::<Vec<_>>(), scene, &dp, job.shortlist, room)
+        select::shortlist(&grammars.iter().collect::<Vec<_>>(), scene, job.shortlist, room)
     } else {
         (0..n).collect()
     };

@@ -1,55 +1,66 @@
 //! Which grammar a room gets when several compete (`--grammar auto`): the one whose parse
-//! of it has the lowest [`selection_energy`]. A full parse under each of seven embedded
-//! grammars costs seven parses a room; with a shortlist, every grammar first gets a quick
-//! parse (the DP with narrower beams) and only those of the lowest quick selection
-//! energies are parsed in full (`docs/algorithm.md`, "Rooms", "A shortlist of grammars").
+//! of it has the lowest [`selection_energy`](super::unknown::selection_energy). A full parse
+//! under each of seven embedded grammars costs seven parses a room; a shortlist first ranks
+//! the grammars by how well their shapes alone explain the room's meshes
+//! ([`shape_score`], no parse), and only the best few are parsed in full
+//! (`docs/algorithm.md`, "Rooms", "A shortlist of grammars").
 
-use crate::grammar::Grammar;
+use rayon::prelude::*;
+
+use crate::descriptor::{sample_scene, shape_descriptor, LeafSamples};
+use crate::grammar::{Grammar, LabelKind};
 use crate::scene::Scene;
 
-use super::unknown::selection_energy;
-use super::{mark_unknown, parse_with_structure, CandidateOptions, DpOptions};
+/// Grammars parsed in full after the shape ranking, by default. On 24 held-out realistic
+/// rooms of six types, the grammar that full parses under all seven choose ranked first
+/// in 23 and second in one (a living room): two give each of them, and the 20 rooms of 5
+/// held-out houses, the parse all seven give, for two full parses instead of seven.
+pub const DEFAULT_SHORTLIST: usize = 2;
 
-/// Grammars parsed in full after the quick ranking, by default: all of them. A shortlist
-/// of 2 gives every measured room the same parse, but the quick parse, refinement and
-/// all, costs nearly a full one where a grammar fits badly: a held-out office took 248 s
-/// with it against 232 s without (living rooms and kitchens 10-15 % less).
-pub const DEFAULT_SHORTLIST: usize = 0;
-
-/// The quick parse that ranks grammars: candidate beam 2 and label beam 4, the refinement
-/// kept. Without the refinement a grammar whose objects come in many parts (a kitchen's
-/// cabinets) is ranked by a DP parse that has not yet put its parts together: 2 of 8
-/// held-out kitchens kept their own grammar first, against 7 of 8 with it.
-pub fn quick_options(dp: &DpOptions) -> DpOptions {
-    DpOptions {
-        candidates: CandidateOptions { beam: dp.candidates.beam.min(2), ..dp.candidates },
-        label_beam: Some(dp.label_beam.map_or(4, |k| k.min(4))),
-        ..*dp
-    }
+/// How well `g`'s shapes explain `scene` without parsing it: Σ over leaves of the best
+/// log-likelihood of the leaf's shape under any object or part label of the grammar, or
+/// under its clutter mixture where that is higher (as the selection energy counts an
+/// object left unknown, so one out-of-vocabulary mesh cannot decide the ranking). Part
+/// labels count because real exports are split into parts: by object labels alone a
+/// kitchen's cabinet doors look like nothing in the kitchen grammar.
+pub fn shape_score(g: &Grammar, samples: &[LeafSamples]) -> f64 {
+    let labels: Vec<usize> =
+        (0..g.labels.len()).filter(|&l| matches!(g.labels[l].kind, LabelKind::Object | LabelKind::Part)).collect();
+    let per_leaf: Vec<f64> = (0..samples.len())
+        .into_par_iter()
+        .map(|leaf| {
+            let d = shape_descriptor(samples, &[leaf]);
+            let best = labels.iter().map(|&l| g.geometry[l].log_pdf(&d)).fold(f64::NEG_INFINITY, f64::max);
+            g.null.as_ref().map_or(best, |null| best.max(null.log_pdf_as_clutter(&d)))
+        })
+        .collect();
+    // Summed in leaf order, so the score is the same whatever the thread count.
+    per_leaf.iter().sum()
 }
 
-/// The indices (ascending) of the `keep` grammars whose quick parse of `scene` has the
-/// lowest selection energy; every grammar when `keep` is 0 or at least their number. A
-/// grammar whose quick parse fails ranks last (its full parse reports why, if it comes
-/// to that). `room` prefixes the progress phases.
-pub fn shortlist(grammars: &[&Grammar], scene: &Scene, dp: &DpOptions, keep: usize, room: &str) -> Vec<usize> {
+/// The indices (ascending) of the `keep` grammars of highest [`shape_score`] on `scene`
+/// (the first on ties); every grammar when `keep` is 0 or at least their number. `room`
+/// prefixes the progress phase.
+pub fn shortlist(grammars: &[&Grammar], scene: &Scene, keep: usize, room: &str) -> Vec<usize> {
     if keep == 0 || keep >= grammars.len() {
         return (0..grammars.len()).collect();
     }
-    let quick = quick_options(dp);
+    crate::progress::phase(&format!("{room}ranking {} grammars", grammars.len()));
+    // Grammars learned with one sampling seed (the embedded ones) share the samples.
+    let mut sampled: Vec<(u64, Vec<LeafSamples>)> = Vec::new();
     let mut ranked: Vec<(f64, usize)> = grammars
         .iter()
         .enumerate()
         .map(|(i, g)| {
-            crate::progress::phase(&format!("{room}ranking as {} ({}/{})", g.name(g.axiom), i + 1, grammars.len()));
-            let energy = parse_with_structure(g, scene, &quick).map_or(f64::INFINITY, |mut p| {
-                mark_unknown(g, scene, &mut p, dp.unknown);
-                selection_energy(g, scene, &p)
+            let seed = g.options.sample_seed;
+            let at = sampled.iter().position(|(s, _)| *s == seed).unwrap_or_else(|| {
+                sampled.push((seed, sample_scene(scene, seed)));
+                sampled.len() - 1
             });
-            (energy, i)
+            (shape_score(g, &sampled[at].1), i)
         })
         .collect();
-    ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    ranked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut kept: Vec<usize> = ranked.into_iter().take(keep).map(|(_, i)| i).collect();
     kept.sort_unstable();
     kept
