@@ -714,8 +714,9 @@ def houses(ctx: Ctx) -> Section:
                     f"{sum(t == c for t, c in types)} of {len(types)}", f"{min(leaves)}-{max(leaves)}",
                     fmt(s["object_f1"]), fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]),
                     fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}", wrong]])
-    body += ("\n\n's / room' is the parse of the winning grammar; `auto` parses each room with all seven embedded "
-             "grammars.\n")
+    body += ("\n\n's / room' is the parse of the winning grammar; `auto` parses each room in full with the two "
+             "embedded grammars whose shapes explain its meshes best (`docs/algorithm.md`, \"A shortlist of "
+             "grammars\").\n")
     return Section("Whole floors: rooms found and typed", body)
 
 
