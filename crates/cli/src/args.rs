@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use scenegrammar::job;
+use scenegrammar::grammar::TermSwitch;
+use scenegrammar::job::Method;
 use scenegrammar::limits::{parse_bytes, Limits};
 use scenegrammar::parse::UnknownThreshold;
 
@@ -175,39 +176,6 @@ pub enum InputHierarchyArg {
     Shuffled,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Method {
-    /// The paper's method: hierarchical grammar, candidate groups and DP.
-    Hierarchical,
-    /// Baseline: DP with the flat grammar.
-    Flat,
-    /// Baseline: each leaf labeled by its geometry term alone.
-    ShapeOnly,
-    /// Exhaustive search over every hierarchy (at most 10 leaves): the DP's reference.
-    Exact,
-}
-
-impl From<Method> for job::Method {
-    fn from(m: Method) -> job::Method {
-        match m {
-            Method::Hierarchical => job::Method::Hierarchical,
-            Method::Flat => job::Method::Flat,
-            Method::ShapeOnly => job::Method::ShapeOnly,
-            Method::Exact => job::Method::Exact,
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Term {
-    /// The geometry term (Eq. 3).
-    Geometry,
-    /// The spatial term (Eq. 4, 8).
-    Spatial,
-    /// The cardinality factors of Eq. 2.
-    Cardinality,
-}
-
 #[derive(Debug, Args)]
 pub struct ParseArgs {
     /// A USD stage or a leaves file.
@@ -270,7 +238,7 @@ pub struct ParseArgs {
     pub min_confidence: Option<f64>,
     /// Switch an energy term off (ablation).
     #[arg(long, value_enum)]
-    pub disable_term: Vec<Term>,
+    pub disable_term: Vec<TermSwitch>,
     /// Record wall-clock timing in the hierarchy file (makes outputs differ run to run).
     #[arg(long)]
     pub timing: bool,
@@ -360,7 +328,7 @@ pub struct EvalArgs {
     pub train_fraction: f64,
     /// Switch an energy term off (paper Figure 12).
     #[arg(long, value_enum)]
-    pub disable_term: Vec<Term>,
+    pub disable_term: Vec<TermSwitch>,
     /// Seed of splits and training subsets.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

@@ -23,8 +23,8 @@ use scenegrammar::pipeline::{self, ConvertError};
 use scenegrammar::scene::Scene;
 
 use crate::args::{
-    BenchArgs, Cli, Command, CorrectArgs, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, Method as MethodArg,
-    ParseArgs, ProtocolArg, RenderArgs, ReviewArgs, Term, TrainArgs,
+    BenchArgs, Cli, Command, CorrectArgs, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, ParseArgs, ProtocolArg,
+    RenderArgs, ReviewArgs, TrainArgs,
 };
 use crate::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
 use crate::{json, note, print_json, BadInput};
@@ -267,14 +267,6 @@ fn print_energies<'a>(g: &Grammar, n: &grammar::ParseNode, depth: usize, it: &mu
     }
 }
 
-fn term_mask(disabled: &[Term]) -> TermMask {
-    TermMask {
-        geometry: !disabled.contains(&Term::Geometry),
-        spatial: !disabled.contains(&Term::Spatial),
-        cardinality: !disabled.contains(&Term::Cardinality),
-    }
-}
-
 fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
     let out_is_usd = is_usd(&args.output);
     let out_is_json = args.output.extension().is_some_and(|e| e == "json");
@@ -287,7 +279,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             (None, Some(t)) => GrammarSource::SceneType(t.clone()),
             (None, None) => GrammarSource::Auto,
         },
-        method: args.method.into(),
+        method: args.method,
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
             label_beam: (args.label_beam > 0).then_some(args.label_beam),
@@ -299,7 +291,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             input_hierarchy: !args.ignore_input_hierarchy,
             ..DpOptions::default()
         },
-        terms: term_mask(&args.disable_term),
+        terms: TermMask::without(&args.disable_term),
         limits: args.limits.limits(),
         min_confidence: args.min_confidence,
         shortlist: args.shortlist,
@@ -389,7 +381,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
     }
     let given = match args.grammar.as_deref() {
         None => None,
-        Some(_) if args.methods.contains(&MethodArg::Flat) => {
+        Some(_) if args.methods.contains(&job::Method::Flat) => {
             return Err(BadInput(
                 "--grammar parses with a given grammar: the flat method needs training (drop flat from --methods)".into(),
             )
@@ -412,9 +404,9 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             ProtocolArg::Split => Protocol::Split { test_share: args.test_share },
             ProtocolArg::Kfold => Protocol::KFold { folds: args.folds },
         },
-        methods: args.methods.iter().map(|&m| m.into()).collect(),
+        methods: args.methods.clone(),
         train_fraction: args.train_fraction,
-        terms: term_mask(&args.disable_term),
+        terms: TermMask::without(&args.disable_term),
         learn: learn_options(&args.learning),
         dp: DpOptions {
             candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },

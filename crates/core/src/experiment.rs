@@ -16,10 +16,9 @@ use crate::calibrate::{ConfidenceSummary, Judged};
 use crate::eval::{self, Score};
 use crate::grammar::{self, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::job::Method;
-use crate::parse::exact::exact_parse;
 use crate::parse::select;
 use crate::parse::unknown::selection_energy;
-use crate::parse::{labeled_tree, mark_unknown, parse_with_structure, DpOptions};
+use crate::parse::{labeled_tree, mark_unknown, DpOptions};
 use crate::scene::Scene;
 
 /// How scenes are split into training and test sets.
@@ -310,11 +309,7 @@ fn run_scene(e: &Experiment, (hier, flat): &Grammars, test: &Scene) -> SceneOutc
             };
             let g = g.as_ref().map_err(|err| err.to_string())?;
             let started = Instant::now();
-            let mut parse = match m {
-                Method::ShapeOnly => baseline::shape_only(g, test),
-                Method::Exact => exact_parse(g, test).map_err(|err| err.to_string())?,
-                _ => parse_with_structure(g, test, &dp).map_err(|err| err.to_string())?,
-            };
+            let mut parse = m.parse(g, test, &dp).map_err(|err| err.to_string())?;
             mark_unknown(g, test, &mut parse, dp.unknown);
             let secs = started.elapsed().as_secs_f64();
             let predicted = labeled_tree(g, &parse);

@@ -22,7 +22,7 @@ use scenegrammar::job::{self, GrammarSource, ParseJob};
 
 use scenegrammar::limits::parse_bytes;
 
-use crate::args::{BatchArgs, FormatArg, Method as MethodArg, WorkerArgs};
+use crate::args::{BatchArgs, FormatArg, WorkerArgs};
 use crate::BadInput;
 
 fn grammar_source(g: &str) -> GrammarSource {
@@ -33,10 +33,6 @@ fn grammar_source(g: &str) -> GrammarSource {
     } else {
         GrammarSource::SceneType(g.into())
     }
-}
-
-fn method_name(m: MethodArg) -> &'static str {
-    job::Method::from(m).name()
 }
 
 /// Batch errors that are the user's doing exit 2.
@@ -59,7 +55,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             FormatArg::Usdz => OutputFormat::Usdz,
         },
         grammar: grammar_source(&args.grammar),
-        method: args.method.into(),
+        method: args.method,
         include: args.include.clone(),
         exclude: args.exclude.clone(),
         max_input_bytes: parse_bytes(&args.max_size).map_err(|e| BadInput(format!("--max-size: {e}")))? as u64,
@@ -127,7 +123,7 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             exe: std::env::current_exe().context("cannot find this executable to start workers")?,
             global_args,
             job_args: [
-                vec!["--grammar".into(), grammar_arg, "--method".into(), method_name(args.method).into()],
+                vec!["--grammar".into(), grammar_arg, "--method".into(), args.method.name().into()],
                 args.self_contained.then(|| "--self-contained".into()).into_iter().collect(),
                 args.min_confidence.map(|p| vec!["--min-confidence".into(), p.to_string().into()]).unwrap_or_default(),
                 args.limits.limits().flags().into_iter().map(OsString::from).collect(),
@@ -219,7 +215,7 @@ fn plan_args(a: &BatchArgs) -> Vec<OsString> {
     };
     flag("--out", a.out.as_os_str().to_owned());
     flag("--grammar", (&a.grammar).into());
-    flag("--method", method_name(a.method).into());
+    flag("--method", a.method.name().into());
     flag(
         "--format",
         match a.format {
@@ -256,7 +252,7 @@ fn plan_args(a: &BatchArgs) -> Vec<OsString> {
 pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
     let job = ParseJob {
         grammar: grammar_source(&args.grammar),
-        method: args.method.into(),
+        method: args.method,
         limits: args.limits.limits(),
         min_confidence: args.min_confidence,
         ..ParseJob::default()

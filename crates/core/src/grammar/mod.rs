@@ -12,7 +12,7 @@ pub mod show;
 
 pub use energy::{ParseNode, Terms};
 pub use learn::learn;
-pub use model::{Calibration, Grammar, LabelId, LabelKind, NullModel, TermMask};
+pub use model::{Calibration, Grammar, LabelId, LabelKind, NullModel, TermMask, TermSwitch};
 pub use options::LearnOptions;
 
 /// The label of an object outside the grammar's vocabulary: written by the parser where

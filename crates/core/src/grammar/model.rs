@@ -134,6 +134,30 @@ impl Default for TermMask {
     }
 }
 
+/// An energy term that can be switched off: the one list of them, which the command
+/// line's `--disable-term` values and help come from (`clap` feature).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum TermSwitch {
+    /// The geometry term (Eq. 3).
+    Geometry,
+    /// The spatial term (Eq. 4, 8).
+    Spatial,
+    /// The cardinality factors of Eq. 2.
+    Cardinality,
+}
+
+impl TermMask {
+    /// Every term on but those in `off`.
+    pub fn without(off: &[TermSwitch]) -> TermMask {
+        TermMask {
+            geometry: !off.contains(&TermSwitch::Geometry),
+            spatial: !off.contains(&TermSwitch::Spatial),
+            cardinality: !off.contains(&TermSwitch::Cardinality),
+        }
+    }
+}
+
 /// The null model of the honest `unknown` (real-scenes issue, item 2): how likely a shape
 /// is as *some* object, whatever its label, or as the clutter seen annotated `unknown`. An
 /// object node whose label explains its shape worse than this, by more than the

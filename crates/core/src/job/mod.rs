@@ -29,22 +29,27 @@ pub enum GrammarSource {
     Auto,
 }
 
-/// Parsing method (paper Sec. 6.2).
+/// Parsing method (paper Sec. 6.2): the one list of them. The command line's values and
+/// help come from it (`clap` feature), the hierarchy file's `method` from [`Method::name`],
+/// and every caller runs one through [`Method::parse`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Method {
-    /// Hierarchical grammar, candidate groups and DP: the paper's method.
+    /// The paper's method: hierarchical grammar, candidate groups and DP.
     Hierarchical,
-    /// The DP with a flat grammar (axiom → objects).
+    /// Baseline: DP with the flat grammar.
     Flat,
-    /// Each leaf labeled by its geometry term alone.
+    /// Baseline: each leaf labeled by its geometry term alone.
     ShapeOnly,
-    /// Exhaustive search of every hierarchy (scenes of at most 10 leaves), the reference
-    /// the DP is measured against.
+    /// Exhaustive search over every hierarchy (at most 10 leaves): the DP's reference.
     Exact,
 }
 
 impl Method {
-    /// The name written in hierarchy files.
+    /// Every method, in the order of the list.
+    pub const ALL: [Method; 4] = [Method::Hierarchical, Method::Flat, Method::ShapeOnly, Method::Exact];
+
+    /// The name written in hierarchy files and taken on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Method::Hierarchical => "hierarchical",
@@ -56,7 +61,22 @@ impl Method {
 
     /// Parses a method name as written in hierarchy files and on the command line.
     pub fn from_name(name: &str) -> Option<Method> {
-        [Method::Hierarchical, Method::Flat, Method::ShapeOnly, Method::Exact].into_iter().find(|m| m.name() == name)
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Parses `scene` with `g` (for [`Method::Flat`], a flat grammar), before objects are
+    /// left unknown and confidences marked.
+    pub fn parse(self, g: &Grammar, scene: &Scene, dp: &DpOptions) -> Result<Parse, ParseError> {
+        match self {
+            Method::ShapeOnly => Ok(baseline::shape_only(g, scene)),
+            Method::Exact => exact_parse(g, scene),
+            Method::Hierarchical | Method::Flat => parse_with_structure(g, scene, dp),
+        }
+    }
+
+    /// Whether several grammars' parses are ranked before parsing ([`select::shortlist`]).
+    fn ranks_grammars(self) -> bool {
+        matches!(self, Method::Hierarchical | Method::Flat)
     }
 }
 
@@ -202,8 +222,7 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
     let dp = DpOptions { max_memory: Some(job.limits.max_memory), ..job.dp };
     let mut best: Option<(usize, Parse, f64)> = None;
     let n = grammars.len();
-    let ranked = matches!(job.method, Method::Hierarchical | Method::Flat);
-    let shortlist = if ranked {
+    let shortlist = if job.method.ranks_grammars() {
         select::shortlist(&grammars.iter().collect::<Vec<_>>(), scene, job.shortlist, room)
     } else {
         (0..n).collect()
@@ -215,11 +234,7 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
         } else {
             format!("{room}parsing")
         });
-        let mut p = match job.method {
-            Method::ShapeOnly => baseline::shape_only(g, scene),
-            Method::Exact => exact_parse(g, scene)?,
-            Method::Hierarchical | Method::Flat => parse_with_structure(g, scene, &dp)?,
-        };
+        let mut p = job.method.parse(g, scene, &dp)?;
         mark_unknown(g, scene, &mut p, job.dp.unknown);
         let e = if n > 1 { selection_energy(g, scene, &p) } else { p.energy.total() };
         if best.as_ref().is_none_or(|(_, _, b)| e < *b) {
@@ -277,4 +292,44 @@ pub fn score_hierarchy(g: &Grammar, scene: &Scene, tree: &Node) -> Result<Parse,
     let tree = g.parse_node(tree)?;
     g.validate(&tree, scene.leaves.len())?;
     Ok(score(g, scene, tree))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Method;
+
+    /// Every `"method": {"enum": [...]}` of a JSON schema.
+    fn method_enums(schema: &serde_json::Value, out: &mut Vec<Vec<String>>) {
+        match schema {
+            serde_json::Value::Object(map) => {
+                if let Some(values) = map.get("method").and_then(|m| m.get("enum")).and_then(|e| e.as_array()) {
+                    out.push(values.iter().filter_map(|v| v.as_str().map(str::to_owned)).collect());
+                }
+                map.values().for_each(|v| method_enums(v, out));
+            }
+            serde_json::Value::Array(items) => items.iter().for_each(|v| method_enums(v, out)),
+            _ => {}
+        }
+    }
+
+    /// The schemas list the methods of [`Method::ALL`], so a method added there and not to
+    /// them (or the other way round) fails here rather than in a user's validator.
+    #[test]
+    fn the_schemas_name_every_method_and_no_other() {
+        let ours: Vec<String> = Method::ALL.iter().map(|m| m.name().to_owned()).collect();
+        let schemas = [
+            (include_str!("../../../../schemas/hierarchy.schema.json"), vec!["truth"]),
+            (include_str!("../../../../schemas/cli-result.schema.json"), vec![]),
+        ];
+        for (text, extra) in schemas {
+            let mut found = Vec::new();
+            method_enums(&serde_json::from_str(text).unwrap(), &mut found);
+            assert_eq!(found.len(), 1, "one method enum a schema");
+            let expected: Vec<String> = ours.iter().cloned().chain(extra.iter().map(|s| s.to_string())).collect();
+            assert_eq!(found[0], expected);
+        }
+        for m in Method::ALL {
+            assert_eq!(Method::from_name(m.name()), Some(m));
+        }
+    }
 }
