@@ -81,3 +81,31 @@ fn a_room_parsed_from_a_shortlist_of_one_is_the_room_parsed_with_every_grammar()
         assert_eq!(parse(1), parse(0), "{}", scene.id);
     }
 }
+
+#[test]
+fn the_shape_score_is_each_leaf_s_best_object_or_part_log_likelihood_or_its_clutter_log_likelihood() {
+    use scenegrammar::descriptor::{sample_scene, shape_descriptor};
+    use scenegrammar::grammar::energy::leaf_log_geometry;
+    use scenegrammar::parse::select::shape_score;
+    let grammars = grammars();
+    // Rooms with shelves split into two parts, whose leaves the part label explains best.
+    for (seed, g) in (300..312).flat_map(|seed| grammars.iter().map(move |g| (seed, g))) {
+        let room = common::hidden(common::room(seed, 9));
+        let samples = sample_scene(&room, g.options.sample_seed);
+        // By hand: every leaf's row of log-likelihoods (objects and parts; −∞ for the
+        // other labels), its maximum, and the clutter model's where that is higher.
+        let expected: f64 = leaf_log_geometry(g, &room)
+            .iter()
+            .enumerate()
+            .map(|(leaf, row)| {
+                let best = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let clutter =
+                    g.null.as_ref().map_or(f64::NEG_INFINITY, |n| n.log_pdf_as_clutter(&shape_descriptor(&samples, &[leaf])));
+                best.max(clutter)
+            })
+            .sum();
+        let got = shape_score(g, &samples);
+        assert!(got.is_finite(), "{got}");
+        assert!((got - expected).abs() <= 1e-9 * expected.abs().max(1.0), "{}: {got} against {expected}", room.id);
+    }
+}
