@@ -183,9 +183,10 @@ pub struct ParseArgs {
     /// Output: a USD stage (.usda, .usdc, .usdz) or a hierarchy file (.json).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// A grammar file, an embedded scene type, or `auto` (every embedded grammar: each room
+    /// A grammar file, an embedded scene type, or `auto` (the embedded grammars: each room
     /// of the stage gets the one whose parse of it has the lowest energy, objects left
-    /// unknown counted at its null model's; the default without --scene-type).
+    /// unknown counted at its null model's, of those `--shortlist` keeps; the default
+    /// without --scene-type).
     #[arg(long)]
     pub grammar: Option<String>,
     /// Scene type for the embedded grammars; without it, the type whose parse has the
@@ -373,7 +374,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub map: Option<PathBuf>,
     /// Parse every input scene with this grammar, without training: a grammar file, an
-    /// embedded scene type, or `auto` (every embedded grammar, the lowest energy wins, as
+    /// embedded scene type, or `auto` (the embedded grammars, the lowest energy wins, as
     /// `parse` chooses; the share of scene types chosen right is reported).
     #[arg(long, conflicts_with = "train")]
     pub grammar: Option<String>,
@@ -492,7 +493,8 @@ pub struct BatchArgs {
     #[arg(short = 'o', long, visible_alias = "output")]
     pub out: PathBuf,
     /// Grammar: a grammar file, the name of an embedded grammar (bedroom, classroom,
-    /// library), or `auto` (every embedded grammar, lowest energy wins).
+    /// library), or `auto` (the embedded grammars, the lowest energy wins, as `parse`
+    /// chooses).
     #[arg(long, default_value = "auto")]
     pub grammar: String,
     /// Parsing method.
