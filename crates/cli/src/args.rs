@@ -176,26 +176,9 @@ pub enum InputHierarchyArg {
     Shuffled,
 }
 
+/// The search's flags, shared by `parse` and `eval` (an evaluation parses as `parse` does).
 #[derive(Debug, Args)]
-pub struct ParseArgs {
-    /// A USD stage or a leaves file.
-    pub input: PathBuf,
-    /// Output: a USD stage (.usda, .usdc, .usdz) or a hierarchy file (.json).
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// A grammar file, an embedded scene type, or `auto` (the embedded grammars: each room
-    /// of the stage gets the one whose parse of it has the lowest energy, objects left
-    /// unknown counted at its null model's, of those `--shortlist` keeps; the default
-    /// without --scene-type).
-    #[arg(long)]
-    pub grammar: Option<String>,
-    /// Scene type for the embedded grammars; without it, the type whose parse has the
-    /// lowest energy, room by room.
-    #[arg(long, conflicts_with = "grammar")]
-    pub scene_type: Option<String>,
-    /// Parsing method.
-    #[arg(long, value_enum, default_value_t = Method::Hierarchical)]
-    pub method: Method,
+pub struct SearchArgs {
     /// Candidate beam width per seed leaf and size (paper: c = 5).
     #[arg(long, default_value_t = 5)]
     pub candidates: usize,
@@ -223,23 +206,47 @@ pub struct ParseArgs {
     /// whose shapes explain its meshes best (no parse); 0 parses it in full with every one.
     #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
     pub shortlist: usize,
-    /// Ignore the input's prim hierarchy: by default the meshes below each prim are
-    /// proposed as a group (soft evidence, weighed by the energy like any candidate).
-    #[arg(long)]
-    pub ignore_input_hierarchy: bool,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number. Objects the parse gives the grammar's own
     /// `unknown` label (learned from objects annotated so) are unknown in any case.
     #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
     pub unknown_threshold: UnknownThreshold,
+    /// Switch an energy term off (the ablation of paper Figure 12).
+    #[arg(long, value_enum)]
+    pub disable_term: Vec<TermSwitch>,
+}
+
+#[derive(Debug, Args)]
+pub struct ParseArgs {
+    /// A USD stage or a leaves file.
+    pub input: PathBuf,
+    /// Output: a USD stage (.usda, .usdc, .usdz) or a hierarchy file (.json).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// A grammar file, an embedded scene type, or `auto` (the embedded grammars: each room
+    /// of the stage gets the one whose parse of it has the lowest energy, objects left
+    /// unknown counted at its null model's, of those `--shortlist` keeps; the default
+    /// without --scene-type).
+    #[arg(long)]
+    pub grammar: Option<String>,
+    /// Scene type for the embedded grammars; without it, the type whose parse has the
+    /// lowest energy, room by room.
+    #[arg(long, conflicts_with = "grammar")]
+    pub scene_type: Option<String>,
+    /// Parsing method.
+    #[arg(long, value_enum, default_value_t = Method::Hierarchical)]
+    pub method: Method,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    /// Ignore the input's prim hierarchy: by default the meshes below each prim are
+    /// proposed as a group (soft evidence, weighed by the energy like any candidate).
+    #[arg(long)]
+    pub ignore_input_hierarchy: bool,
     /// Write every node whose confidence (the probability that its label, and a group's
     /// membership, is right) is below P as `unknown`, its meshes kept where they are.
     #[arg(long, value_name = "P", value_parser = parse_probability)]
     pub min_confidence: Option<f64>,
-    /// Switch an energy term off (ablation).
-    #[arg(long, value_enum)]
-    pub disable_term: Vec<TermSwitch>,
     /// Record wall-clock timing in the hierarchy file (makes outputs differ run to run).
     #[arg(long)]
     pub timing: bool,
@@ -327,45 +334,11 @@ pub struct EvalArgs {
     /// Share of the training scenes used (paper Figure 11).
     #[arg(long, default_value_t = 1.0)]
     pub train_fraction: f64,
-    /// Switch an energy term off (paper Figure 12).
-    #[arg(long, value_enum)]
-    pub disable_term: Vec<TermSwitch>,
     /// Seed of splits and training subsets.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Candidate beam width (paper: c = 5).
-    #[arg(long, default_value_t = 5)]
-    pub candidates: usize,
-    /// Keep at most this many states per candidate; 0 keeps all.
-    #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LABEL_BEAM)]
-    pub label_beam: usize,
-    /// Log-likelihood margin (nats) by which shape must prefer an architecture label over
-    /// every furniture label, or a loose-only label over every group member's, before a
-    /// leaf skips the search as architecture or a loose object; `inf` off.
-    #[arg(long, default_value_t = scenegrammar::parse::dp::DEFAULT_LOOSE_MARGIN)]
-    pub loose_margin: f64,
-    /// Propose no object-level groupings from the parts' geometry (touching, contained and
-    /// repeated meshes) beside the paper's candidates.
-    #[arg(long)]
-    pub no_object_proposals: bool,
-    /// Keep the DP's parse as it is: by default a local search on the same energy moves
-    /// meshes and objects between objects and groups while that lowers it.
-    #[arg(long)]
-    pub no_refine: bool,
-    /// Let the search give a node any number of children: by default it keeps no node with
-    /// more than twice, plus four, the most children its label had in training.
-    #[arg(long)]
-    pub unbounded_children: bool,
-    /// With several grammars (`auto`), parse each room in full with only this many: those
-    /// whose shapes explain its meshes best (no parse); 0 parses it in full with every one.
-    #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
-    pub shortlist: usize,
-    /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
-    /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
-    /// training scenes), `off`, or a number. Objects the parse gives the grammar's own
-    /// `unknown` label (learned from objects annotated so) are unknown in any case.
-    #[arg(long, default_value = "learned", value_parser = parse_unknown_threshold)]
-    pub unknown_threshold: UnknownThreshold,
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// Train on these scenes instead (cross-dataset transfer, paper Sec. 6.3); every
     /// input scene is then parsed.
     #[arg(long, num_args = 1..)]

@@ -24,7 +24,7 @@ use scenegrammar::scene::Scene;
 
 use crate::args::{
     BenchArgs, Cli, Command, CorrectArgs, EvalArgs, GrammarCommand, InputHierarchyArg, LearningArgs, ParseArgs, ProtocolArg,
-    RenderArgs, ReviewArgs, TrainArgs,
+    RenderArgs, ReviewArgs, SearchArgs, TrainArgs,
 };
 use crate::inputs::{check_outputs, expand, load_scenes, SceneFile, Unreadable};
 use crate::{json, note, print_json, BadInput};
@@ -131,6 +131,20 @@ fn describe(input: &Path, bridge: &Bridge) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The search's options from its flags; the input hierarchy is `parse`'s to set.
+fn dp_options(a: &SearchArgs) -> DpOptions {
+    DpOptions {
+        candidates: CandidateOptions { beam: a.candidates, ..CandidateOptions::default() },
+        label_beam: (a.label_beam > 0).then_some(a.label_beam),
+        loose_margin: a.loose_margin,
+        unknown: a.unknown_threshold,
+        objects: (!a.no_object_proposals).then(ObjectOptions::default),
+        refine: (!a.no_refine).then(RefineOptions::default),
+        children: (!a.unbounded_children).then(ChildrenBound::default),
+        ..DpOptions::default()
+    }
 }
 
 fn learn_options(a: &LearningArgs) -> LearnOptions {
@@ -280,21 +294,11 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
             (None, None) => GrammarSource::Auto,
         },
         method: args.method,
-        dp: DpOptions {
-            candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
-            label_beam: (args.label_beam > 0).then_some(args.label_beam),
-            loose_margin: args.loose_margin,
-            unknown: args.unknown_threshold,
-            objects: (!args.no_object_proposals).then(ObjectOptions::default),
-            refine: (!args.no_refine).then(RefineOptions::default),
-            children: (!args.unbounded_children).then(ChildrenBound::default),
-            input_hierarchy: !args.ignore_input_hierarchy,
-            ..DpOptions::default()
-        },
-        terms: TermMask::without(&args.disable_term),
+        dp: DpOptions { input_hierarchy: !args.ignore_input_hierarchy, ..dp_options(&args.search) },
+        terms: TermMask::without(&args.search.disable_term),
         limits: args.limits.limits(),
         min_confidence: args.min_confidence,
-        shortlist: args.shortlist,
+        shortlist: args.search.shortlist,
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     if !args.input.exists() {
@@ -406,18 +410,9 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         },
         methods: args.methods.clone(),
         train_fraction: args.train_fraction,
-        terms: TermMask::without(&args.disable_term),
+        terms: TermMask::without(&args.search.disable_term),
         learn: learn_options(&args.learning),
-        dp: DpOptions {
-            candidates: CandidateOptions { beam: args.candidates, ..CandidateOptions::default() },
-            label_beam: (args.label_beam > 0).then_some(args.label_beam),
-            loose_margin: args.loose_margin,
-            unknown: args.unknown_threshold,
-            objects: (!args.no_object_proposals).then(ObjectOptions::default),
-            refine: (!args.no_refine).then(RefineOptions::default),
-            children: (!args.unbounded_children).then(ChildrenBound::default),
-            ..DpOptions::default()
-        },
+        dp: dp_options(&args.search),
         seed: args.seed,
         label_map: match &args.map {
             None => BTreeMap::new(),
@@ -453,7 +448,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         }
     };
     let results = match (&given, train.is_empty()) {
-        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, args.shortlist, &progress),
+        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, args.search.shortlist, &progress),
         (None, true) => experiment::run(&scenes, &e, &progress),
         (None, false) => experiment::run_cross(&train, &scenes, &e, &progress),
     };
