@@ -97,7 +97,7 @@ pub enum Action {
     Quarantine(String),
 }
 
-/// One file of the plan (the Dask runner hands it back to `python.rs` as JSON).
+/// One file of the plan (the Dask runner hands it back to the Python binding crate as JSON).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Item {
     /// 1-based position in the discovered list (stable for a given set of inputs).
