@@ -270,6 +270,12 @@ impl Kde1d {
         Kde1d { lo, inv_step: 1.0 / step, last: (points - 1) as f64, log_floor: floor.ln(), log_table }
     }
 
+    /// The largest value [`Kde1d::log_density`] takes: the largest of the table (between
+    /// two grid points it interpolates) and of the floor (outside it).
+    pub fn max_log_density(&self) -> f64 {
+        self.log_table.iter().map(|&v| f64::from(v)).fold(self.log_floor, f64::max)
+    }
+
     /// `ln max(density(x), floor)`, linearly interpolated in the table.
     pub fn log_density(&self, x: f64) -> f64 {
         let u = (x - self.lo) * self.inv_step;
@@ -396,5 +402,25 @@ mod tests {
             let e = Kde1d::exact(&centres, &h, x).max(1e-3).ln();
             assert!((t.log_density(x) - e).abs() < 0.01 * e.abs().max(1.0), "x = {x}");
         }
+    }
+
+    #[test]
+    fn no_point_exceeds_the_largest_value_and_the_peak_reaches_it() {
+        // One narrow kernel at 3 over two wide ones: the peak is the narrow kernel's,
+        // N(3; 3, 0.01) / 3 = 1 / (3 · 0.01 · sqrt(2π)).
+        let (centres, h) = ([0.0, 0.5, 3.0], [0.3, 0.3, 0.01]);
+        let t = Kde1d::tabulate(&centres, &h, 1e-3);
+        let max = t.max_log_density();
+        let peak = (1.0 / (3.0 * 0.01 * (2.0 * std::f64::consts::PI).sqrt())).ln();
+        assert!((max - peak).abs() < 1e-3, "{max} against {peak}");
+        for i in 0..20_000 {
+            let x = -2.0 + i as f64 * 3.7e-4;
+            // Interpolating between two equal values may round one ulp above them.
+            assert!(t.log_density(x) <= max + 1e-12, "x = {x}");
+        }
+        assert!(t.log_density(f64::NAN) <= max && t.log_density(1e9) <= max);
+        // All floor: the floor is the largest value.
+        let flat = Kde1d::tabulate(&[0.0], &[1.0], 10.0);
+        assert!((flat.max_log_density() - 10.0f64.ln()).abs() < 1e-6);
     }
 }

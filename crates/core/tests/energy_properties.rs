@@ -90,3 +90,63 @@ fn mistakes_raise_the_energy_in_most_cases() {
     println!("{raised} of {tried} valid mistakes raise the energy ({:.1} %)", 100.0 * share);
     assert!(tried >= 100 && share >= 0.9, "{raised} of {tried}");
 }
+
+/// The DP skips a combination of children when even the bound on their layout terms
+/// cannot beat what it holds: no pair of boxes may score above it, under any rule.
+#[test]
+fn no_pair_of_boxes_scores_above_the_layout_bound() {
+    use glam::DVec3;
+    use scenegrammar::mesh::Aabb;
+    let g = learn(&training_set(11), None, &LearnOptions::default()).unwrap();
+    let mut rng = 0x9e3779b97f4a7c15u64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng % 100_000) as f64 / 100_000.0
+    };
+    let mut checked = 0;
+    for (l, rule) in g.rules.iter().enumerate() {
+        let Some(rule) = rule else { continue };
+        let bound = g.log_spatial_both_bound(l);
+        let n = rule.rhs.len();
+        for _ in 0..2000 {
+            let mut b = || {
+                let min = DVec3::new(4.0 * next(), 4.0 * next(), next());
+                Aabb { min, max: min + DVec3::new(0.05 + 2.0 * next(), 0.05 + 2.0 * next(), 0.05 + 2.0 * next()) }
+            };
+            let (x, y) = (b(), b());
+            let (px, py) = ((next() * n as f64) as usize % n, (next() * n as f64) as usize % n);
+            let v = g.log_spatial_both(l, px, py, &x, &y);
+            assert!(v <= bound + 1e-9, "{}: {v} above the bound {bound}", g.name(l));
+            checked += 1;
+        }
+    }
+    assert!(checked >= 6000, "{checked}");
+}
+
+/// The parts' pair table gives the layout term bit for bit, computed or remembered, and
+/// the same with no room for a table.
+#[test]
+fn remembered_part_pairs_are_the_computed_ones() {
+    use scenegrammar::mesh::Aabb;
+    use scenegrammar::parse::part_pairs::PartPairs;
+    let scenes = training_set(12);
+    let g = learn(&scenes, None, &LearnOptions::default()).unwrap();
+    let shelf = g.label("shelf").unwrap();
+    assert!(g.part_label(shelf).is_some(), "the training set splits a shelf");
+    let boxes: Vec<Aabb> = scenes[0].leaves.iter().map(|l| l.mesh.aabb()).collect();
+    let (memo, none) = (PartPairs::new(&g, &boxes, usize::MAX), PartPairs::new(&g, &boxes, 0));
+    assert!(memo.covers(shelf));
+    for _ in 0..2 {
+        for a in 0..boxes.len() {
+            for b in 0..boxes.len() {
+                let direct = g.log_spatial_both(shelf, 0, 0, &boxes[a], &boxes[b]);
+                assert_eq!(memo.get(shelf, a, b).to_bits(), direct.to_bits());
+                assert_eq!(none.get(shelf, a, b).to_bits(), direct.to_bits());
+            }
+        }
+    }
+    assert_eq!(memo.bytes(), boxes.len() * boxes.len() * 8);
+    assert_eq!(none.bytes(), 0);
+}

@@ -1,6 +1,7 @@
 //! The energy of a hierarchy under a grammar (Eq. 2-9): E(H) = Σ_x E(x) with
 //! E(x) = −T(x) log(P_prod(x) P_g(x) P*_s(x)). The parser minimises exactly this.
 
+use crate::density::Kde1d;
 use crate::descriptor::{layout_descriptor, reversed, sample_scene, shape_descriptor, LeafSamples, LAYOUT_DIMS, SHAPE_DIMS};
 use crate::mesh::Aabb;
 use crate::scene::{Content, Node, Scene};
@@ -93,6 +94,23 @@ impl Grammar {
             m.map_or_else(|| self.log_spatial_floor(), |m| self.log_layout_density(m, d))
         };
         under(forward, &d) + under(back, &reversed(&d))
+    }
+
+    /// An upper bound of [`Grammar::log_spatial_both`] under `parent`, whatever the two
+    /// children and their boxes: for each order, the sum of its KDEs' largest values (or
+    /// the floor), at the rule's worst pair of positions. The DP skips a combination of
+    /// children whose energy cannot beat what it holds even at this bound.
+    pub fn log_spatial_both_bound(&self, parent: LabelId) -> f64 {
+        let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
+        let n = rule.rhs.len();
+        let one_way = |m: Option<usize>| match m {
+            None => self.log_spatial_floor(),
+            Some(m) => self.spatial[m].kdes().iter().map(Kde1d::max_log_density).sum(),
+        };
+        (0..n)
+            .flat_map(|px| (0..n).map(move |py| (px, py)))
+            .map(|(px, py)| one_way(rule.spatial[px * n + py]) + one_way(rule.spatial[py * n + px]))
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// `log P_s` of a pair never seen together.

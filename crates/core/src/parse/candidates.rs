@@ -13,9 +13,8 @@
 //! partition (a, b) of the parent, (a ∪ {leaf}, b) and (a, b ∪ {leaf}) when those are
 //! candidates too. See docs/algorithm.md for the choice and its measured effect.
 
-use std::collections::HashMap;
-
 use rayon::prelude::*;
+use rustc_hash::FxHashMap as HashMap;
 
 use crate::mesh::Aabb;
 
@@ -190,22 +189,53 @@ fn with(set: &[u64], l: usize) -> Vec<u64> {
     s
 }
 
-/// A set proposed for a seed's beam: `parent` (entry `entry` of the beam) plus `leaf`.
+/// A set proposed for a seed's beam: `parent` plus `leaf`.
 struct Proposal {
     cost: f64,
     set: Vec<u64>,
     parent: CandId,
     leaf: usize,
-    entry: usize,
 }
 
-/// One set in a seed's beam.
+/// One set in a seed's beam, with the cost of the spanning tree it was grown along.
 struct BeamEntry {
     cand: CandId,
     cost: f64,
+}
+
+/// What growing a set needs, the same whichever seed's beam holds it and however it was
+/// grown: so it is kept once per set, not once per beam entry (at a few hundred leaves
+/// the beams of most seeds hold the same large sets).
+struct Frontier {
     aabb: Aabb,
     /// Distance from the set to every leaf (min over members).
     dist_to: Vec<f32>,
+}
+
+impl Frontier {
+    /// The frontier of `parent ∪ {v}`.
+    fn grown(&self, v: usize, boxes: &[Aabb], row: &[f32]) -> Frontier {
+        Frontier { aabb: self.aabb.union(&boxes[v]), dist_to: self.dist_to.iter().zip(row).map(|(a, b)| a.min(*b)).collect() }
+    }
+
+    /// The `k` outside leaves whose addition costs least, with their step costs: a step is
+    /// the distance to the set plus the weighted growth of its box's diagonal. In the
+    /// order `select_nth_unstable_by` leaves them, which is deterministic.
+    fn extensions(&self, set: &[u64], boxes: &[Aabb], options: &CandidateOptions) -> Vec<(f32, usize)> {
+        let diagonal = self.aabb.diagonal();
+        let step = |v: usize| {
+            let growth = self.aabb.union(&boxes[v]).diagonal() - diagonal;
+            self.dist_to[v] + (options.box_growth_weight * growth) as f32
+        };
+        let mut outside: Vec<(f32, usize)> = (0..boxes.len()).filter(|&v| !has(set, v)).map(|v| (step(v), v)).collect();
+        let k = options.extensions.min(outside.len());
+        if k == 0 {
+            return Vec::new();
+        }
+        outside.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        outside.truncate(k);
+        outside
+    }
 }
 
 /// Proposes the candidate groups of a scene from its leaves' boxes and the object
@@ -216,10 +246,10 @@ struct BeamEntry {
 pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) -> Result<Candidates, OverBudget> {
     let n = boxes.len();
     let words = n.div_ceil(64).max(1);
-    // The distance matrix and the beams' distance rows come first: check them before
-    // allocating.
+    // The distance matrix and the frontiers of the first size come first: check them
+    // before allocating.
     let seeds = objects.iter().filter(|m| m.seeds).count();
-    let fixed = n * n * 4 + (n + seeds) * options.beam_at(1) * n * 4;
+    let fixed = n * n * 4 + (n + seeds) * n * 4;
     if options.max_bytes.is_some_and(|max| fixed > max) {
         return Err(OverBudget { bytes: fixed, size: 1 });
     }
@@ -238,17 +268,21 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
         leaves: Vec::new(),
         partitions: Vec::new(),
         by_size: vec![Vec::new()],
-        index: HashMap::new(),
+        index: HashMap::default(),
         bytes: fixed,
     };
+    // The frontiers of the sets the beams hold now, by candidate.
+    let mut frontiers: HashMap<CandId, Frontier> = HashMap::default();
     let mut beams: Vec<Vec<BeamEntry>> = (0..n)
         .map(|s| {
             let (id, _) = c.insert(with(&vec![0; words], s));
-            vec![BeamEntry { cand: id, cost: 0.0, aabb: boxes[s], dist_to: distance[s * n..(s + 1) * n].to_vec() }]
+            frontiers.insert(id, Frontier { aabb: boxes[s], dist_to: distance[s * n..(s + 1) * n].to_vec() });
+            vec![BeamEntry { cand: id, cost: 0.0 }]
         })
         .collect();
     // Object proposals, and the beams they seed by size.
     let mut seeded: Vec<Vec<BeamEntry>> = (0..=n).map(|_| Vec::new()).collect();
+    let mut seed_frontiers: Vec<HashMap<CandId, Frontier>> = (0..=n).map(|_| HashMap::default()).collect();
     let mut ids: Vec<CandId> = (0..n as CandId).collect();
     let mut seeding = std::collections::HashSet::new();
     for m in objects {
@@ -262,35 +296,33 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
             let aabb = leaves.iter().fold(Aabb::EMPTY, |acc, &l| acc.union(&boxes[l as usize]));
             let dist_to =
                 (0..n).map(|v| leaves.iter().map(|&l| distance[l as usize * n + v]).fold(f32::INFINITY, f32::min)).collect();
-            seeded[leaves.len()].push(BeamEntry { cand: id, cost: 0.0, aabb, dist_to });
+            seeded[leaves.len()].push(BeamEntry { cand: id, cost: 0.0 });
+            seed_frontiers[leaves.len()].insert(id, Frontier { aabb, dist_to });
         }
     }
     for size in 2..=n {
         beams.extend(std::mem::take(&mut seeded[size - 1]).into_iter().map(|entry| vec![entry]));
+        for (id, frontier) in std::mem::take(&mut seed_frontiers[size - 1]) {
+            frontiers.entry(id).or_insert(frontier);
+        }
+        // Each set's cheapest extensions, once per set.
+        let mut held: Vec<CandId> = beams.iter().flatten().map(|e| e.cand).collect();
+        held.sort_unstable();
+        held.dedup();
+        let extensions: HashMap<CandId, Vec<(f32, usize)>> =
+            held.par_iter().map(|&id| (id, frontiers[&id].extensions(c.set(id), boxes, options))).collect();
         let grown: Vec<Vec<Proposal>> = beams
             .par_iter()
             .map(|beam| {
                 let mut proposals: Vec<Proposal> = Vec::new();
-                for (e, entry) in beam.iter().enumerate() {
+                for entry in beam {
                     let set = c.set(entry.cand);
-                    let diagonal = entry.aabb.diagonal();
-                    let step = |v: usize| {
-                        let growth = entry.aabb.union(&boxes[v]).diagonal() - diagonal;
-                        entry.dist_to[v] + (options.box_growth_weight * growth) as f32
-                    };
-                    let mut outside: Vec<(f32, usize)> = (0..n).filter(|&v| !has(set, v)).map(|v| (step(v), v)).collect();
-                    let k = options.extensions.min(outside.len());
-                    if k == 0 {
-                        continue;
-                    }
-                    outside.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                    for &(d, v) in &outside[..k] {
+                    for &(d, v) in &extensions[&entry.cand] {
                         proposals.push(Proposal {
                             cost: entry.cost + f64::from(d),
                             set: with(set, v),
                             parent: entry.cand,
                             leaf: v,
-                            entry: e,
                         });
                     }
                 }
@@ -303,22 +335,23 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
             })
             .collect();
         let mut next: Vec<Vec<BeamEntry>> = Vec::with_capacity(n);
-        for (seed, proposals) in grown.into_iter().enumerate() {
+        // The sets new to the beams, each with the parent and leaf it was first grown from.
+        let mut new_sets: HashMap<CandId, (CandId, usize)> = HashMap::default();
+        let mut key = Vec::with_capacity(words);
+        for proposals in grown {
             let mut beam = Vec::with_capacity(proposals.len());
-            for Proposal { cost, set, parent, leaf: v, entry: e } in proposals {
+            for Proposal { cost, set, parent, leaf: v } in proposals {
                 let (id, _) = c.insert(set);
-                record_partitions(&mut c, id, parent, v, options.max_partitions);
-                let parent = &beams[seed][e];
-                let row = &distance[v * n..(v + 1) * n];
-                beam.push(BeamEntry {
-                    cand: id,
-                    cost,
-                    aabb: parent.aabb.union(&boxes[v]),
-                    dist_to: parent.dist_to.iter().zip(row).map(|(a, b)| a.min(*b)).collect(),
-                });
+                record_partitions(&mut c, id, parent, v, options.max_partitions, &mut key);
+                new_sets.entry(id).or_insert((parent, v));
+                beam.push(BeamEntry { cand: id, cost });
             }
             next.push(beam);
         }
+        frontiers = new_sets
+            .into_par_iter()
+            .map(|(id, (parent, v))| (id, frontiers[&parent].grown(v, boxes, &distance[v * n..(v + 1) * n])))
+            .collect();
         beams = next;
         if options.max_bytes.is_some_and(|max| c.bytes > max) {
             return Err(OverBudget { bytes: c.bytes, size });
@@ -328,16 +361,23 @@ pub fn propose(boxes: &[Aabb], objects: &[Merge], options: &CandidateOptions) ->
 }
 
 /// Partitions of `x = parent ∪ {v}`: (parent, {v}), and the parent's partitions with `v`
-/// joined to either side when that side plus `v` is itself a candidate.
-fn record_partitions(c: &mut Candidates, x: CandId, parent: CandId, v: usize, cap: usize) {
-    let single = c.find(&[v]).expect("singletons are candidates");
-    c.add_partition(x, parent, single, cap);
-    let parent_parts = c.partitions[parent as usize].clone();
-    for (a, b) in parent_parts {
-        if let Some(av) = c.index.get(&with(c.set(a), v)).copied() {
+/// joined to either side when that side plus `v` is itself a candidate. `key` is scratch
+/// space for the look-ups.
+fn record_partitions(c: &mut Candidates, x: CandId, parent: CandId, v: usize, cap: usize, key: &mut Vec<u64>) {
+    // Leaf v is candidate v: the singletons are inserted first.
+    c.add_partition(x, parent, v as CandId, cap);
+    let mut with_v = |c: &Candidates, side: CandId| {
+        key.clear();
+        key.extend_from_slice(c.set(side));
+        key[v / 64] |= 1 << (v % 64);
+        c.index.get(key.as_slice()).copied()
+    };
+    for i in 0..c.partitions[parent as usize].len() {
+        let (a, b) = c.partitions[parent as usize][i];
+        if let Some(av) = with_v(c, a) {
             c.add_partition(x, av, b, cap);
         }
-        if let Some(bv) = c.index.get(&with(c.set(b), v)).copied() {
+        if let Some(bv) = with_v(c, b) {
             c.add_partition(x, a, bv, cap);
         }
     }

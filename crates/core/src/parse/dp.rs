@@ -23,6 +23,7 @@ use crate::scene::Scene;
 
 use super::candidates::{propose, CandId, CandidateOptions, Candidates};
 use super::objects::{hierarchy_merges, propose_objects, ObjectOptions};
+use super::part_pairs::{PartPairs, PART_PAIRS_BUDGET};
 use super::{missing_true_internal, Parse, ParseError, ParseStats};
 
 /// Settings of the DP parser.
@@ -162,6 +163,8 @@ impl States {
 /// Per-scene tables shared by all candidates.
 struct Context<'a> {
     g: &'a Grammar,
+    /// The layout terms of leaf pairs as parts of one object, once each.
+    part_pairs: PartPairs<'a>,
     /// `pos[l][c]`: position of c in l's right-hand side, or −1.
     pos: Vec<Vec<i16>>,
     /// Non-terminals whose right-hand side holds each label.
@@ -169,6 +172,8 @@ struct Context<'a> {
     order: Vec<LabelId>,
     /// Most children per label ([`ChildrenBound`]).
     cap: Vec<usize>,
+    /// Per label with a rule, [`Grammar::log_spatial_both_bound`].
+    pair_bound: Vec<f64>,
     boxes: Vec<Aabb>,
     descriptors: Vec<[f64; SHAPE_DIMS]>,
 }
@@ -176,11 +181,18 @@ struct Context<'a> {
 impl Context<'_> {
     /// Σ log P_s over ordered pairs across the two child lists.
     fn cross(&self, l: LabelId, a: &[Kid], b: &[Kid]) -> f64 {
+        let parts = self.part_pairs.covers(l);
+        let leaves = self.part_pairs.leaves();
         let mut sum = 0.0;
         for &(p, pl) in a {
             for &(q, ql) in b {
-                let (pp, pq) = (self.pos[l][pl] as usize, self.pos[l][ql] as usize);
-                sum += self.g.log_spatial_both(l, pp, pq, &self.boxes[p as usize], &self.boxes[q as usize]);
+                let (p, q) = (p as usize, q as usize);
+                sum += if parts && p < leaves && q < leaves {
+                    self.part_pairs.get(l, p, q)
+                } else {
+                    let (pp, pq) = (self.pos[l][pl] as usize, self.pos[l][ql] as usize);
+                    self.g.log_spatial_both(l, pp, pq, &self.boxes[p], &self.boxes[q])
+                };
             }
         }
         sum
@@ -213,6 +225,20 @@ impl Builder {
             self.log_geometry[l] = ctx.g.log_geometry(l, &ctx.descriptors[x as usize]);
         }
         self.log_geometry[l]
+    }
+
+    /// Whether `cover`, whose `pair_sum` is an upper bound of its pairs' sum, could
+    /// replace the full or the partial state held for `l` at `x`: when not, its pairs need
+    /// not be scored. The spatial energy falls as the pair sum grows, so the bound gives
+    /// the lowest energy the cover can have; the slack covers the rounding of the sums the
+    /// bound stands for.
+    fn may_beat(&mut self, ctx: &Context, x: CandId, l: LabelId, cover: &Cover) -> bool {
+        const SLACK: f64 = 1e-6;
+        let n = cover.kids[0].len() + cover.kids[1].len();
+        let lg = self.log_geometry(ctx, x, l);
+        let e = ctx.g.internal_energy_given_geometry(l, lg, n, cover.counts, cover.pair_sum);
+        self.full[l].as_ref().is_none_or(|f| e.total() + cover.s - SLACK < f.q)
+            || self.partial[l].as_ref().is_none_or(|p| cover.s + e.production + e.spatial - SLACK < p.score)
     }
 
     /// Offers a cover of `x` as an `l` node (full state) and as a partial `l′`.
@@ -279,11 +305,16 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                         continue;
                     }
                     let kid = [(fc, f.label)];
-                    let pair = p.pair_sum + ctx.cross(l, &p.kids, &kid);
                     counts.clear();
                     counts.extend_from_slice(&p.counts);
                     counts[at as usize] += 1;
-                    b.offer(ctx, x, l, Cover { kids: [&p.kids, &kid], counts: &counts, pair_sum: pair, s: p.s + f.q });
+                    let bound = ctx.pair_bound[l] * p.kids.len() as f64;
+                    let cover = Cover { kids: [&p.kids, &kid], counts: &counts, pair_sum: p.pair_sum + bound, s: p.s + f.q };
+                    if !b.may_beat(ctx, x, l, &cover) {
+                        continue;
+                    }
+                    let pair = p.pair_sum + ctx.cross(l, &p.kids, &kid);
+                    b.offer(ctx, x, l, Cover { pair_sum: pair, ..cover });
                 }
             }
         }
@@ -294,10 +325,16 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                 if py.kids.len() + pz.kids.len() > ctx.cap[l] {
                     continue;
                 }
-                let pair = py.pair_sum + pz.pair_sum + ctx.cross(l, &py.kids, &pz.kids);
                 counts.clear();
                 counts.extend(py.counts.iter().zip(&pz.counts).map(|(a, c)| a + c));
-                b.offer(ctx, x, l, Cover { kids: [&py.kids, &pz.kids], counts: &counts, pair_sum: pair, s: py.s + pz.s });
+                let known = py.pair_sum + pz.pair_sum;
+                let bound = ctx.pair_bound[l] * (py.kids.len() * pz.kids.len()) as f64;
+                let cover = Cover { kids: [&py.kids, &pz.kids], counts: &counts, pair_sum: known + bound, s: py.s + pz.s };
+                if !b.may_beat(ctx, x, l, &cover) {
+                    continue;
+                }
+                let pair = known + ctx.cross(l, &py.kids, &pz.kids);
+                b.offer(ctx, x, l, Cover { pair_sum: pair, ..cover });
             }
         }
     }
@@ -403,7 +440,12 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
         }
     }
     let cap = (0..n_labels).map(|l| options.children.map_or(usize::MAX, |b| b.cap(g, l))).collect();
-    let ctx = Context { g, pos, parents, order: g.children_first_order(), cap, boxes, descriptors };
+    let pair_bound = (0..n_labels).map(|l| if g.rules[l].is_some() { g.log_spatial_both_bound(l) } else { f64::NAN }).collect();
+    // Leaf i is candidate i: the singletons come first. The tables take at most a quarter
+    // of a memory ceiling.
+    let budget = PART_PAIRS_BUDGET.min(options.max_memory.map_or(usize::MAX, |max| max / 4));
+    let part_pairs = PartPairs::new(g, &leaf_boxes, budget);
+    let ctx = Context { g, part_pairs, pos, parents, order: g.children_first_order(), cap, pair_bound, boxes, descriptors };
     let mut states: Vec<States> = vec![States::default(); cands.len()];
     let mut held = cands.bytes() + cands.len() * std::mem::size_of::<States>();
     crate::progress::stage("grouping candidates", cands.len() as u64);
@@ -417,6 +459,7 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
             held += s.bytes();
             states[x as usize] = s;
         }
+        let held = held + ctx.part_pairs.bytes();
         if options.max_memory.is_some_and(|max| held > max) {
             return Err(over(held, size));
         }

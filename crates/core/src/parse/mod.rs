@@ -7,6 +7,7 @@ pub mod confidence;
 pub mod dp;
 pub mod exact;
 pub mod objects;
+pub mod part_pairs;
 pub mod refine;
 pub mod rooms;
 pub mod select;

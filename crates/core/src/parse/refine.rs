@@ -23,6 +23,8 @@ use crate::grammar::null::best_log_likelihood;
 use crate::grammar::{Grammar, LabelId, LabelKind, NullModel, ParseNode};
 use crate::mesh::Aabb;
 
+use super::part_pairs::{PartPairs, PART_PAIRS_BUDGET};
+
 /// Settings of the refinement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineOptions {
@@ -57,7 +59,8 @@ pub fn refine(
     options: &RefineOptions,
     unknown: Option<f64>,
 ) -> ParseNode {
-    let mut s = Search::new(g, samples, tree, unknown);
+    let boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
+    let mut s = Search::new(g, samples, &boxes, tree, unknown);
     for _ in 0..options.max_sweeps {
         let mut improved = false;
         for leaf in 0..samples.len() {
@@ -155,10 +158,13 @@ struct Search<'a> {
     furniture: Vec<LabelId>,
     /// By sorted leaf set.
     shapes: RefCell<HashMap<Vec<usize>, Shape>>,
+    /// The layout terms of two leaves as parts of one object, once each: an object of a
+    /// hundred parts relabeled rescores all its pairs.
+    part_pairs: PartPairs<'a>,
 }
 
 impl<'a> Search<'a> {
-    fn new(g: &'a Grammar, samples: &'a [LeafSamples], tree: &ParseNode, unknown: Option<f64>) -> Search<'a> {
+    fn new(g: &'a Grammar, samples: &'a [LeafSamples], boxes: &'a [Aabb], tree: &ParseNode, unknown: Option<f64>) -> Search<'a> {
         let leaf_descriptors = (0..samples.len()).map(|l| shape_descriptor(samples, &[l])).collect();
         let mut s = Search {
             g,
@@ -171,6 +177,7 @@ impl<'a> Search<'a> {
             architecture: Vec::new(),
             furniture: Vec::new(),
             shapes: RefCell::default(),
+            part_pairs: PartPairs::new(g, boxes, PART_PAIRS_BUDGET),
         };
         s.architecture = g.architecture().map(|(_, labels)| labels).unwrap_or_default();
         s.furniture = g.furniture_labels();
@@ -313,7 +320,15 @@ impl<'a> Search<'a> {
     /// pairs of changed members taken out and put back, or all pairs when the label changed.
     fn pair_sum(&self, i: usize, members: &[Member]) -> f64 {
         let label = self.slots[i].label;
-        let both = |x: &Member, y: &Member| self.g.log_spatial_both(label, x.1, y.1, &x.2, &y.2);
+        // An object's members are its leaves.
+        let leaves = self.slots[i].object && self.part_pairs.covers(label);
+        let both = |x: &Member, y: &Member| {
+            if leaves {
+                self.part_pairs.get(label, x.0, y.0)
+            } else {
+                self.g.log_spatial_both(label, x.1, y.1, &x.2, &y.2)
+            }
+        };
         let within = |set: &[&Member]| -> f64 {
             (0..set.len()).flat_map(|a| (a + 1..set.len()).map(move |b| (a, b))).map(|(a, b)| both(set[a], set[b])).sum()
         };
