@@ -108,7 +108,6 @@ fn no_pair_of_boxes_scores_above_the_layout_bound() {
     let mut checked = 0;
     for (l, rule) in g.rules.iter().enumerate() {
         let Some(rule) = rule else { continue };
-        let bound = g.log_spatial_both_bound(l);
         let n = rule.rhs.len();
         for _ in 0..2000 {
             let mut b = || {
@@ -117,7 +116,7 @@ fn no_pair_of_boxes_scores_above_the_layout_bound() {
             };
             let (x, y) = (b(), b());
             let (px, py) = ((next() * n as f64) as usize % n, (next() * n as f64) as usize % n);
-            let v = g.log_spatial_both(l, px, py, &x, &y);
+            let (v, bound) = (g.log_spatial_both(l, px, py, &x, &y), g.log_spatial_both_bound(l, px, py));
             assert!(v <= bound + 1e-9, "{}: {v} above the bound {bound}", g.name(l));
             checked += 1;
         }

@@ -96,21 +96,18 @@ impl Grammar {
         under(forward, &d) + under(back, &reversed(&d))
     }
 
-    /// An upper bound of [`Grammar::log_spatial_both`] under `parent`, whatever the two
-    /// children and their boxes: for each order, the sum of its KDEs' largest values (or
-    /// the floor), at the rule's worst pair of positions. The DP skips a combination of
-    /// children whose energy cannot beat what it holds even at this bound.
-    pub fn log_spatial_both_bound(&self, parent: LabelId) -> f64 {
+    /// An upper bound of [`Grammar::log_spatial_both`] under `parent` for children at
+    /// right-hand positions `px` and `py`, whatever their boxes: for each order, the sum of
+    /// its KDEs' largest values (or the floor). The DP skips a combination of children
+    /// whose energy cannot beat what it holds even at this bound.
+    pub fn log_spatial_both_bound(&self, parent: LabelId, px: usize, py: usize) -> f64 {
         let rule = self.rules[parent].as_ref().expect("spatial term of a terminal");
         let n = rule.rhs.len();
         let one_way = |m: Option<usize>| match m {
             None => self.log_spatial_floor(),
             Some(m) => self.spatial[m].kdes().iter().map(Kde1d::max_log_density).sum(),
         };
-        (0..n)
-            .flat_map(|px| (0..n).map(move |py| (px, py)))
-            .map(|(px, py)| one_way(rule.spatial[px * n + py]) + one_way(rule.spatial[py * n + px]))
-            .fold(f64::NEG_INFINITY, f64::max)
+        one_way(rule.spatial[px * n + py]) + one_way(rule.spatial[py * n + px])
     }
 
     /// `log P_s` of a pair never seen together.

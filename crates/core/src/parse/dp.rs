@@ -172,13 +172,28 @@ struct Context<'a> {
     order: Vec<LabelId>,
     /// Most children per label ([`ChildrenBound`]).
     cap: Vec<usize>,
-    /// Per label with a rule, [`Grammar::log_spatial_both_bound`].
-    pair_bound: Vec<f64>,
+    /// Per label with a rule, [`Grammar::log_spatial_both_bound`] of each pair of its
+    /// right-hand positions (row-major).
+    pair_bound: Vec<Vec<f64>>,
     boxes: Vec<Aabb>,
     descriptors: Vec<[f64; SHAPE_DIMS]>,
 }
 
 impl Context<'_> {
+    /// An upper bound of [`Context::cross`] between children with these counts per
+    /// right-hand position of `l` and children at `others` (position, count).
+    fn cross_bound(&self, l: LabelId, counts: &[u16], others: &[(usize, u16)]) -> f64 {
+        let n = counts.len();
+        let bound = &self.pair_bound[l];
+        let mut sum = 0.0;
+        for (a, &ca) in counts.iter().enumerate().filter(|(_, &c)| c > 0) {
+            for &(b, cb) in others {
+                sum += f64::from(ca) * f64::from(cb) * bound[a * n + b];
+            }
+        }
+        sum
+    }
+
     /// Σ log P_s over ordered pairs across the two child lists.
     fn cross(&self, l: LabelId, a: &[Kid], b: &[Kid]) -> f64 {
         let parts = self.part_pairs.covers(l);
@@ -197,6 +212,11 @@ impl Context<'_> {
         }
         sum
     }
+}
+
+/// The positions with children, and how many.
+fn positions(counts: &[u16]) -> Vec<(usize, u16)> {
+    counts.iter().enumerate().filter(|(_, &c)| c > 0).map(|(i, &c)| (i, c)).collect()
 }
 
 /// A way to cover a candidate with children: the K of Eq. 12 (in two slices, so nothing
@@ -308,7 +328,7 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                     counts.clear();
                     counts.extend_from_slice(&p.counts);
                     counts[at as usize] += 1;
-                    let bound = ctx.pair_bound[l] * p.kids.len() as f64;
+                    let bound = ctx.cross_bound(l, &p.counts, &[(at as usize, 1)]);
                     let cover = Cover { kids: [&p.kids, &kid], counts: &counts, pair_sum: p.pair_sum + bound, s: p.s + f.q };
                     if !b.may_beat(ctx, x, l, &cover) {
                         continue;
@@ -328,7 +348,7 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                 counts.clear();
                 counts.extend(py.counts.iter().zip(&pz.counts).map(|(a, c)| a + c));
                 let known = py.pair_sum + pz.pair_sum;
-                let bound = ctx.pair_bound[l] * (py.kids.len() * pz.kids.len()) as f64;
+                let bound = ctx.cross_bound(l, &py.counts, &positions(&pz.counts));
                 let cover = Cover { kids: [&py.kids, &pz.kids], counts: &counts, pair_sum: known + bound, s: py.s + pz.s };
                 if !b.may_beat(ctx, x, l, &cover) {
                     continue;
@@ -440,7 +460,12 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
         }
     }
     let cap = (0..n_labels).map(|l| options.children.map_or(usize::MAX, |b| b.cap(g, l))).collect();
-    let pair_bound = (0..n_labels).map(|l| if g.rules[l].is_some() { g.log_spatial_both_bound(l) } else { f64::NAN }).collect();
+    let pair_bound = (0..n_labels)
+        .map(|l| {
+            let n = g.rules[l].as_ref().map_or(0, |r| r.rhs.len());
+            (0..n * n).map(|i| g.log_spatial_both_bound(l, i / n, i % n)).collect()
+        })
+        .collect();
     // Leaf i is candidate i: the singletons come first. The tables take at most a quarter
     // of a memory ceiling.
     let budget = PART_PAIRS_BUDGET.min(options.max_memory.map_or(usize::MAX, |max| max / 4));

@@ -14,7 +14,7 @@
 //! ancestors up to the lowest common one), and of their layout terms only the pairs of
 //! the members that changed.
 
-use std::cell::{RefCell, RefMut};
+use std::cell::{Cell, RefCell, RefMut};
 use std::collections::HashMap;
 
 use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
@@ -161,6 +161,9 @@ struct Search<'a> {
     /// The layout terms of two leaves as parts of one object, once each: an object of a
     /// hundred parts relabeled rescores all its pairs.
     part_pairs: PartPairs<'a>,
+    /// Each leaf's energy as a part, by part label and leaf (NaN until asked for): every
+    /// evaluation of an object sums its parts'.
+    part_energies: Vec<Cell<f64>>,
 }
 
 impl<'a> Search<'a> {
@@ -178,6 +181,7 @@ impl<'a> Search<'a> {
             furniture: Vec::new(),
             shapes: RefCell::default(),
             part_pairs: PartPairs::new(g, boxes, PART_PAIRS_BUDGET),
+            part_energies: vec![Cell::new(f64::NAN); g.labels.len() * samples.len()],
         };
         s.architecture = g.architecture().map(|(_, labels)| labels).unwrap_or_default();
         s.furniture = g.furniture_labels();
@@ -264,7 +268,7 @@ impl<'a> Search<'a> {
         if slot.object {
             let Some(part) = g.part_label(slot.label) else { return invalid };
             members.extend(slot.leaves.iter().map(|&l| (l, 0, self.samples[l].aabb)));
-            own = slot.leaves.iter().map(|&l| g.leaf_energy(part, &self.leaf_descriptors[l]).total()).sum();
+            own = slot.leaves.iter().map(|&l| self.part_energy(part, l)).sum();
             counts = vec![members.len()];
         } else {
             let Some(rule) = g.rules[slot.label].as_ref() else { return invalid };
@@ -285,6 +289,15 @@ impl<'a> Search<'a> {
         };
         let energy = own + t.production + geometry + t.spatial;
         Committed { energy, label: slot.label, members, pair_sum, valid: spatial }
+    }
+
+    /// E(x) of `leaf` as a `part` node.
+    fn part_energy(&self, part: LabelId, leaf: usize) -> f64 {
+        let cell = &self.part_energies[part * self.samples.len() + leaf];
+        if cell.get().is_nan() {
+            cell.set(self.g.leaf_energy(part, &self.leaf_descriptors[leaf]).total());
+        }
+        cell.get()
     }
 
     /// An object's geometry energy, at most what the null model gives its shape less the
