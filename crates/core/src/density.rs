@@ -224,6 +224,8 @@ pub struct Kde1d {
     last: f64,
     log_floor: f64,
     log_table: Vec<f32>,
+    /// The largest value of `log_density` ([`Kde1d::max_log_density`]).
+    max_log: f64,
 }
 
 impl Kde1d {
@@ -267,13 +269,14 @@ impl Kde1d {
             }
         }
         let log_table: Vec<f32> = table.into_iter().map(|v| v.max(floor).ln() as f32).collect();
-        Kde1d { lo, inv_step: 1.0 / step, last: (points - 1) as f64, log_floor: floor.ln(), log_table }
+        let max_log = log_table.iter().map(|&v| f64::from(v)).fold(floor.ln(), f64::max);
+        Kde1d { lo, inv_step: 1.0 / step, last: (points - 1) as f64, log_floor: floor.ln(), log_table, max_log }
     }
 
     /// The largest value [`Kde1d::log_density`] takes: the largest of the table (between
     /// two grid points it interpolates) and of the floor (outside it).
     pub fn max_log_density(&self) -> f64 {
-        self.log_table.iter().map(|&v| f64::from(v)).fold(self.log_floor, f64::max)
+        self.max_log
     }
 
     /// `ln max(density(x), floor)`, linearly interpolated in the table.
