@@ -10,7 +10,10 @@
 //! of their own: a full node's energy is always E(x) of Eq. 9 on its flattened children,
 //! so removing partial nodes (flattening K) gives a parse of the original grammar whose
 //! energy is exactly Q. Which K a partial state keeps is chosen by the production and
-//! spatial energy it would give an l node (docs/algorithm.md).
+//! spatial energy it would give an l node (docs/algorithm.md). Before the pairs of a
+//! combination of children are scored, an upper bound on them tells whether it could
+//! replace a state held at all (`Builder::may_beat`); a combination that could not is
+//! skipped, which changes no state.
 
 use rayon::prelude::*;
 
@@ -484,9 +487,9 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
             held += s.bytes();
             states[x as usize] = s;
         }
-        let held = held + ctx.part_pairs.bytes();
-        if options.max_memory.is_some_and(|max| held > max) {
-            return Err(over(held, size));
+        let total = held + ctx.part_pairs.bytes();
+        if options.max_memory.is_some_and(|max| total > max) {
+            return Err(over(total, size));
         }
     }
     let all: Vec<usize> = (0..scene.leaves.len()).collect();

@@ -14,8 +14,9 @@
 //! ancestors up to the lowest common one), and of their layout terms only the pairs of
 //! the members that changed.
 
-use rustc_hash::FxHashMap as HashMap;
 use std::cell::{Cell, RefCell, RefMut};
+
+use rustc_hash::FxHashMap as HashMap;
 
 use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
 use crate::grammar::energy::{t_weight, union_box};
