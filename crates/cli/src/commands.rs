@@ -249,14 +249,8 @@ fn energy(grammar: &str, inputs: &[std::path::PathBuf], bridge: &Bridge) -> Resu
     } else {
         let mut energies = parse.node_energies.iter();
         print_energies(&g, &parse.tree, 0, &mut energies);
-        let e = parse.energy;
-        println!(
-            "total {:.4} = production {:.4} + geometry {:.4} + spatial {:.4}",
-            e.total(),
-            e.production,
-            e.geometry,
-            e.spatial
-        );
+        let terms: Vec<String> = parse.energy.iter().map(|(t, v)| format!("{} {v:.4}", t.name())).collect();
+        println!("total {:.4} = {}", parse.energy.total(), terms.join(" + "));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -264,16 +258,15 @@ fn energy(grammar: &str, inputs: &[std::path::PathBuf], bridge: &Bridge) -> Resu
 fn print_energies<'a>(g: &Grammar, n: &grammar::ParseNode, depth: usize, it: &mut impl Iterator<Item = &'a grammar::Terms>) {
     let t = it.next().copied().unwrap_or_default();
     let weight = grammar::energy::t_weight(n.children.len());
+    let terms: Vec<String> = t.iter().map(|(term, v)| format!("{} {v:>10.4}", &term.name()[..4])).collect();
     println!(
-        "{:indent$}{:<28} leaves {:>3}  T {:>3}  E {:>10.4}  (prod {:>9.4} geom {:>10.4} spat {:>9.4})",
+        "{:indent$}{:<28} leaves {:>3}  T {:>3}  E {:>10.4}  ({})",
         "",
         g.name(n.label),
         n.leaves.len(),
         weight,
         t.total(),
-        t.production,
-        t.geometry,
-        t.spatial,
+        terms.join(" "),
         indent = depth * 2
     );
     for c in &n.children {

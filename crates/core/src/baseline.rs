@@ -3,7 +3,7 @@
 //! grammar learned from flattened annotations.
 
 use crate::grammar::energy::{best_object, leaf_log_geometry};
-use crate::grammar::{Grammar, ParseNode, Terms};
+use crate::grammar::{Grammar, ParseNode, Term, Terms};
 use crate::parse::{Parse, ParseStats};
 use crate::scene::{Content, Node, Scene};
 
@@ -37,7 +37,7 @@ pub fn shape_only(g: &Grammar, scene: &Scene) -> Parse {
         .enumerate()
         .map(|(leaf, row)| {
             let (label, lp) = best_object(g, row);
-            let t = Terms { geometry: -lp, ..Terms::default() };
+            let t = Terms::only(Term::Geometry, -lp);
             energy += t;
             node_energies.push(t);
             ParseNode { label, leaves: vec![leaf], children: vec![] }

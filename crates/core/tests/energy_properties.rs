@@ -91,10 +91,11 @@ fn mistakes_raise_the_energy_in_most_cases() {
     assert!(tried >= 100 && share >= 0.9, "{raised} of {tried}");
 }
 
-/// The DP skips a combination of children when even the bound on their layout terms
-/// cannot beat what it holds: no pair of boxes may score above it, under any rule.
+/// The DP skips a combination of children when even the bound on their pair terms
+/// cannot beat what it holds: no pair of boxes may score above it, under any rule. Both
+/// orders at once are the two orders one by one (the searches use either).
 #[test]
-fn no_pair_of_boxes_scores_above_the_layout_bound() {
+fn no_pair_of_boxes_scores_above_the_pair_bound() {
     use glam::DVec3;
     use scenegrammar::mesh::Aabb;
     let g = learn(&training_set(11), None, &LearnOptions::default()).unwrap();
@@ -116,8 +117,10 @@ fn no_pair_of_boxes_scores_above_the_layout_bound() {
             };
             let (x, y) = (b(), b());
             let (px, py) = ((next() * n as f64) as usize % n, (next() * n as f64) as usize % n);
-            let (v, bound) = (g.log_spatial_both(l, px, py, &x, &y), g.log_spatial_both_bound(l, px, py));
+            let (v, bound) = (g.log_pairs_both(l, px, py, &x, &y), g.log_pairs_bound(l, px, py));
             assert!(v <= bound + 1e-9, "{}: {v} above the bound {bound}", g.name(l));
+            let one_by_one = g.log_pairs_one(l, px, py, &x, &y) + g.log_pairs_one(l, py, px, &y, &x);
+            assert!((one_by_one - v).abs() < 1e-9, "{}: both orders {v}, one by one {one_by_one}", g.name(l));
             checked += 1;
         }
     }
@@ -140,7 +143,7 @@ fn remembered_part_pairs_are_the_computed_ones() {
     for _ in 0..2 {
         for a in 0..boxes.len() {
             for b in 0..boxes.len() {
-                let direct = g.log_spatial_both(shelf, 0, 0, &boxes[a], &boxes[b]);
+                let direct = g.log_pairs_both(shelf, 0, 0, &boxes[a], &boxes[b]);
                 assert_eq!(memo.get(shelf, a, b).to_bits(), direct.to_bits());
                 assert_eq!(none.get(shelf, a, b).to_bits(), direct.to_bits());
             }

@@ -7,33 +7,8 @@ use crate::mesh::Aabb;
 use crate::scene::{Content, Node, Scene};
 
 use super::model::{Grammar, LabelId, LabelKind};
+use super::terms::{Basis, ByBasis, Term, Terms};
 use super::GrammarError;
-
-/// The energy terms of a node or a tree, each already `−T(x) log` of its factor.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Terms {
-    /// From `P_prod` (Eq. 2): derivation and cardinality.
-    pub production: f64,
-    /// From `P_g` (Eq. 3).
-    pub geometry: f64,
-    /// From `P*_s` (Eq. 8).
-    pub spatial: f64,
-}
-
-impl Terms {
-    /// Their sum, the energy.
-    pub fn total(&self) -> f64 {
-        self.production + self.geometry + self.spatial
-    }
-}
-
-impl std::ops::AddAssign for Terms {
-    fn add_assign(&mut self, o: Terms) {
-        self.production += o.production;
-        self.geometry += o.geometry;
-        self.spatial += o.spatial;
-    }
-}
 
 /// A node of a parse under a grammar: a label, all leaves below it (sorted), and its
 /// children. A leaf node has exactly one leaf and no children.
@@ -64,7 +39,7 @@ pub fn bucket(count: usize) -> usize {
 impl Grammar {
     /// `log P_g(l, x)` (Eq. 3), or 0 with the geometry term off.
     pub fn log_geometry(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
-        if !self.terms.geometry {
+        if !self.terms.on(Term::Geometry) {
             return 0.0;
         }
         self.geometry[label].log_pdf(descriptor)
@@ -140,55 +115,171 @@ impl Grammar {
         lp
     }
 
-    /// E(x) of a leaf node.
+    /// E(x) of a leaf node, term by term.
     pub fn leaf_energy(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> Terms {
-        Terms { production: -self.log_production_leaf(label), geometry: -self.log_geometry(label, descriptor), spatial: 0.0 }
+        self.node_terms(label, descriptor, &[])
     }
 
-    /// E(x) of an internal node from its children's labels and boxes. `spatial_pair_sum`
-    /// is Σ over ordered child pairs of `log P_s` (so callers can accumulate it
-    /// incrementally); `counts` are per right-hand position.
-    pub fn internal_energy<C: Copy + Into<usize>>(
+    /// E(x) of a node, term by term, from its label, its shape descriptor and its
+    /// children's right-hand positions and boxes (none for a leaf node). Each term is
+    /// computed on its own from its [`Basis`] (the terms' table, `terms.rs`).
+    fn node_terms(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS], children: &[(usize, Aabb)]) -> Terms {
+        let n = children.len();
+        let counts = match &self.rules[label] {
+            Some(rule) if n > 0 => {
+                let mut counts = vec![0usize; rule.rhs.len()];
+                children.iter().for_each(|&(p, _)| counts[p] += 1);
+                counts
+            }
+            _ => Vec::new(),
+        };
+        Terms::from_fn(|term| match term.basis() {
+            Basis::Counts => self.counts_term(term, label, n, &counts),
+            Basis::Shape => -t_weight(n) * self.log_shape_term(term, label, descriptor),
+            Basis::Pairs if n >= 2 && self.terms.on(term) => {
+                let mut sum = 0.0;
+                for (i, (pi, bi)) in children.iter().enumerate() {
+                    for (j, (pj, bj)) in children.iter().enumerate() {
+                        if i != j {
+                            sum += self.log_pair_term(term, label, *pi, *pj, bi, bj);
+                        }
+                    }
+                }
+                -t_weight(n) * sum / (n * (n - 1)) as f64
+            }
+            Basis::Pairs => 0.0,
+        })
+    }
+
+    /// −T(x) log of counts term `term` at a node of `label` with `n_children` children,
+    /// `counts` of them per right-hand position (a leaf node: none).
+    fn counts_term<C: Copy + Into<usize>>(&self, term: Term, label: LabelId, n_children: usize, counts: &[C]) -> f64 {
+        match term {
+            Term::Production if n_children == 0 => -self.log_production_leaf(label),
+            Term::Production => -t_weight(n_children) * self.log_production(label, counts),
+            Term::Geometry | Term::Spatial => unreachable!("{} is not a counts term", term.name()),
+        }
+    }
+
+    /// log of shape term `term`'s factor for a node of `label` with this descriptor.
+    fn log_shape_term(&self, term: Term, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
+        match term {
+            Term::Geometry => self.log_geometry(label, descriptor),
+            Term::Production | Term::Spatial => unreachable!("{} is not a shape term", term.name()),
+        }
+    }
+
+    /// log of pair term `term`'s factor for children at right-hand positions `px`, `py`
+    /// with boxes `x`, `y` under `parent`, in that order.
+    fn log_pair_term(&self, term: Term, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
+        match term {
+            Term::Spatial => self.log_spatial(parent, px, py, x, y),
+            Term::Production | Term::Geometry => unreachable!("{} is not a pair term", term.name()),
+        }
+    }
+
+    /// [`Grammar::log_pair_term`] of both orders of a pair, summed.
+    fn log_pair_term_both(&self, term: Term, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
+        match term {
+            Term::Spatial => self.log_spatial_both(parent, px, py, x, y),
+            Term::Production | Term::Geometry => unreachable!("{} is not a pair term", term.name()),
+        }
+    }
+
+    /// An upper bound of [`Grammar::log_pair_term_both`] whatever the boxes.
+    fn log_pair_term_bound(&self, term: Term, parent: LabelId, px: usize, py: usize) -> f64 {
+        match term {
+            Term::Spatial => self.log_spatial_both_bound(parent, px, py),
+            Term::Production | Term::Geometry => unreachable!("{} is not a pair term", term.name()),
+        }
+    }
+
+    /// The pair terms that are on.
+    fn pair_terms(&self) -> impl Iterator<Item = Term> + '_ {
+        Term::ALL.into_iter().filter(move |&t| t.basis() == Basis::Pairs && self.terms.on(t))
+    }
+
+    /// Whether any pair term is on: when none is, the searches need not sum pairs.
+    pub fn pair_terms_on(&self) -> bool {
+        self.pair_terms().next().is_some()
+    }
+
+    /// Σ of the shape terms' log factors of a node of `label` with this descriptor: what
+    /// the searches keep per candidate and label.
+    pub fn log_shape(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
+        Term::ALL.into_iter().filter(|t| t.basis() == Basis::Shape).map(|t| self.log_shape_term(t, label, descriptor)).sum()
+    }
+
+    /// Σ of the pair terms' log factors for both orders of a pair of children (right-hand
+    /// positions `px`, `py`, boxes `x`, `y`) under `parent`: what the searches add to a
+    /// node's pair sum for each pair of its children.
+    pub fn log_pairs_both(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
+        self.pair_terms().map(|t| self.log_pair_term_both(t, parent, px, py, x, y)).sum()
+    }
+
+    /// [`Grammar::log_pairs_both`] of one order only.
+    pub fn log_pairs_one(&self, parent: LabelId, px: usize, py: usize, x: &Aabb, y: &Aabb) -> f64 {
+        self.pair_terms().map(|t| self.log_pair_term(t, parent, px, py, x, y)).sum()
+    }
+
+    /// An upper bound of [`Grammar::log_pairs_both`] under `parent` for children at
+    /// positions `px` and `py`, whatever their boxes. The DP skips a combination of
+    /// children whose energy cannot beat what it holds even at this bound.
+    pub fn log_pairs_bound(&self, parent: LabelId, px: usize, py: usize) -> f64 {
+        self.pair_terms().map(|t| self.log_pair_term_bound(t, parent, px, py)).sum()
+    }
+
+    /// Σ over ordered pairs of [`Grammar::log_pairs_one`] for children given as
+    /// (right-hand position, box).
+    pub fn pairs_sum(&self, label: LabelId, children: &[(usize, Aabb)]) -> f64 {
+        let mut sum = 0.0;
+        for (i, (pi, bi)) in children.iter().enumerate() {
+            for (j, (pj, bj)) in children.iter().enumerate() {
+                if i != j {
+                    sum += self.log_pairs_one(label, *pi, *pj, bi, bj);
+                }
+            }
+        }
+        sum
+    }
+
+    /// E(x) of a node by basis, as the searches score it (a leaf node: no children and
+    /// no counts): `log_shape` is
+    /// [`Grammar::log_shape`] (kept per candidate and label), `counts` are per right-hand
+    /// position, and `pair_sum` is Σ over ordered child pairs of
+    /// [`Grammar::log_pairs_one`] (so callers can accumulate it incrementally). The pair
+    /// terms' energy is −T(x) times its mean over the pairs.
+    pub fn energy_by_basis_given_shape<C: Copy + Into<usize>>(
+        &self,
+        label: LabelId,
+        log_shape: f64,
+        n_children: usize,
+        counts: &[C],
+        pair_sum: f64,
+    ) -> ByBasis {
+        let t = t_weight(n_children);
+        let (mut counts_energy, mut pairs_on) = (0.0, false);
+        for term in Term::ALL {
+            match term.basis() {
+                Basis::Counts => counts_energy += self.counts_term(term, label, n_children, counts),
+                Basis::Shape => {}
+                Basis::Pairs => pairs_on |= self.terms.on(term),
+            }
+        }
+        let pairs = if n_children >= 2 && pairs_on { -t * pair_sum / (n_children * (n_children - 1)) as f64 } else { 0.0 };
+        ByBasis { counts: counts_energy, shape: -t * log_shape, pairs }
+    }
+
+    /// [`Grammar::energy_by_basis_given_shape`] from the node's descriptor.
+    pub fn energy_by_basis<C: Copy + Into<usize>>(
         &self,
         label: LabelId,
         descriptor: &[f64; SHAPE_DIMS],
         n_children: usize,
         counts: &[C],
-        spatial_pair_sum: f64,
-    ) -> Terms {
-        self.internal_energy_given_geometry(label, self.log_geometry(label, descriptor), n_children, counts, spatial_pair_sum)
-    }
-
-    /// [`Grammar::internal_energy`] with `log P_g` already known (the parser caches it per
-    /// candidate and label).
-    pub fn internal_energy_given_geometry<C: Copy + Into<usize>>(
-        &self,
-        label: LabelId,
-        log_geometry: f64,
-        n_children: usize,
-        counts: &[C],
-        spatial_pair_sum: f64,
-    ) -> Terms {
-        let t = t_weight(n_children);
-        let spatial = if self.terms.spatial && n_children >= 2 {
-            -t * spatial_pair_sum / (n_children * (n_children - 1)) as f64
-        } else {
-            0.0
-        };
-        Terms { production: -t * self.log_production(label, counts), geometry: -t * log_geometry, spatial }
-    }
-
-    /// Σ over ordered pairs of `log P_s` for children given as (right-hand position, box).
-    pub fn spatial_pair_sum(&self, label: LabelId, children: &[(usize, Aabb)]) -> f64 {
-        let mut sum = 0.0;
-        for (i, (pi, bi)) in children.iter().enumerate() {
-            for (j, (pj, bj)) in children.iter().enumerate() {
-                if i != j {
-                    sum += self.log_spatial(label, *pi, *pj, bi, bj);
-                }
-            }
-        }
-        sum
+        pair_sum: f64,
+    ) -> ByBasis {
+        self.energy_by_basis_given_shape(label, self.log_shape(label, descriptor), n_children, counts, pair_sum)
     }
 
     /// Checks that `tree` is a valid parse of a scene with `n_leaves` leaves: the root is
@@ -260,22 +351,16 @@ impl Grammar {
         }
     }
 
-    /// E(x) of one node from its label, its shape descriptor and its children's labels and
-    /// boxes (none for a leaf node); `None` when a child's label is not on the label's rule.
+    /// E(x) of one node, term by term, from its label, its shape descriptor and its
+    /// children's labels and boxes (none for a leaf node); `None` when a child's label is
+    /// not on the label's rule.
     pub fn node_energy(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS], children: &[(LabelId, Aabb)]) -> Option<Terms> {
         if children.is_empty() {
             return Some(self.leaf_energy(label, descriptor));
         }
         let rule = self.rules[label].as_ref()?;
-        let mut counts = vec![0usize; rule.rhs.len()];
-        let mut placed = Vec::with_capacity(children.len());
-        for &(l, b) in children {
-            let p = rule.position(l)?;
-            counts[p] += 1;
-            placed.push((p, b));
-        }
-        let pair_sum = self.spatial_pair_sum(label, &placed);
-        Some(self.internal_energy(label, descriptor, children.len(), &counts, pair_sum))
+        let placed: Vec<(usize, Aabb)> = children.iter().map(|&(l, b)| Some((rule.position(l)?, b))).collect::<Option<_>>()?;
+        Some(self.node_terms(label, descriptor, &placed))
     }
 
     /// Turns a labeled tree over leaves (an annotation or a parse read from a file) into a

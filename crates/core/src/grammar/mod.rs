@@ -1,6 +1,6 @@
 //! The probabilistic grammar G = <L, R, P> of paper Sec. 4: the model ([`model`]),
 //! learning it from annotated scenes ([`learn`]), scoring any hierarchy with the energy of
-//! Eq. 2-9 ([`energy`]), its file ([`file`]) and the learning constants both read ([`options`]).
+//! Eq. 2-9 ([`energy`], its terms listed once in [`terms`]), its file ([`file`]) and the learning constants both read ([`options`]).
 
 pub mod energy;
 pub mod file;
@@ -9,11 +9,13 @@ pub mod model;
 pub mod null;
 pub mod options;
 pub mod show;
+pub mod terms;
 
-pub use energy::{ParseNode, Terms};
+pub use energy::ParseNode;
 pub use learn::learn;
-pub use model::{Calibration, Grammar, LabelId, LabelKind, NullModel, TermMask, TermSwitch};
+pub use model::{Calibration, Grammar, LabelId, LabelKind, NullModel};
 pub use options::LearnOptions;
+pub use terms::{Basis, ByBasis, Term, TermMask, TermSwitch, Terms};
 
 /// The label of an object outside the grammar's vocabulary: written by the parser where
 /// the grammar explains a shape worse than its null model, and used by annotators for

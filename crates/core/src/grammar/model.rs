@@ -8,6 +8,7 @@ use crate::density::{DiagGaussian, DiagMixture, Kde1d};
 use crate::descriptor::LAYOUT_DIMS;
 
 use super::options::LearnOptions;
+use super::terms::TermMask;
 use super::UNKNOWN;
 
 /// Index of a label in [`Grammar::labels`].
@@ -114,47 +115,6 @@ impl SpatialModel {
                 })
                 .collect()
         })
-    }
-}
-
-/// Which energy terms are switched on (for the ablation of Sec. 6.4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TermMask {
-    /// The geometry term (Eq. 3).
-    pub geometry: bool,
-    /// The spatial term (Eq. 4, 8).
-    pub spatial: bool,
-    /// The cardinality factors of Eq. 2.
-    pub cardinality: bool,
-}
-
-impl Default for TermMask {
-    fn default() -> Self {
-        TermMask { geometry: true, spatial: true, cardinality: true }
-    }
-}
-
-/// An energy term that can be switched off: the one list of them, which the command
-/// line's `--disable-term` values and help come from (`clap` feature).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-pub enum TermSwitch {
-    /// The geometry term (Eq. 3).
-    Geometry,
-    /// The spatial term (Eq. 4, 8).
-    Spatial,
-    /// The cardinality factors of Eq. 2.
-    Cardinality,
-}
-
-impl TermMask {
-    /// Every term on but those in `off`.
-    pub fn without(off: &[TermSwitch]) -> TermMask {
-        TermMask {
-            geometry: !off.contains(&TermSwitch::Geometry),
-            spatial: !off.contains(&TermSwitch::Spatial),
-            cardinality: !off.contains(&TermSwitch::Cardinality),
-        }
     }
 }
 

@@ -78,18 +78,55 @@ pub struct AlternativeWire {
     pub p: f64,
 }
 
-/// Energy terms.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// Energy terms: their sum, then each term by name in the engine's order (its list of
+/// terms is `grammar::terms`; this wire type names none, so a new term needs no change
+/// here). Written as one JSON object, `total` first.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct EnergyWire {
     /// Sum of the terms.
     pub total: f64,
-    /// Production term.
-    pub production: f64,
-    /// Geometry term.
-    pub geometry: f64,
-    /// Spatial term.
-    pub spatial: f64,
+    /// Each term's name and value.
+    pub terms: Vec<(String, f64)>,
+}
+
+impl Serialize for EnergyWire {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(1 + self.terms.len()))?;
+        map.serialize_entry("total", &self.total)?;
+        for (name, value) in &self.terms {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for EnergyWire {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Fields;
+        impl<'de> serde::de::Visitor<'de> for Fields {
+            type Value = EnergyWire;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an object of energy terms: `total` and each term's number")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<EnergyWire, A::Error> {
+                let mut total = None;
+                let mut terms: Vec<(String, f64)> = Vec::new();
+                while let Some((name, value)) = map.next_entry::<String, f64>()? {
+                    if name == "total" {
+                        total = Some(value);
+                    } else if terms.iter().any(|(n, _)| *n == name) {
+                        return Err(serde::de::Error::custom(format!("duplicate energy term `{name}`")));
+                    } else {
+                        terms.push((name, value));
+                    }
+                }
+                let total = total.ok_or_else(|| serde::de::Error::missing_field("total"))?;
+                Ok(EnergyWire { total, terms })
+            }
+        }
+        deserializer.deserialize_map(Fields)
+    }
 }
 
 /// Search statistics.

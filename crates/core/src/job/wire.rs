@@ -14,7 +14,7 @@ use super::RoomsParse;
 
 impl From<Terms> for EnergyWire {
     fn from(t: Terms) -> Self {
-        EnergyWire { total: t.total(), production: t.production, geometry: t.geometry, spatial: t.spatial }
+        EnergyWire { total: t.total(), terms: t.iter().map(|(term, value)| (term.name().to_owned(), value)).collect() }
     }
 }
 

@@ -282,12 +282,12 @@ fn visit_children(
 }
 
 /// A parent node's energy as its children change (a label, a box, one child more or
-/// less): its children's right-hand positions and boxes, the spatial pair sum updated by
+/// less): its children's right-hand positions and boxes, the pair sum updated by
 /// the pairs of the changed children only.
 struct Parent<'a> {
     g: &'a Grammar,
     label: LabelId,
-    log_geometry: f64,
+    log_shape: f64,
     children: Vec<(LabelId, Aabb)>,
     positions: Vec<usize>,
     counts: Vec<usize>,
@@ -306,22 +306,22 @@ impl<'a> Parent<'a> {
         Parent {
             g,
             label: node.label,
-            log_geometry: g.log_geometry(node.label, &descriptor),
-            pair_sum: g.spatial_pair_sum(node.label, &placed),
+            log_shape: g.log_shape(node.label, &descriptor),
+            pair_sum: g.pairs_sum(node.label, &placed),
             children,
             positions,
             counts,
         }
     }
 
-    /// Σ of log P_s over the ordered pairs holding child `i`, were it at position `p`.
+    /// Σ of the pair terms' logs over the ordered pairs holding child `i`, were it at position `p`.
     fn pairs_of(&self, i: usize, p: usize) -> f64 {
         let bi = &self.children[i].1;
         let mut sum = 0.0;
         for (j, (_, bj)) in self.children.iter().enumerate() {
             if j != i {
                 let pj = self.positions[j];
-                sum += self.g.log_spatial_both(self.label, p, pj, bi, bj);
+                sum += self.g.log_pairs_both(self.label, p, pj, bi, bj);
             }
         }
         sum
@@ -338,13 +338,13 @@ impl<'a> Parent<'a> {
         counts[p] += 1;
         let pair_sum = self.pair_sum - self.pairs_of(i, old) + self.pairs_of(i, p);
         let n = self.children.len();
-        Some(self.g.internal_energy_given_geometry(self.label, self.log_geometry, n, &counts, pair_sum).total())
+        Some(self.g.energy_by_basis_given_shape(self.label, self.log_shape, n, &counts, pair_sum).total())
     }
 
     /// The parent's energy as it is.
     fn energy(&self) -> f64 {
         let n = self.children.len();
-        self.g.internal_energy_given_geometry(self.label, self.log_geometry, n, &self.counts, self.pair_sum).total()
+        self.g.energy_by_basis_given_shape(self.label, self.log_shape, n, &self.counts, self.pair_sum).total()
     }
 
     /// The parent's energy with some children's boxes `changed`, children `removed` gone and
@@ -354,7 +354,7 @@ impl<'a> Parent<'a> {
     /// hundreds of nodes stays cheap.
     fn energy_after(&self, changed: &[(usize, Aabb)], removed: &[usize], added: &[(LabelId, Aabb)]) -> Option<f64> {
         let rule = self.g.rules[self.label].as_ref()?;
-        let ls = |a: &(usize, Aabb), b: &(usize, Aabb)| self.g.log_spatial(self.label, a.0, b.0, &a.1, &b.1);
+        let ls = |a: &(usize, Aabb), b: &(usize, Aabb)| self.g.log_pairs_one(self.label, a.0, b.0, &a.1, &b.1);
         let is_touched = |j: usize| removed.contains(&j) || changed.iter().any(|c| c.0 == j);
         let untouched: Vec<(usize, Aabb)> =
             (0..self.children.len()).filter(|&j| !is_touched(j)).map(|j| (self.positions[j], self.children[j].1)).collect();
@@ -387,7 +387,7 @@ impl<'a> Parent<'a> {
             after.push((p, b));
         }
         let pair_sum = self.pair_sum - pairs(&before) + pairs(&after);
-        Some(self.g.internal_energy_given_geometry(self.label, self.log_geometry, n, &counts, pair_sum).total())
+        Some(self.g.energy_by_basis_given_shape(self.label, self.log_shape, n, &counts, pair_sum).total())
     }
 }
 

@@ -9,11 +9,14 @@
 //! unary rules l → k apply in children-first label order. Partial labels carry no energy
 //! of their own: a full node's energy is always E(x) of Eq. 9 on its flattened children,
 //! so removing partial nodes (flattening K) gives a parse of the original grammar whose
-//! energy is exactly Q. Which K a partial state keeps is chosen by the production and
-//! spatial energy it would give an l node (docs/algorithm.md). Before the pairs of a
-//! combination of children are scored, an upper bound on them tells whether it could
-//! replace a state held at all (`Builder::may_beat`); a combination that could not is
-//! skipped, which changes no state.
+//! energy is exactly Q. Which K a partial state keeps is chosen by the energy it would
+//! give an l node without the shape terms, which depend on the node's final leaves: the
+//! production and spatial terms (docs/algorithm.md). The DP names no term: it scores by
+//! basis (`grammar/terms.rs`), the shape terms cached per candidate and label, the pair
+//! terms summed over the children's pairs. Before the pairs of a combination of children
+//! are scored, an upper bound on them tells whether it could replace a state held at all
+//! (`Builder::may_beat`); a combination that could not is skipped, which changes no
+//! state.
 
 use rayon::prelude::*;
 
@@ -135,11 +138,11 @@ struct Full {
 struct Partial {
     /// The full label this is a partial of.
     label: LabelId,
-    /// Production + spatial energy an l node with these children would have, plus `s`.
+    /// The energy an l node with these children would have without its shape terms, plus `s`.
     score: f64,
     /// Σ Q over the children.
     s: f64,
-    /// Σ over ordered child pairs of log P_s under `label`.
+    /// Σ over ordered child pairs of the pair terms' logs under `label`.
     pair_sum: f64,
     kids: Vec<Kid>,
     /// Children per right-hand position of `label`'s rule.
@@ -175,7 +178,7 @@ struct Context<'a> {
     order: Vec<LabelId>,
     /// Most children per label ([`ChildrenBound`]).
     cap: Vec<usize>,
-    /// Per label with a rule, [`Grammar::log_spatial_both_bound`] of each pair of its
+    /// Per label with a rule, [`Grammar::log_pairs_bound`] of each pair of its
     /// right-hand positions (row-major).
     pair_bound: Vec<Vec<f64>>,
     boxes: Vec<Aabb>,
@@ -197,7 +200,7 @@ impl Context<'_> {
         sum
     }
 
-    /// Σ log P_s over ordered pairs across the two child lists.
+    /// Σ of the pair terms' logs over ordered pairs across the two child lists.
     fn cross(&self, l: LabelId, a: &[Kid], b: &[Kid]) -> f64 {
         let parts = self.part_pairs.covers(l);
         let leaves = self.part_pairs.leaves();
@@ -209,7 +212,7 @@ impl Context<'_> {
                     self.part_pairs.get(l, p, q)
                 } else {
                     let (pp, pq) = (self.pos[l][pl] as usize, self.pos[l][ql] as usize);
-                    self.g.log_spatial_both(l, pp, pq, &self.boxes[p], &self.boxes[q])
+                    self.g.log_pairs_both(l, pp, pq, &self.boxes[p], &self.boxes[q])
                 };
             }
         }
@@ -228,7 +231,7 @@ struct Cover<'k> {
     kids: [&'k [Kid]; 2],
     /// Children per right-hand position of the parent's rule.
     counts: &'k [u16],
-    /// Σ over ordered child pairs of log P_s.
+    /// Σ over ordered child pairs of the pair terms' logs.
     pair_sum: f64,
     /// Σ Q over the children.
     s: f64,
@@ -238,43 +241,43 @@ struct Cover<'k> {
 struct Builder {
     full: Vec<Option<Full>>,
     partial: Vec<Option<Partial>>,
-    /// `log P_g(l, x)` per label, computed on first use (NaN until then).
-    log_geometry: Vec<f64>,
+    /// [`Grammar::log_shape`] of `x` per label, computed on first use (NaN until then).
+    log_shape: Vec<f64>,
 }
 
 impl Builder {
-    fn log_geometry(&mut self, ctx: &Context, x: CandId, l: LabelId) -> f64 {
-        if self.log_geometry[l].is_nan() {
-            self.log_geometry[l] = ctx.g.log_geometry(l, &ctx.descriptors[x as usize]);
+    fn log_shape(&mut self, ctx: &Context, x: CandId, l: LabelId) -> f64 {
+        if self.log_shape[l].is_nan() {
+            self.log_shape[l] = ctx.g.log_shape(l, &ctx.descriptors[x as usize]);
         }
-        self.log_geometry[l]
+        self.log_shape[l]
     }
 
     /// Whether `cover`, whose `pair_sum` is an upper bound of its pairs' sum, could
     /// replace the full or the partial state held for `l` at `x`: when not, its pairs need
-    /// not be scored. The spatial energy falls as the pair sum grows, so the bound gives
+    /// not be scored. The pair energy falls as the pair sum grows, so the bound gives
     /// the lowest energy the cover can have; the slack covers the rounding of the sums the
     /// bound stands for.
     fn may_beat(&mut self, ctx: &Context, x: CandId, l: LabelId, cover: &Cover) -> bool {
         const SLACK: f64 = 1e-6;
         let n = cover.kids[0].len() + cover.kids[1].len();
-        let lg = self.log_geometry(ctx, x, l);
-        let e = ctx.g.internal_energy_given_geometry(l, lg, n, cover.counts, cover.pair_sum);
+        let shape = self.log_shape(ctx, x, l);
+        let e = ctx.g.energy_by_basis_given_shape(l, shape, n, cover.counts, cover.pair_sum);
         self.full[l].as_ref().is_none_or(|f| e.total() + cover.s - SLACK < f.q)
-            || self.partial[l].as_ref().is_none_or(|p| cover.s + e.production + e.spatial - SLACK < p.score)
+            || self.partial[l].as_ref().is_none_or(|p| e.without_shape_from(cover.s) - SLACK < p.score)
     }
 
     /// Offers a cover of `x` as an `l` node (full state) and as a partial `l′`.
     fn offer(&mut self, ctx: &Context, x: CandId, l: LabelId, cover: Cover) {
         let n = cover.kids[0].len() + cover.kids[1].len();
-        let lg = self.log_geometry(ctx, x, l);
-        let e = ctx.g.internal_energy_given_geometry(l, lg, n, cover.counts, cover.pair_sum);
+        let shape = self.log_shape(ctx, x, l);
+        let e = ctx.g.energy_by_basis_given_shape(l, shape, n, cover.counts, cover.pair_sum);
         let q = e.total() + cover.s;
         let kids = || [cover.kids[0], cover.kids[1]].concat();
         if self.full[l].as_ref().is_none_or(|f| q < f.q) {
             self.full[l] = Some(Full { label: l, q, kids: kids() });
         }
-        let score = cover.s + e.production + e.spatial;
+        let score = e.without_shape_from(cover.s);
         if self.partial[l].as_ref().is_none_or(|p| score < p.score) {
             self.partial[l] = Some(Partial {
                 label: l,
@@ -291,7 +294,7 @@ impl Builder {
 fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandId, beam: Option<usize>) -> States {
     let g = ctx.g;
     let n_labels = g.labels.len();
-    let mut b = Builder { full: vec![None; n_labels], partial: vec![None; n_labels], log_geometry: vec![f64::NAN; n_labels] };
+    let mut b = Builder { full: vec![None; n_labels], partial: vec![None; n_labels], log_shape: vec![f64::NAN; n_labels] };
     if cands.leaves[x as usize].len() == 1 {
         for l in g.terminal_labels() {
             let q = g.leaf_energy(l, &ctx.descriptors[x as usize]).total();
@@ -372,8 +375,8 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
             let Some(child_q) = b.full[c].as_ref().map(|f| f.q) else { continue };
             let mut counts = vec![0usize; rule.rhs.len()];
             counts[at] = 1;
-            let lg = b.log_geometry(ctx, x, l);
-            let q = g.internal_energy_given_geometry(l, lg, 1, &counts, 0.0).total() + child_q;
+            let shape = b.log_shape(ctx, x, l);
+            let q = g.energy_by_basis_given_shape(l, shape, 1, &counts, 0.0).total() + child_q;
             if b.full[l].as_ref().is_none_or(|f| q < f.q) {
                 b.full[l] = Some(Full { label: l, q, kids: vec![(x, c)] });
             }
@@ -466,7 +469,7 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
     let pair_bound = (0..n_labels)
         .map(|l| {
             let n = g.rules[l].as_ref().map_or(0, |r| r.rhs.len());
-            (0..n * n).map(|i| g.log_spatial_both_bound(l, i / n, i % n)).collect()
+            (0..n * n).map(|i| g.log_pairs_bound(l, i / n, i % n)).collect()
         })
         .collect();
     // Leaf i is candidate i: the singletons come first. The tables take at most a quarter

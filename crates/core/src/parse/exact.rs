@@ -48,7 +48,7 @@ impl Search<'_> {
         let rule = g.rules[l].as_ref().expect("non-terminal");
         if rest == 0 {
             if acc.kids.len() >= 2 {
-                let e = g.internal_energy(l, &self.descriptors[whole as usize], acc.kids.len(), &acc.counts, acc.pair_sum);
+                let e = g.energy_by_basis(l, &self.descriptors[whole as usize], acc.kids.len(), &acc.counts, acc.pair_sum);
                 let q = e.total() + acc.s;
                 if out.as_ref().is_none_or(|b| q < b.q) {
                     *out = Some(Best { q, kids: acc.kids.clone() });
@@ -71,7 +71,7 @@ impl Search<'_> {
                     for &(k, kl) in &acc.kids {
                         let (pk, bk, bb) =
                             (rule.position(kl).expect("on the rule"), self.boxes[k as usize], self.boxes[block as usize]);
-                        added += g.log_spatial_both(l, at, pk, &bb, &bk);
+                        added += g.log_pairs_both(l, at, pk, &bb, &bk);
                     }
                     acc.kids.push((block, c));
                     acc.counts[at] += 1;
@@ -134,7 +134,7 @@ pub fn exact_parse(g: &Grammar, scene: &Scene) -> Result<Parse, ParseError> {
                 let Some(child) = &search.best[mask][c] else { continue };
                 let mut counts = vec![0usize; rule.rhs.len()];
                 counts[at] = 1;
-                let q = g.internal_energy(l, &search.descriptors[mask], 1, &counts, 0.0).total() + child.q;
+                let q = g.energy_by_basis(l, &search.descriptors[mask], 1, &counts, 0.0).total() + child.q;
                 if out.as_ref().is_none_or(|b| q < b.q) {
                     out = Some(Best { q, kids: vec![(mask as u16, c)] });
                 }

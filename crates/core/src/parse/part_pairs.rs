@@ -23,7 +23,7 @@ pub const PART_PAIRS_BUDGET: usize = 256 << 20;
 /// Bits of a NaN that no computed layout term has: the entry is not computed yet.
 const EMPTY: u64 = u64::MAX;
 
-/// Memoised `log_spatial_both` of leaf pairs under the labels of one right-hand position.
+/// Memoised `log_pairs_both` of leaf pairs under the labels of one right-hand position.
 pub struct PartPairs<'a> {
     g: &'a Grammar,
     boxes: &'a [Aabb],
@@ -56,11 +56,11 @@ impl<'a> PartPairs<'a> {
         self.single[parent]
     }
 
-    /// `log_spatial_both(parent, 0, 0, boxes[a], boxes[b])` for leaves `a` and `b` under
+    /// `log_pairs_both(parent, 0, 0, boxes[a], boxes[b])` for leaves `a` and `b` under
     /// a label that [`PartPairs::covers`].
     pub fn get(&self, parent: LabelId, a: usize, b: usize) -> f64 {
         let n = self.boxes.len();
-        let compute = || self.g.log_spatial_both(parent, 0, 0, &self.boxes[a], &self.boxes[b]);
+        let compute = || self.g.log_pairs_both(parent, 0, 0, &self.boxes[a], &self.boxes[b]);
         let table = self.tables[parent].get_or_init(|| {
             let bytes = n * n * std::mem::size_of::<AtomicU64>();
             let fits = self

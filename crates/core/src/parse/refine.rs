@@ -21,7 +21,7 @@ use rustc_hash::FxHashMap as HashMap;
 use crate::descriptor::{shape_descriptor, LeafSamples, SHAPE_DIMS};
 use crate::grammar::energy::{t_weight, union_box};
 use crate::grammar::null::best_log_likelihood;
-use crate::grammar::{Grammar, LabelId, LabelKind, NullModel, ParseNode};
+use crate::grammar::{ByBasis, Grammar, LabelId, LabelKind, NullModel, ParseNode, Term};
 use crate::mesh::Aabb;
 
 use super::part_pairs::{PartPairs, PART_PAIRS_BUDGET};
@@ -259,9 +259,9 @@ impl<'a> Search<'a> {
         let invalid = Committed { energy: f64::INFINITY, ..Committed::default() };
         let descriptor = self.shape(&slot.leaves).descriptor;
         if slot.object && slot.leaves.len() == 1 {
-            let t = g.leaf_energy(slot.label, &descriptor);
-            let geometry = self.outlier_capped(slot.label, &slot.leaves, t.geometry, 1.0);
-            return Committed { energy: t.production + geometry, ..Committed::default() };
+            let t = g.energy_by_basis(slot.label, &descriptor, 0, &[0usize; 0], 0.0);
+            let shape = self.outlier_capped(slot.label, &slot.leaves, t.shape, 1.0);
+            return Committed { energy: ByBasis { shape, ..t }.total(), ..Committed::default() };
         }
         let mut members: Vec<Member> = Vec::new();
         let mut counts: Vec<usize>;
@@ -281,14 +281,11 @@ impl<'a> Search<'a> {
             }
             members.sort_unstable_by_key(|m| m.0);
         }
-        let pair_sum = if spatial && g.terms.spatial { self.pair_sum(i, &members) } else { 0.0 };
-        let t = g.internal_energy(slot.label, &descriptor, members.len(), &counts, pair_sum);
-        let geometry = if slot.object {
-            self.outlier_capped(slot.label, &slot.leaves, t.geometry, t_weight(members.len()))
-        } else {
-            t.geometry
-        };
-        let energy = own + t.production + geometry + t.spatial;
+        let pair_sum = if spatial && g.pair_terms_on() { self.pair_sum(i, &members) } else { 0.0 };
+        let t = g.energy_by_basis(slot.label, &descriptor, members.len(), &counts, pair_sum);
+        let shape =
+            if slot.object { self.outlier_capped(slot.label, &slot.leaves, t.shape, t_weight(members.len())) } else { t.shape };
+        let energy = ByBasis { shape, ..t }.total_from(own);
         Committed { energy, label: slot.label, members, pair_sum, valid: spatial }
     }
 
@@ -301,7 +298,7 @@ impl<'a> Search<'a> {
         cell.get()
     }
 
-    /// An object's geometry energy, at most what the null model gives its shape less the
+    /// An object's shape energy, at most what the null model gives its shape less the
     /// `unknown` threshold when no furniture label explains the shape better than that
     /// (when it will be marked unknown): such a shape is left an object of its own rather
     /// than merged into a neighbour whose geometry it spoils less than a wrong label
@@ -309,7 +306,7 @@ impl<'a> Search<'a> {
     /// made cheap.
     fn outlier_capped(&self, label: LabelId, leaves: &[usize], geometry: f64, t: f64) -> f64 {
         match self.unknown {
-            Some((null, tau)) if self.g.terms.geometry && !self.architecture.contains(&label) => {
+            Some((null, tau)) if self.g.terms.on(Term::Geometry) && !self.architecture.contains(&label) => {
                 let mut shape = self.shape(leaves);
                 let descriptor = shape.descriptor;
                 let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
@@ -330,7 +327,7 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// Σ over ordered member pairs of `log P_s` below node `i`: the committed sum with the
+    /// Σ over ordered member pairs of the pair terms' logs below node `i`: the committed sum with the
     /// pairs of changed members taken out and put back, or all pairs when the label changed.
     fn pair_sum(&self, i: usize, members: &[Member]) -> f64 {
         let label = self.slots[i].label;
@@ -340,7 +337,7 @@ impl<'a> Search<'a> {
             if leaves {
                 self.part_pairs.get(label, x.0, y.0)
             } else {
-                self.g.log_spatial_both(label, x.1, y.1, &x.2, &y.2)
+                self.g.log_pairs_both(label, x.1, y.1, &x.2, &y.2)
             }
         };
         let within = |set: &[&Member]| -> f64 {

@@ -9,7 +9,7 @@
 use crate::density::DiagGaussian;
 use crate::descriptor::{sample_scene, shape_descriptor};
 use crate::grammar::null::log_ratio;
-use crate::grammar::{Grammar, ParseNode, UNKNOWN};
+use crate::grammar::{Basis, Grammar, ParseNode, UNKNOWN};
 use crate::scene::{Content, Node, Scene};
 
 use super::Parse;
@@ -95,7 +95,7 @@ pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
         .filter(|((_, &unknown), _)| unknown)
         .map(|((n, _), own)| {
             let t = crate::grammar::energy::t_weight(n.children.len());
-            -t * null.log_pdf_as_clutter(&shape_descriptor(&samples, &n.leaves)) - own.geometry
+            -t * null.log_pdf_as_clutter(&shape_descriptor(&samples, &n.leaves)) - own.of_basis(Basis::Shape)
         })
         .sum();
     total + change
