@@ -51,6 +51,12 @@ pub struct GrammarFile {
     pub calibration: Option<Calibration>,
 }
 
+impl crate::interchange::Versioned for GrammarFile {
+    fn format(&self) -> &str {
+        &self.format
+    }
+}
+
 /// The null model of `unknown` (`grammar/null.rs`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

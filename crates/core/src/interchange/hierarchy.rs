@@ -38,6 +38,12 @@ pub struct HierarchyFile {
     pub timing: Option<BTreeMap<String, f64>>,
 }
 
+impl super::Versioned for HierarchyFile {
+    fn format(&self) -> &str {
+        &self.format
+    }
+}
+
 /// A node of the hierarchy file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -31,6 +31,12 @@ pub struct LeavesFile {
     pub truth: Option<NodeWire>,
 }
 
+impl super::Versioned for LeavesFile {
+    fn format(&self) -> &str {
+        &self.format
+    }
+}
+
 /// Wire form of [`Source`].
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

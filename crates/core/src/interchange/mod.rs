@@ -65,15 +65,37 @@ struct FormatOnly {
     format: Option<serde_json::Value>,
 }
 
+/// A file type with a `format` field naming its kind and version.
+pub(crate) trait Versioned {
+    /// The file's `format` value.
+    fn format(&self) -> &str;
+}
+
 /// Reads a JSON file into `T`, checking its `format` field first so that a file of another
 /// kind or version is named as such rather than as a confusing field error.
-pub(crate) fn read_json<T: DeserializeOwned>(file: &Path, expected: &'static str) -> Result<T, InterchangeError> {
+pub(crate) fn read_json<T: DeserializeOwned + Versioned>(file: &Path, expected: &'static str) -> Result<T, InterchangeError> {
     let text = std::fs::read_to_string(file).map_err(|io| InterchangeError::Read { file: file.display().to_string(), io })?;
     parse_json(file, &text, expected)
 }
 
-/// Parses JSON text (see [`read_json`]); `file` is only used in messages.
-pub(crate) fn parse_json<T: DeserializeOwned>(file: &Path, text: &str, expected: &'static str) -> Result<T, InterchangeError> {
+/// Parses JSON text (see [`read_json`]); `file` is only used in messages. A well-formed
+/// file of the expected format is read in one untracked pass; any other is read again
+/// the slow way, which finds the same value or names the problem: its format first, then
+/// the JSON path of the first bad value (on a 3.8 MB embedded grammar the two checking
+/// passes took three times the one).
+pub(crate) fn parse_json<T: DeserializeOwned + Versioned>(
+    file: &Path,
+    text: &str,
+    expected: &'static str,
+) -> Result<T, InterchangeError> {
+    // serde reads a struct from an array too: only an object may take the quick pass.
+    if text.trim_start().starts_with('{') {
+        if let Ok(value) = serde_json::from_str::<T>(text) {
+            if value.format() == expected {
+                return Ok(value);
+            }
+        }
+    }
     let syntax = |e: serde_json::Error| {
         let hint = non_finite_hint(text, &e);
         InterchangeError::invalid(file, format!("line {} column {}", e.line(), e.column()), format!("not valid JSON: {e}{hint}"))

@@ -141,7 +141,10 @@ pub fn load_grammar(source: &GrammarSource) -> Result<Vec<Grammar>, JobError> {
     Ok(match source {
         GrammarSource::File(p) => vec![file::load(p)?],
         GrammarSource::SceneType(t) => vec![embedded(t)??],
-        GrammarSource::Auto => defaults::scene_types().into_iter().map(|t| Ok(embedded(t)??)).collect::<Result<_, JobError>>()?,
+        // Seven JSON documents of 1-4 MB: read side by side, kept in their order.
+        GrammarSource::Auto => {
+            defaults::scene_types().into_par_iter().map(|t| Ok(embedded(t)??)).collect::<Result<_, JobError>>()?
+        }
     })
 }
 

@@ -18,6 +18,8 @@
 //! (`Builder::may_beat`); a combination that could not is skipped, which changes no
 //! state.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use rayon::prelude::*;
 
 use crate::descriptor::{sample_scene, shape_descriptor, SHAPE_DIMS};
@@ -124,6 +126,9 @@ impl Default for DpOptions {
     }
 }
 
+/// Bits of a NaN no bound has: a [`Context::pair_bound`] entry not computed yet.
+const NOT_YET: u64 = u64::MAX;
+
 /// A child in K: a candidate and its full label.
 type Kid = (CandId, LabelId);
 
@@ -179,8 +184,9 @@ struct Context<'a> {
     /// Most children per label ([`ChildrenBound`]).
     cap: Vec<usize>,
     /// Per label with a rule, [`Grammar::log_pairs_bound`] of each pair of its
-    /// right-hand positions (row-major).
-    pair_bound: Vec<Vec<f64>>,
+    /// right-hand positions (row-major), computed on first use: a bound tabulates the
+    /// KDEs of its layout models, and a small room reaches few of a grammar's models.
+    pair_bound: Vec<Box<[AtomicU64]>>,
     boxes: Vec<Aabb>,
     descriptors: Vec<[f64; SHAPE_DIMS]>,
 }
@@ -190,14 +196,28 @@ impl Context<'_> {
     /// right-hand position of `l` and children at `others` (position, count).
     fn cross_bound(&self, l: LabelId, counts: &[u16], others: &[(usize, u16)]) -> f64 {
         let n = counts.len();
-        let bound = &self.pair_bound[l];
         let mut sum = 0.0;
         for (a, &ca) in counts.iter().enumerate().filter(|(_, &c)| c > 0) {
             for &(b, cb) in others {
-                sum += f64::from(ca) * f64::from(cb) * bound[a * n + b];
+                sum += f64::from(ca) * f64::from(cb) * self.pair_bound(l, a * n + b);
             }
         }
         sum
+    }
+
+    /// `pair_bound[l][i]`, computed the first time it is asked for (NaN until then; two
+    /// threads computing it store the same bits).
+    fn pair_bound(&self, l: LabelId, i: usize) -> f64 {
+        let entry = &self.pair_bound[l][i];
+        match entry.load(Ordering::Relaxed) {
+            NOT_YET => {
+                let n = self.g.rules[l].as_ref().map_or(0, |r| r.rhs.len());
+                let bound = self.g.log_pairs_bound(l, i / n, i % n);
+                entry.store(bound.to_bits(), Ordering::Relaxed);
+                bound
+            }
+            bits => f64::from_bits(bits),
+        }
     }
 
     /// Σ of the pair terms' logs over ordered pairs across the two child lists.
@@ -312,12 +332,18 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
                         continue;
                     }
                     let (ky, kz) = ([(y, fy.label)], [(z, fz.label)]);
-                    let pair = ctx.cross(l, &ky, &kz);
+                    let (at_y, at_z) = (ctx.pos[l][fy.label] as usize, ctx.pos[l][fz.label] as usize);
                     counts.clear();
                     counts.resize(ctx.g.rules[l].as_ref().map_or(0, |r| r.rhs.len()), 0);
-                    counts[ctx.pos[l][fy.label] as usize] += 1;
-                    counts[ctx.pos[l][fz.label] as usize] += 1;
-                    b.offer(ctx, x, l, Cover { kids: [&ky, &kz], counts: &counts, pair_sum: pair, s: fy.q + fz.q });
+                    counts[at_y] += 1;
+                    counts[at_z] += 1;
+                    let bound = ctx.pair_bound(l, at_y * counts.len() + at_z);
+                    let cover = Cover { kids: [&ky, &kz], counts: &counts, pair_sum: bound, s: fy.q + fz.q };
+                    if !b.may_beat(ctx, x, l, &cover) {
+                        continue;
+                    }
+                    let pair = ctx.cross(l, &ky, &kz);
+                    b.offer(ctx, x, l, Cover { pair_sum: pair, ..cover });
                 }
             }
         }
@@ -469,7 +495,7 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
     let pair_bound = (0..n_labels)
         .map(|l| {
             let n = g.rules[l].as_ref().map_or(0, |r| r.rhs.len());
-            (0..n * n).map(|i| g.log_pairs_bound(l, i / n, i % n)).collect()
+            (0..n * n).map(|_| AtomicU64::new(NOT_YET)).collect()
         })
         .collect();
     // Leaf i is candidate i: the singletons come first. The tables take at most a quarter
