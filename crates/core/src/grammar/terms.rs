@@ -1,8 +1,9 @@
 //! The energy terms: the one list of them. A node's energy E(x) = −T(x) log(P_prod P_g
 //! P*_s) is a sum of terms, each `−T(x) log` of one factor (Eq. 2-9). Everything that
-//! names the terms is derived from [`Term::ALL`]: the sums, the switches of the ablation
-//! (`--disable-term`), the hierarchy file's energy fields and the `energy` command's
-//! columns. How each term is computed is in `energy.rs`, dispatched on [`Term`] there.
+//! names the terms is derived from [`Term::ALL`] and its methods: the sums, the switches
+//! of the ablation (`--disable-term`), the hierarchy file's energy fields and the
+//! `energy` command's columns. How each term is computed is in `energy.rs`, dispatched
+//! on [`Term`] there.
 //!
 //! The searches (the DP, exact search, the refinement, the confidence's changes) do not
 //! name terms: they score a node by its [`Basis`], what its terms are computed from, and
@@ -65,6 +66,15 @@ impl Term {
     /// cannot: a hierarchy without derivation probabilities is no parse under a grammar.
     pub const fn switchable(self) -> bool {
         !matches!(self, Term::Production)
+    }
+
+    /// What it is, for the command line's help.
+    pub const fn help(self) -> &'static str {
+        match self {
+            Term::Production => "The production term (Eq. 2)",
+            Term::Geometry => "The geometry term (Eq. 3)",
+            Term::Spatial => "The spatial term (Eq. 4, 8)",
+        }
     }
 
     fn index(self) -> usize {
@@ -214,9 +224,7 @@ impl TermSwitch {
     /// What it switches off, for the command line's help.
     pub fn help(self) -> &'static str {
         match self {
-            TermSwitch::Term(Term::Geometry) => "The geometry term (Eq. 3)",
-            TermSwitch::Term(Term::Spatial) => "The spatial term (Eq. 4, 8)",
-            TermSwitch::Term(t) => t.name(),
+            TermSwitch::Term(t) => t.help(),
             TermSwitch::Cardinality => "The cardinality factors of Eq. 2",
         }
     }
