@@ -180,6 +180,8 @@ struct Context<'a> {
     pos: Vec<Vec<i16>>,
     /// Non-terminals whose right-hand side holds each label.
     parents: Vec<Vec<LabelId>>,
+    /// Each label's right-hand side, ascending (empty without a rule).
+    rhs: Vec<Vec<LabelId>>,
     order: Vec<LabelId>,
     /// Most children per label ([`ChildrenBound`]).
     cap: Vec<usize>,
@@ -237,6 +239,19 @@ impl Context<'_> {
             }
         }
         sum
+    }
+}
+
+/// Into `out`, the indices of the states of `full` (ascending by label) whose label is on
+/// a rule's right-hand side `rhs` (ascending; `pos` its positions), in their order: by
+/// binary search when the rule has few labels (an object over its parts has one), by a
+/// scan otherwise.
+fn joinable(rhs: &[LabelId], full: &[Full], pos: &[i16], out: &mut Vec<usize>) {
+    out.clear();
+    if rhs.len() * 4 <= full.len() {
+        out.extend(rhs.iter().filter_map(|&c| full.binary_search_by_key(&c, |f| f.label).ok()));
+    } else {
+        out.extend((0..full.len()).filter(|&i| pos[full[i].label] >= 0));
     }
 }
 
@@ -322,6 +337,7 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
         }
     }
     let mut counts: Vec<u16> = Vec::new();
+    let mut matched: Vec<usize> = Vec::new();
     for &(y, z) in &cands.partitions[x as usize] {
         let (sy, sz) = (&states[y as usize], &states[z as usize]);
         // full + full: l → j k and l′ → j k
@@ -350,12 +366,14 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
         // partial + full (either side): l → l′ k and l′ → l′ k
         for (ps, fs, fc) in [(sy, sz, z), (sz, sy, y)] {
             for p in &ps.partial {
-                for f in &fs.full {
-                    let l = p.label;
+                let l = p.label;
+                if p.kids.len() >= ctx.cap[l] {
+                    continue;
+                }
+                joinable(&ctx.rhs[l], &fs.full, &ctx.pos[l], &mut matched);
+                for &i in &matched {
+                    let f = &fs.full[i];
                     let at = ctx.pos[l][f.label];
-                    if at < 0 || p.kids.len() >= ctx.cap[l] {
-                        continue;
-                    }
                     let kid = [(fc, f.label)];
                     counts.clear();
                     counts.extend_from_slice(&p.counts);
@@ -502,7 +520,14 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
     // of a memory ceiling.
     let budget = PART_PAIRS_BUDGET.min(options.max_memory.map_or(usize::MAX, |max| max / 4));
     let part_pairs = PartPairs::new(g, &leaf_boxes, budget);
-    let ctx = Context { g, part_pairs, pos, parents, order: g.children_first_order(), cap, pair_bound, boxes, descriptors };
+    let rhs = (0..n_labels)
+        .map(|l| {
+            let mut labels = g.rules[l].as_ref().map_or_else(Vec::new, |r| r.rhs.clone());
+            labels.sort_unstable();
+            labels
+        })
+        .collect();
+    let ctx = Context { g, part_pairs, pos, parents, rhs, order: g.children_first_order(), cap, pair_bound, boxes, descriptors };
     let mut states: Vec<States> = vec![States::default(); cands.len()];
     let mut held = cands.bytes() + cands.len() * std::mem::size_of::<States>();
     crate::progress::stage("grouping candidates", cands.len() as u64);
