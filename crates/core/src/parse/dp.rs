@@ -18,7 +18,7 @@
 //! (`Builder::may_beat`); a combination that could not is skipped, which changes no
 //! state.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 
 use rayon::prelude::*;
 
@@ -31,7 +31,7 @@ use crate::scene::Scene;
 
 use super::candidates::{propose, CandId, CandidateOptions, Candidates};
 use super::objects::{hierarchy_merges, propose_objects, ObjectOptions};
-use super::part_pairs::{PartPairs, PART_PAIRS_BUDGET};
+use super::part_pairs::{remembered, PartPairs, NOT_YET, PART_PAIRS_BUDGET};
 use super::{missing_true_internal, Parse, ParseError, ParseStats};
 
 /// Settings of the DP parser.
@@ -126,9 +126,6 @@ impl Default for DpOptions {
     }
 }
 
-/// Bits of a NaN no bound has: a [`Context::pair_bound`] entry not computed yet.
-const NOT_YET: u64 = u64::MAX;
-
 /// A child in K: a candidate and its full label.
 type Kid = (CandId, LabelId);
 
@@ -207,19 +204,12 @@ impl Context<'_> {
         sum
     }
 
-    /// `pair_bound[l][i]`, computed the first time it is asked for (NaN until then; two
-    /// threads computing it store the same bits).
+    /// `pair_bound[l][i]`, computed the first time it is asked for.
     fn pair_bound(&self, l: LabelId, i: usize) -> f64 {
-        let entry = &self.pair_bound[l][i];
-        match entry.load(Ordering::Relaxed) {
-            NOT_YET => {
-                let n = self.g.rules[l].as_ref().map_or(0, |r| r.rhs.len());
-                let bound = self.g.log_pairs_bound(l, i / n, i % n);
-                entry.store(bound.to_bits(), Ordering::Relaxed);
-                bound
-            }
-            bits => f64::from_bits(bits),
-        }
+        remembered(&self.pair_bound[l][i], || {
+            let n = self.g.rules[l].as_ref().map_or(0, |r| r.rhs.len());
+            self.g.log_pairs_bound(l, i / n, i % n)
+        })
     }
 
     /// Σ of the pair terms' logs over ordered pairs across the two child lists.

@@ -20,8 +20,22 @@ use crate::mesh::Aabb;
 /// Bytes the tables of one scene may hold together; labels past it are computed directly.
 pub const PART_PAIRS_BUDGET: usize = 256 << 20;
 
-/// Bits of a NaN that no computed layout term has: the entry is not computed yet.
-const EMPTY: u64 = u64::MAX;
+/// Bits of a NaN that no computed value has: an entry of a table filled on first use
+/// ([`remembered`]) that is not computed yet.
+pub(super) const NOT_YET: u64 = u64::MAX;
+
+/// The value `entry` holds, computed and stored the first time: a table that threads
+/// fill at once, where two threads computing one entry store the same bits.
+pub(super) fn remembered(entry: &AtomicU64, compute: impl FnOnce() -> f64) -> f64 {
+    match entry.load(Ordering::Relaxed) {
+        NOT_YET => {
+            let value = compute();
+            entry.store(value.to_bits(), Ordering::Relaxed);
+            value
+        }
+        bits => f64::from_bits(bits),
+    }
+}
 
 /// Memoised `log_pairs_both` of leaf pairs under the labels of one right-hand position.
 pub struct PartPairs<'a> {
@@ -66,17 +80,11 @@ impl<'a> PartPairs<'a> {
             let fits = self
                 .bytes
                 .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |held| (held + bytes <= self.budget).then_some(held + bytes));
-            fits.is_ok().then(|| (0..n * n).map(|_| AtomicU64::new(EMPTY)).collect())
+            fits.is_ok().then(|| (0..n * n).map(|_| AtomicU64::new(NOT_YET)).collect())
         });
-        let Some(table) = table else { return compute() };
-        let entry = &table[a * n + b];
-        match entry.load(Ordering::Relaxed) {
-            EMPTY => {
-                let value = compute();
-                entry.store(value.to_bits(), Ordering::Relaxed);
-                value
-            }
-            bits => f64::from_bits(bits),
+        match table {
+            Some(table) => remembered(&table[a * n + b], compute),
+            None => compute(),
         }
     }
 

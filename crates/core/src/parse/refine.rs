@@ -259,7 +259,7 @@ impl<'a> Search<'a> {
         let invalid = Committed { energy: f64::INFINITY, ..Committed::default() };
         let descriptor = self.shape(&slot.leaves).descriptor;
         if slot.object && slot.leaves.len() == 1 {
-            let t = g.energy_by_basis(slot.label, &descriptor, 0, &[0usize; 0], 0.0);
+            let t = g.energy_by_basis::<usize>(slot.label, &descriptor, 0, &[], 0.0);
             let shape = self.outlier_capped(slot.label, &slot.leaves, t.shape, 1.0);
             return Committed { energy: ByBasis { shape, ..t }.total(), ..Committed::default() };
         }
@@ -327,8 +327,9 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// Σ over ordered member pairs of the pair terms' logs below node `i`: the committed sum with the
-    /// pairs of changed members taken out and put back, or all pairs when the label changed.
+    /// Σ over ordered member pairs of the pair terms' logs below node `i`: the committed
+    /// sum with the pairs of changed members taken out and put back, or all pairs when the
+    /// label changed.
     fn pair_sum(&self, i: usize, members: &[Member]) -> f64 {
         let label = self.slots[i].label;
         // An object's members are its leaves.
