@@ -25,6 +25,7 @@ use crate::grammar::{ByBasis, Grammar, LabelId, LabelKind, NullModel, ParseNode,
 use crate::mesh::Aabb;
 
 use super::part_pairs::{PartPairs, PART_PAIRS_BUDGET};
+use super::unknown::outlier_shape_energy;
 
 /// Settings of the refinement.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -298,19 +299,18 @@ impl<'a> Search<'a> {
         cell.get()
     }
 
-    /// An object's shape energy, at most what the null model gives its shape less the
-    /// `unknown` threshold when no furniture label explains the shape better than that
-    /// (when it will be marked unknown): such a shape is left an object of its own rather
-    /// than merged into a neighbour whose geometry it spoils less than a wrong label
-    /// costs. A shape some label explains keeps its full cost, so a wrong label is not
-    /// made cheap.
+    /// An object's shape energy, at most [`outlier_shape_energy`] when no furniture label
+    /// explains the shape better than the null model by the `unknown` threshold (when it
+    /// will be marked unknown): such a shape is left an object of its own rather than
+    /// merged into a neighbour whose geometry it spoils less than a wrong label costs. A
+    /// shape some label explains keeps its full cost, so a wrong label is not made cheap.
     fn outlier_capped(&self, label: LabelId, leaves: &[usize], geometry: f64, t: f64) -> f64 {
         match self.unknown {
             Some((null, tau)) if self.g.terms.on(Term::Geometry) && !self.architecture.contains(&label) => {
                 let mut shape = self.shape(leaves);
                 let descriptor = shape.descriptor;
                 let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
-                let cap = -t * (null_log + tau);
+                let cap = outlier_shape_energy(t, null_log, tau);
                 // The labels are searched only where the cap binds: most objects fit theirs.
                 if geometry <= cap {
                     return geometry;

@@ -62,6 +62,16 @@ pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: Un
     pre_order(&parse.tree, &is_unknown, &mut parse.unknown);
 }
 
+/// The shape energy of an object the null model explains and no label does (one that
+/// will be marked unknown), where the refinement charges it (`refine.rs`): what the null
+/// model gives its shape, weighted by `t` (the object's T(x), like any shape term), less
+/// the threshold once. Once per object, as the marking weighs an object: granted per part
+/// (`t` times), it paid the descent hundreds of nats to cut a plant of 63 leaves into
+/// four unknown pieces (`docs/algorithm.md`, "Refinement").
+pub fn outlier_shape_energy(t: f64, null_log_pdf: f64, threshold: f64) -> f64 {
+    -t * null_log_pdf - threshold
+}
+
 /// The energy by which grammars compete for a scene (`--grammar auto`, `job.rs`): the
 /// parse's energy with the shape of each object left `unknown` explained as clutter
 /// instead of by its label, `−T(x) log P_clutter(x)` in place of `−T(x) log P_g(l, x)`
@@ -126,5 +136,21 @@ fn relabel(g: &Grammar, n: &ParseNode, marks: &mut impl Iterator<Item = bool>) -
         Node { label, content: Content::Leaves(n.leaves.clone()) }
     } else {
         Node { label, content: Content::Children(n.children.iter().map(|c| relabel(g, c, marks)).collect()) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::outlier_shape_energy;
+
+    #[test]
+    fn an_outlier_is_charged_its_weighted_null_energy_less_the_threshold_once() {
+        // T(x) = 4 (five parts), log P_null = 2.5, τ = 8: −4 · 2.5 − 8
+        assert_eq!(outlier_shape_energy(4.0, 2.5, 8.0), -18.0);
+        // Cut into pieces of T 1 and 2 (two and three parts) whose shapes the null model
+        // gives the same density, the pieces together gain one more τ, not T(x) of them.
+        let whole = outlier_shape_energy(4.0, 2.5, 8.0);
+        let pieces = outlier_shape_energy(1.0, 2.5, 8.0) + outlier_shape_energy(2.0, 2.5, 8.0);
+        assert_eq!(pieces - whole, 2.5 - 8.0);
     }
 }
