@@ -209,6 +209,19 @@ impl Bridge {
         Bridge { server: Some(Arc::new(Mutex::new(None))), ..self }
     }
 
+    /// Starts the long-lived bridge now, if this bridge has one and it is not running, so
+    /// that its interpreter and usd-core load while the caller does other work (a batch
+    /// worker loads its grammars). A start that fails is left to the first command, which
+    /// tries again and reports it.
+    pub fn warm(&self) {
+        if let Some(server) = &self.server {
+            let mut slot = server.lock().unwrap_or_else(PoisonError::into_inner);
+            if slot.is_none() {
+                *slot = self.start_server().ok();
+            }
+        }
+    }
+
     /// The long-lived bridge's process id, while it runs.
     pub fn server_pid(&self) -> Option<u32> {
         let server = self.server.as_ref()?.lock().unwrap_or_else(PoisonError::into_inner);

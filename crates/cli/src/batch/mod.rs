@@ -75,7 +75,9 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         return dask(&args, address, bridge);
     }
     let plan = plan::plan(&args.inputs, &options).map_err(bad)?;
-    protect_dependencies(&plan, bridge)?;
+    if args.dry_run {
+        protect_dependencies(&plan, bridge)?;
+    }
     let plan::Counts { convert, skip, reject, quarantine } = plan.counts();
     let planned = format!(
         "{} files: {convert} to convert, {skip} already done, {reject} refused (over a limit or unreadable), {quarantine} quarantined (failed too often)",
@@ -100,8 +102,6 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
         }
         return Ok(ExitCode::SUCCESS);
     }
-    std::fs::create_dir_all(&options.out_dir)
-        .with_context(|| format!("{}: cannot create the output folder", options.out_dir.display()))?;
     let cores = run::cores();
     let jobs = args.jobs.unwrap_or(cores).max(1);
     let mut global_args: Vec<OsString> = Vec::new();
@@ -141,7 +141,14 @@ pub fn batch(args: BatchArgs, bridge: &Bridge, python: Option<&Path>) -> Result<
             options.out_dir.display()
         );
     }
-    let summary = run::run(&plan, &opts).map_err(anyhow::Error::new)?;
+    // The workers start their interpreters and load their grammars while the bridge
+    // lists the inputs' dependencies; they write nothing until they are given a file, and
+    // a refused batch closes their input, which ends them.
+    let workers = run::start_workers(&opts, opts.jobs.min(convert));
+    protect_dependencies(&plan, bridge)?;
+    std::fs::create_dir_all(&options.out_dir)
+        .with_context(|| format!("{}: cannot create the output folder", options.out_dir.display()))?;
+    let summary = run::run(&plan, &opts, workers).map_err(anyhow::Error::new)?;
     eprintln!(
         "batch: {} done, {} skipped, {} failed, {} quarantined of {} in {:.1} s ({:.2} files/s); report {}",
         summary.done,
@@ -257,6 +264,8 @@ pub fn worker(args: WorkerArgs, bridge: &Bridge) -> Result<ExitCode> {
         min_confidence: args.min_confidence,
         ..ParseJob::default()
     };
+    // The bridge's interpreter and usd-core load while the grammars do.
+    bridge.warm();
     let grammars = job::load_grammar(&job.grammar).map_err(|e| BadInput(e.to_string()))?;
     worker::serve(std::io::stdin().lock(), std::io::stdout().lock(), &job, &grammars, bridge, args.self_contained)?;
     Ok(ExitCode::SUCCESS)

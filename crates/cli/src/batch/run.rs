@@ -80,8 +80,16 @@ pub fn cores() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
-/// Runs the plan's conversions and appends their records and a summary to the report.
-pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> {
+/// Starts `n` workers ahead of their first file, so that their interpreters, usd-core and
+/// grammars load while the batch is still being checked. One that cannot start is
+/// started again, and its failure recorded, at the first file of its slot.
+pub fn start_workers(opts: &RunOptions, n: usize) -> Vec<Worker> {
+    (0..n).filter_map(|_| Worker::start(opts).ok()).collect()
+}
+
+/// Runs the plan's conversions on the `ready` workers (and more, started as needed, up to
+/// `opts.jobs`) and appends their records and a summary to the report.
+pub fn run(plan: &Plan, opts: &RunOptions, ready: Vec<Worker>) -> Result<SummaryRecord, BatchError> {
     let report_path = plan.options.report_path();
     if let Some(dir) = report_path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| BatchError::io(dir, e))?;
@@ -107,12 +115,13 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
     let next = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<FileRecord>();
     let workers = opts.jobs.clamp(1, todo.len().max(1));
+    let ready = std::sync::Mutex::new(ready);
     let result = std::thread::scope(|s| {
         for _ in 0..workers {
             let tx = tx.clone();
-            let (todo, next) = (&todo, &next);
+            let (todo, next, ready) = (&todo, &next, &ready);
             s.spawn(move || {
-                let mut worker = None;
+                let mut worker = ready.lock().unwrap_or_else(std::sync::PoisonError::into_inner).pop();
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(item) = todo.get(i) else { break };
@@ -155,7 +164,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<SummaryRecord, BatchError> 
 
 /// A worker process converting file after file: its requests pipe, its reply lines and
 /// the end of its stderr since the current file began.
-struct Worker {
+pub struct Worker {
     pid: libc::pid_t,
     requests: ChildStdin,
     replies: mpsc::Receiver<String>,
