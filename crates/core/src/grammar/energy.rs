@@ -421,10 +421,14 @@ pub fn build_parse_node(
 /// Each leaf's log-likelihood under the geometry term of every object and part label
 /// (−∞ for the other labels), indexed `[leaf][label]`.
 pub fn leaf_log_geometry(g: &Grammar, scene: &Scene) -> Vec<Vec<f64>> {
-    let samples = sample_scene(scene, g.options.sample_seed);
-    (0..scene.leaves.len())
+    leaf_log_geometry_sampled(g, &sample_scene(scene, g.options.sample_seed))
+}
+
+/// [`leaf_log_geometry`] of a scene's samples, already drawn with the grammar's seed.
+pub fn leaf_log_geometry_sampled(g: &Grammar, samples: &[LeafSamples]) -> Vec<Vec<f64>> {
+    (0..samples.len())
         .map(|leaf| {
-            let d = shape_descriptor(&samples, &[leaf]);
+            let d = shape_descriptor(samples, &[leaf]);
             (0..g.labels.len())
                 .map(|l| match g.labels[l].kind {
                     LabelKind::Object | LabelKind::Part => g.geometry[l].log_pdf(&d),

@@ -8,13 +8,15 @@ use std::path::PathBuf;
 
 use rayon::prelude::*;
 
+use crate::descriptor::{sample_scene, LeafSamples};
 use crate::grammar::{self, file, Grammar, GrammarError, LearnOptions, TermMask};
 use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
 use crate::parse::rooms::{annotated_rooms, find_rooms, RoomOptions, HOUSE};
 use crate::parse::select;
-use crate::parse::unknown::selection_energy;
-use crate::parse::{mark_confidence, mark_unknown, parse_with_structure, score, DpOptions, Parse, ParseError};
+use crate::parse::structure::structure_sampled;
+use crate::parse::unknown::{mark_unknown_sampled, selection_energy_sampled};
+use crate::parse::{mark_confidence_sampled, parse_with_structure, score, DpOptions, Parse, ParseError};
 use crate::scene::{Node, Scene};
 use crate::{baseline, defaults};
 
@@ -68,9 +70,18 @@ impl Method {
     /// left unknown and confidences marked.
     pub fn parse(self, g: &Grammar, scene: &Scene, dp: &DpOptions) -> Result<Parse, ParseError> {
         match self {
+            Method::Hierarchical | Method::Flat => parse_with_structure(g, scene, dp),
+            _ => self.parse_sampled(g, scene, &[], dp),
+        }
+    }
+
+    /// [`Method::parse`] on the scene's samples, already drawn with the grammar's seed
+    /// (the baselines draw their own).
+    fn parse_sampled(self, g: &Grammar, scene: &Scene, samples: &[LeafSamples], dp: &DpOptions) -> Result<Parse, ParseError> {
+        match self {
             Method::ShapeOnly => Ok(baseline::shape_only(g, scene)),
             Method::Exact => exact_parse(g, scene),
-            Method::Hierarchical | Method::Flat => parse_with_structure(g, scene, dp),
+            Method::Hierarchical | Method::Flat => structure_sampled(g, scene, samples, dp),
         }
     }
 
@@ -230,6 +241,8 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
     } else {
         (0..n).collect()
     };
+    // The scene's samples, drawn once per seed: every step below reads them.
+    let mut drawn: Vec<(u64, Vec<LeafSamples>)> = Vec::new();
     for (k, &i) in shortlist.iter().enumerate() {
         let g = &grammars[i];
         crate::progress::phase(&if n > 1 {
@@ -237,9 +250,10 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
         } else {
             format!("{room}parsing")
         });
-        let mut p = job.method.parse(g, scene, &dp)?;
-        mark_unknown(g, scene, &mut p, job.dp.unknown);
-        let e = if n > 1 { selection_energy(g, scene, &p) } else { p.energy.total() };
+        let samples = drawn_once(&mut drawn, scene, g.options.sample_seed);
+        let mut p = job.method.parse_sampled(g, scene, samples, &dp)?;
+        mark_unknown_sampled(g, samples, &mut p, job.dp.unknown);
+        let e = if n > 1 { selection_energy_sampled(g, samples, &p) } else { p.energy.total() };
         if best.as_ref().is_none_or(|(_, _, b)| e < *b) {
             best = Some((i, p, e));
         }
@@ -250,9 +264,21 @@ fn best_parse(job: &ParseJob, grammars: &[Grammar], scene: &Scene, room: &str) -
     // rules, which the confidence's changes of a parse need.
     if job.method != Method::ShapeOnly {
         crate::progress::stage("confidence", 0);
-        mark_confidence(g, scene, &mut p, job.min_confidence);
+        mark_confidence_sampled(g, drawn_once(&mut drawn, scene, g.options.sample_seed), &mut p, job.min_confidence);
     }
     Ok((i, p))
+}
+
+/// The scene's samples under `seed`, drawn the first time they are asked for.
+fn drawn_once<'a>(drawn: &'a mut Vec<(u64, Vec<LeafSamples>)>, scene: &Scene, seed: u64) -> &'a [LeafSamples] {
+    let k = match drawn.iter().position(|(s, _)| *s == seed) {
+        Some(k) => k,
+        None => {
+            drawn.push((seed, sample_scene(scene, seed)));
+            drawn.len() - 1
+        }
+    };
+    &drawn[k].1
 }
 
 /// Learns a grammar from annotated scenes (the `train` command and `engine.train`), the

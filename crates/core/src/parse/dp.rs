@@ -22,7 +22,7 @@ use std::sync::atomic::AtomicU64;
 
 use rayon::prelude::*;
 
-use crate::descriptor::{sample_scene, shape_descriptor, SHAPE_DIMS};
+use crate::descriptor::{sample_scene, shape_descriptor, LeafSamples, SHAPE_DIMS};
 use crate::grammar::energy::union_box;
 use crate::grammar::{Grammar, LabelId, LabelKind, ParseNode};
 use crate::limits::format_bytes;
@@ -453,16 +453,20 @@ fn compute_states(ctx: &Context, cands: &Candidates, states: &[States], x: CandI
 /// Where the children bound leaves no parse (leaves that only groups may hold, more of
 /// them than the bound lets its groups take), the search runs again without it.
 pub fn parse_scene(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
-    match search(g, scene, options) {
+    parse_sampled(g, scene, &sample_scene(scene, g.options.sample_seed), options)
+}
+
+/// [`parse_scene`] on the scene's samples, already drawn with the grammar's seed.
+pub fn parse_sampled(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptions) -> Result<Parse, ParseError> {
+    match search(g, scene, samples, options) {
         Err(ParseError::NoParse { .. }) if options.children.is_some() => {
-            search(g, scene, &DpOptions { children: None, ..*options })
+            search(g, scene, samples, &DpOptions { children: None, ..*options })
         }
         found => found,
     }
 }
 
-fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
-    let samples = sample_scene(scene, g.options.sample_seed);
+fn search(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptions) -> Result<Parse, ParseError> {
     let leaf_boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
     let over = |held: usize, size: usize| ParseError::OverMemory {
         scene: scene.id.clone(),
@@ -487,7 +491,7 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
         .par_iter()
         .map(|l| {
             let l: Vec<usize> = l.iter().map(|&i| i as usize).collect();
-            (shape_descriptor(&samples, &l), union_box(&samples, &l))
+            (shape_descriptor(samples, &l), union_box(samples, &l))
         })
         .unzip();
     let n_labels = g.labels.len();
@@ -543,7 +547,7 @@ fn search(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, Pars
         return Err(no_parse(format!("no state labels the whole scene {:?}", g.name(g.axiom))));
     }
     let tree = rebuild(&states, &cands.leaves, root, g.axiom);
-    let (energy, node_energies) = g.tree_energy(&samples, &tree);
+    let (energy, node_energies) = g.tree_energy(samples, &tree);
     let stats = ParseStats {
         leaves: scene.leaves.len(),
         candidates: cands.len(),

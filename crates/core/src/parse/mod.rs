@@ -14,6 +14,7 @@ pub mod select;
 pub mod structure;
 pub mod unknown;
 
+use crate::descriptor::LeafSamples;
 use crate::grammar::{Grammar, ParseNode, Terms};
 use crate::scene::{Node, Scene};
 
@@ -131,8 +132,12 @@ pub fn missing_true_internal(truth: &Node, candidates: &Candidates) -> f64 {
 /// Sets `parse.confidence` under `g`'s calibration, and with `min_confidence`, marks every
 /// node less sure than it `unknown` (its leaves stay where the parse put them).
 pub fn mark_confidence(g: &Grammar, scene: &Scene, parse: &mut Parse, min_confidence: Option<f64>) {
-    let samples = crate::descriptor::sample_scene(scene, g.options.sample_seed);
-    parse.confidence = confidence::confidences(g, &samples, &parse.tree);
+    mark_confidence_sampled(g, &crate::descriptor::sample_scene(scene, g.options.sample_seed), parse, min_confidence);
+}
+
+/// [`mark_confidence`] on the scene's samples, already drawn with the grammar's seed.
+pub fn mark_confidence_sampled(g: &Grammar, samples: &[LeafSamples], parse: &mut Parse, min_confidence: Option<f64>) {
+    parse.confidence = confidence::confidences(g, samples, &parse.tree);
     if let Some(min) = min_confidence {
         parse.unknown.resize(parse.confidence.len(), false);
         for (u, c) in parse.unknown.iter_mut().zip(&parse.confidence) {

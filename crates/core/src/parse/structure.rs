@@ -17,29 +17,34 @@
 //! They are joined below the root and the whole tree is scored by the energy function.
 //! Measured on ProcTHOR-1k in `docs/algorithm.md`.
 
-use crate::grammar::energy::{best_object, leaf_log_geometry};
+use crate::grammar::energy::{best_object, leaf_log_geometry_sampled};
 use crate::grammar::{Grammar, LabelKind, ParseNode};
 use crate::scene::Scene;
 
-use crate::descriptor::sample_scene;
+use crate::descriptor::{sample_scene, LeafSamples};
 use crate::mesh::Aabb;
 
+use super::dp::parse_sampled;
 use super::objects::{merge_sets, propose_objects};
 use super::refine::refine;
-use super::{parse_scene, score, DpOptions, Parse, ParseError, ParseStats};
+use super::{DpOptions, Parse, ParseError, ParseStats};
 
 /// Parses `scene`, taking the architecture out first when the grammar models it, then
 /// refines the DP's parse by local search (`refine.rs`) unless told not to.
 pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
-    let parse = structured(g, scene, options)?;
+    structure_sampled(g, scene, &sample_scene(scene, g.options.sample_seed), options)
+}
+
+/// [`parse_with_structure`] on the scene's samples, already drawn with the grammar's seed:
+/// the architecture test, the search, its scoring and the refinement share them.
+pub fn structure_sampled(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptions) -> Result<Parse, ParseError> {
+    let parse = structured(g, scene, samples, options)?;
     let Some(refine_options) = options.refine else { return Ok(parse) };
     crate::progress::stage("refining", 0);
-    let samples = sample_scene(scene, g.options.sample_seed);
     let boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
     let pieces = merge_sets(boxes.len(), &propose_objects(&boxes, &options.objects.unwrap_or_default()));
-    let tree = refine(g, &samples, &parse.tree, &pieces, &refine_options, options.unknown.under(g));
-    // Scored on the samples already drawn, not drawn a third time.
-    let (energy, node_energies) = g.tree_energy(&samples, &tree);
+    let tree = refine(g, samples, &parse.tree, &pieces, &refine_options, options.unknown.under(g));
+    let (energy, node_energies) = g.tree_energy(samples, &tree);
     Ok(Parse {
         tree,
         energy,
@@ -50,11 +55,11 @@ pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> 
     })
 }
 
-fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
+fn structured(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptions) -> Result<Parse, ParseError> {
     let structure = g.architecture();
     let loose = if options.loose_margin.is_finite() { loose_only(g) } else { Vec::new() };
     if structure.is_none() && loose.is_empty() {
-        return parse_scene(g, scene, options);
+        return parse_sampled(g, scene, samples, options);
     }
     let parts = structure.as_ref().map(|(_, p)| p.clone()).unwrap_or_default();
     // A loose object is taken out only when its shape is surely not a group member's, nor
@@ -77,7 +82,7 @@ fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, 
         .collect();
     // Leaves in order, so `kept` is ascending.
     let (mut arch, mut loose_nodes, mut kept) = (Vec::new(), Vec::new(), Vec::new());
-    let rows = leaf_log_geometry(g, scene);
+    let rows = leaf_log_geometry_sampled(g, samples);
     for (leaf, row) in rows.iter().enumerate() {
         let (label, lp) = best_object(g, row);
         let node = ParseNode { label, leaves: vec![leaf], children: vec![] };
@@ -98,10 +103,11 @@ fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, 
     }
     arch.sort_by_key(|n| n.leaves[0]);
     if (arch.is_empty() && loose_nodes.is_empty()) || kept.is_empty() {
-        return parse_scene(g, scene, options);
+        return parse_sampled(g, scene, samples, options);
     }
     // With the truth over the furniture, for the search's missing-candidates statistic.
-    let sub = parse_scene(g, &scene.subset(&kept), options)?;
+    let kept_samples: Vec<LeafSamples> = kept.iter().map(|&l| samples[l].clone()).collect();
+    let sub = parse_sampled(g, &scene.subset(&kept), &kept_samples, options)?;
     let mut root = renumber(sub.tree, &kept);
     root.children.extend(loose_nodes);
     if let (Some((structure, _)), false) = (structure, arch.is_empty()) {
@@ -109,9 +115,9 @@ fn structured(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, 
         root.children.push(ParseNode { label: structure, leaves: arch_leaves, children: arch });
     }
     root.leaves = (0..scene.leaves.len()).collect();
-    let mut parse = score(g, scene, root);
-    parse.stats = ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
-    Ok(parse)
+    let (energy, node_energies) = g.tree_energy(samples, &root);
+    let stats = ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
+    Ok(Parse { tree: root, energy, node_energies, stats, unknown: Vec::new(), confidence: Vec::new() })
 }
 
 /// Faces of one wall are this close (m), and its pieces touch within this distance.

@@ -7,7 +7,7 @@
 //! pipeline a wrong label costs more than no label.
 
 use crate::density::DiagGaussian;
-use crate::descriptor::{sample_scene, shape_descriptor};
+use crate::descriptor::{sample_scene, shape_descriptor, LeafSamples};
 use crate::grammar::null::log_ratio;
 use crate::grammar::{Basis, Grammar, ParseNode, UNKNOWN};
 use crate::scene::{Content, Node, Scene};
@@ -42,10 +42,19 @@ impl UnknownThreshold {
 /// objects the grammar explains worse than its null model by more than the threshold.
 /// A node of the grammar's own `unknown` label is unknown whatever the threshold.
 pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: UnknownThreshold) {
+    if g.unknown_label().is_none() && threshold.under(g).is_none() {
+        parse.unknown.clear();
+        return;
+    }
+    mark_unknown_sampled(g, &sample_scene(scene, g.options.sample_seed), parse, threshold);
+}
+
+/// [`mark_unknown`] on the scene's samples, already drawn with the grammar's seed.
+pub fn mark_unknown_sampled(g: &Grammar, samples: &[LeafSamples], parse: &mut Parse, threshold: UnknownThreshold) {
     parse.unknown.clear();
     let own = g.unknown_label();
-    // The null model's test: its threshold, the null model and the scene's samples.
-    let test = threshold.under(g).zip(g.null.as_ref()).map(|(t, null)| (t, null, sample_scene(scene, g.options.sample_seed)));
+    // The null model's test: its threshold and the null model.
+    let test = threshold.under(g).zip(g.null.as_ref());
     if own.is_none() && test.is_none() {
         return;
     }
@@ -54,9 +63,9 @@ pub fn mark_unknown(g: &Grammar, scene: &Scene, parse: &mut Parse, threshold: Un
     let furniture: Vec<&DiagGaussian> = furniture_labels.iter().map(|&l| &g.coverage[l]).collect();
     let is_unknown = |n: &ParseNode| {
         Some(n.label) == own
-            || test.as_ref().is_some_and(|(t, null, samples)| {
+            || test.is_some_and(|(t, null)| {
                 furniture_labels.contains(&n.label)
-                    && log_ratio(furniture.iter().copied(), null, &shape_descriptor(samples, &n.leaves)) < *t
+                    && log_ratio(furniture.iter().copied(), null, &shape_descriptor(samples, &n.leaves)) < t
             })
     };
     pre_order(&parse.tree, &is_unknown, &mut parse.unknown);
@@ -86,12 +95,19 @@ pub fn outlier_shape_energy(t: f64, null_log_pdf: f64, threshold: f64) -> f64 {
 /// won a bedroom by leaving its furniture unknown. Every grammar's clutter model is a
 /// density over the same descriptors, so the sums compare.
 pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
+    if g.null.is_none() || !parse.unknown.iter().any(|&u| u) {
+        return parse.energy.total();
+    }
+    selection_energy_sampled(g, &sample_scene(scene, g.options.sample_seed), parse)
+}
+
+/// [`selection_energy`] on the scene's samples, already drawn with the grammar's seed.
+pub fn selection_energy_sampled(g: &Grammar, samples: &[LeafSamples], parse: &Parse) -> f64 {
     let total = parse.energy.total();
     let Some(null) = g.null.as_ref() else { return total };
     if !parse.unknown.iter().any(|&u| u) {
         return total;
     }
-    let samples = sample_scene(scene, g.options.sample_seed);
     let mut nodes = Vec::new();
     fn collect<'a>(n: &'a ParseNode, out: &mut Vec<&'a ParseNode>) {
         out.push(n);
@@ -105,7 +121,7 @@ pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
         .filter(|((_, &unknown), _)| unknown)
         .map(|((n, _), own)| {
             let t = crate::grammar::energy::t_weight(n.children.len());
-            -t * null.log_pdf_as_clutter(&shape_descriptor(&samples, &n.leaves)) - own.of_basis(Basis::Shape)
+            -t * null.log_pdf_as_clutter(&shape_descriptor(samples, &n.leaves)) - own.of_basis(Basis::Shape)
         })
         .sum();
     total + change
