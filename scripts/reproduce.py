@@ -737,9 +737,12 @@ def confidence(ctx: Ctx, main: dict[str, dict]) -> Section:
         own = fmt(c["object_ece_own"], pct=False) if "embedded" in proto else "–"
         ok = (c["object_ece"] is not None and c["object_ece"] <= 0.05
               and c["object_auroc"] is not None and c["object_auroc"] >= 0.80)
+        # With no wrong node AUROC is undefined: the bar can be neither met nor missed.
+        met = "yes" if ok else ("n/a (no wrong node)" if c["object_auroc"] is None and c["object_accuracy"] == 1.0
+                                 else "**no**")
         rows.append([name, proto, str(c["objects"]), fmt(c["object_accuracy"]), fmt(c["object_ece_uncalibrated"], pct=False),
                      fmt(c["object_ece"], pct=False), own, fmt(c["object_auroc"], pct=False), str(c["groups"]),
-                     fmt(c["group_ece"], pct=False), fmt(c["group_auroc"], pct=False), "yes" if ok else "**no**"])
+                     fmt(c["group_ece"], pct=False), fmt(c["group_auroc"], pct=False), met])
     fig, ax = plt.subplots(figsize=(4.6, 4.2))
     ax.plot([0, 1], [0, 1], color="#999", lw=0.8, ls="--", label="perfect calibration")
     for name, _, r in runs:
