@@ -14,7 +14,7 @@ use crate::limits::Limits;
 use crate::parse::exact::exact_parse;
 use crate::parse::rooms::{annotated_rooms, find_rooms, RoomOptions, HOUSE};
 use crate::parse::select;
-use crate::parse::structure::structure_sampled;
+use crate::parse::structure::parse_with_structure_sampled;
 use crate::parse::unknown::{mark_unknown_sampled, selection_energy_sampled};
 use crate::parse::{mark_confidence_sampled, parse_with_structure, score, DpOptions, Parse, ParseError};
 use crate::scene::{Node, Scene};
@@ -70,18 +70,18 @@ impl Method {
     /// left unknown and confidences marked.
     pub fn parse(self, g: &Grammar, scene: &Scene, dp: &DpOptions) -> Result<Parse, ParseError> {
         match self {
+            Method::ShapeOnly => Ok(baseline::shape_only(g, scene)),
+            Method::Exact => exact_parse(g, scene),
             Method::Hierarchical | Method::Flat => parse_with_structure(g, scene, dp),
-            _ => self.parse_sampled(g, scene, &[], dp),
         }
     }
 
-    /// [`Method::parse`] on the scene's samples, already drawn with the grammar's seed
-    /// (the baselines draw their own).
+    /// [`Method::parse`] on the scene's samples, already drawn with the grammar's seed.
     fn parse_sampled(self, g: &Grammar, scene: &Scene, samples: &[LeafSamples], dp: &DpOptions) -> Result<Parse, ParseError> {
         match self {
-            Method::ShapeOnly => Ok(baseline::shape_only(g, scene)),
-            Method::Exact => exact_parse(g, scene),
-            Method::Hierarchical | Method::Flat => structure_sampled(g, scene, samples, dp),
+            Method::Hierarchical | Method::Flat => parse_with_structure_sampled(g, scene, samples, dp),
+            // The baselines draw their own.
+            Method::ShapeOnly | Method::Exact => self.parse(g, scene, dp),
         }
     }
 

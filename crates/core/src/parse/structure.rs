@@ -32,12 +32,17 @@ use super::{DpOptions, Parse, ParseError, ParseStats};
 /// Parses `scene`, taking the architecture out first when the grammar models it, then
 /// refines the DP's parse by local search (`refine.rs`) unless told not to.
 pub fn parse_with_structure(g: &Grammar, scene: &Scene, options: &DpOptions) -> Result<Parse, ParseError> {
-    structure_sampled(g, scene, &sample_scene(scene, g.options.sample_seed), options)
+    parse_with_structure_sampled(g, scene, &sample_scene(scene, g.options.sample_seed), options)
 }
 
 /// [`parse_with_structure`] on the scene's samples, already drawn with the grammar's seed:
 /// the architecture test, the search, its scoring and the refinement share them.
-pub fn structure_sampled(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptions) -> Result<Parse, ParseError> {
+pub fn parse_with_structure_sampled(
+    g: &Grammar,
+    scene: &Scene,
+    samples: &[LeafSamples],
+    options: &DpOptions,
+) -> Result<Parse, ParseError> {
     let parse = structured(g, scene, samples, options)?;
     let Some(refine_options) = options.refine else { return Ok(parse) };
     crate::progress::stage("refining", 0);
