@@ -161,3 +161,26 @@ fn refinement_joins_pieces_into_an_object_their_group_cannot_hold() {
     }
     assert!(mended >= 2, "only {mended} rooms to check");
 }
+
+/// With an `unknown` threshold so high that it binds on every object, an object cut out of
+/// anything is cheap; a piece of architecture must still stay in the structure group (it is
+/// never clutter), whatever else the descent does.
+#[test]
+fn no_piece_of_architecture_is_cut_out_as_clutter() {
+    let train: Vec<Scene> = (0..12).map(|i| common::with_structure(common::room(4500 + i, 9)).0).collect();
+    let g = learn(&train, None, &LearnOptions::default()).unwrap();
+    assert!(g.null.is_some() && g.architecture().is_some());
+    let mut checked = 0;
+    for i in 0..6 {
+        let (scene, arch) = common::with_structure(common::room(4600 + i, 9));
+        let truth = g.parse_node(scene.truth.as_ref().unwrap()).unwrap();
+        let samples = sample_scene(&scene, g.options.sample_seed);
+        let tree = refine(&g, &samples, &truth, &[], &RefineOptions::default(), Some(1e4));
+        valid(&g, &scene, &tree);
+        let (structure, _) = g.architecture().unwrap();
+        let kept: Vec<usize> = tree.children.iter().filter(|c| c.label == structure).flat_map(|c| c.leaves.clone()).collect();
+        assert!(arch.iter().all(|l| kept.contains(l)), "{}: architecture {arch:?} left the structure group {kept:?}", scene.id);
+        checked += 1;
+    }
+    assert_eq!(checked, 6);
+}

@@ -312,12 +312,8 @@ impl<'a> Search<'a> {
                 let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
                 let cap = outlier_shape_energy(t, null_log, tau);
                 // The labels are searched only where the cap binds: most objects fit theirs.
-                if geometry <= cap {
-                    return geometry;
-                }
-                let furniture = || best_log_likelihood(self.furniture.iter().map(|&l| &self.g.coverage[l]), &descriptor);
-                let best = *shape.best.get_or_insert_with(furniture);
-                if best - null_log < tau {
+                drop(shape);
+                if geometry > cap && self.unexplained(leaves) {
                     cap
                 } else {
                     geometry
@@ -325,6 +321,18 @@ impl<'a> Search<'a> {
             }
             _ => geometry,
         }
+    }
+
+    /// Whether no furniture label explains the shape of `leaves` better than the null
+    /// model by the `unknown` threshold: an object of them will be marked unknown.
+    fn unexplained(&self, leaves: &[usize]) -> bool {
+        let Some((null, tau)) = self.unknown else { return false };
+        let mut shape = self.shape(leaves);
+        let descriptor = shape.descriptor;
+        let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
+        let furniture = || best_log_likelihood(self.furniture.iter().map(|&l| &self.g.coverage[l]), &descriptor);
+        let best = *shape.best.get_or_insert_with(furniture);
+        best - null_log < tau
     }
 
     /// Σ over ordered member pairs of the pair terms' logs below node `i`: the committed
@@ -497,6 +505,7 @@ impl<'a> Search<'a> {
     /// with `keep`, else undone. `None` when the move is not a valid parse.
     fn try_move(&mut self, piece: &[usize], target: Target, relabel: bool, keep: bool) -> Option<f64> {
         let a = self.owner[piece[0]];
+        let saved_label_a = self.slots[a].label;
         let saved_len = self.slots.len();
         let b = match target {
             Target::Object(b) => b,
@@ -571,8 +580,15 @@ impl<'a> Search<'a> {
                 }
             }
         }
-        // Relabeling to the labels they have is the move without relabeling.
-        let skip = relabel && !relabeled;
+        // Relabeling to the labels they have is the move without relabeling. A piece of
+        // architecture does not leave it to become clutter: as a wall it pays for its shape
+        // in full, as an object the `unknown` cap binds on it would not (the piece of wall
+        // below a window, cut out as a `rug`).
+        let into_clutter = self.architecture.contains(&saved_label_a)
+            && self.slots[b].alive
+            && !self.architecture.contains(&self.slots[b].label)
+            && self.unexplained(&self.slots[b].leaves);
+        let skip = (relabel && !relabeled) || into_clutter;
         let evaluated: Vec<Committed> = if skip {
             Vec::new()
         } else {
