@@ -618,7 +618,8 @@ def real_data(ctx: Ctx) -> Section:
 # extra `scenegen scene` flags. Seeds from 1000 on: the embedded grammars train on seed 0's
 # datasets, whose scenes are numbered from 0.
 REALISTIC_ROOMS = (("bedroom", "bedroom", 20, ()), ("living_room", "living_room", 8, ()),
-                   ("kitchen", "kitchen", 8, ()), ("bathroom", "bathroom", 8, ()), ("office", "office", 2, ()),
+                   ("kitchen", "kitchen", 8, ()), ("bathroom", "bathroom", 8, ()), ("classroom", "classroom", 4, ()),
+                   ("library", "library", 4, ()), ("office", "office", 2, ()),
                    ("study corner", "library", 2, ("--study-corner",)))
 REALISTIC_SEED = 1000
 
