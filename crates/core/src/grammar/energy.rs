@@ -137,14 +137,7 @@ impl Grammar {
             Basis::Counts => self.counts_term(term, label, n, &counts),
             Basis::Shape => -t_weight(n) * self.log_shape_term(term, label, descriptor),
             Basis::Pairs if n >= 2 && self.terms.on(term) => {
-                let mut sum = 0.0;
-                for (i, (pi, bi)) in children.iter().enumerate() {
-                    for (j, (pj, bj)) in children.iter().enumerate() {
-                        if i != j {
-                            sum += self.log_pair_term(term, label, *pi, *pj, bi, bj);
-                        }
-                    }
-                }
+                let sum = sum_ordered_pairs(children, |(px, x), (py, y)| self.log_pair_term(term, label, *px, *py, x, y));
                 -t_weight(n) * sum / (n * (n - 1)) as f64
             }
             Basis::Pairs => 0.0,
@@ -232,15 +225,7 @@ impl Grammar {
     /// Σ over ordered pairs of [`Grammar::log_pairs_one`] for children given as
     /// (right-hand position, box).
     pub fn pairs_sum(&self, label: LabelId, children: &[(usize, Aabb)]) -> f64 {
-        let mut sum = 0.0;
-        for (i, (pi, bi)) in children.iter().enumerate() {
-            for (j, (pj, bj)) in children.iter().enumerate() {
-                if i != j {
-                    sum += self.log_pairs_one(label, *pi, *pj, bi, bj);
-                }
-            }
-        }
-        sum
+        sum_ordered_pairs(children, |(px, x), (py, y)| self.log_pairs_one(label, *px, *py, x, y))
     }
 
     /// E(x) of a node by basis, as the searches score it (a leaf node: no children and
@@ -416,6 +401,20 @@ pub fn build_parse_node(
             }
         }
     })
+}
+
+/// Σ of `f` over the ordered pairs of distinct children, in the order the pair terms have
+/// always been summed (row by row).
+fn sum_ordered_pairs(children: &[(usize, Aabb)], f: impl Fn(&(usize, Aabb), &(usize, Aabb)) -> f64) -> f64 {
+    let mut sum = 0.0;
+    for (i, a) in children.iter().enumerate() {
+        for (j, b) in children.iter().enumerate() {
+            if i != j {
+                sum += f(a, b);
+            }
+        }
+    }
+    sum
 }
 
 /// Each leaf's log-likelihood under the geometry term of every object and part label

@@ -259,6 +259,7 @@ mod tests {
         assert_eq!(sum[Term::Spatial], value(Term::Spatial) + 1.0);
         assert_eq!(sum[Term::Production], value(Term::Production));
         let mut names: Vec<&str> = Term::ALL.iter().map(|t| t.name()).collect();
+        names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), Term::COUNT, "one name a term");
     }

@@ -307,12 +307,8 @@ impl<'a> Search<'a> {
     fn outlier_capped(&self, label: LabelId, leaves: &[usize], geometry: f64, t: f64) -> f64 {
         match self.unknown {
             Some((null, tau)) if self.g.terms.on(Term::Geometry) && !self.architecture.contains(&label) => {
-                let mut shape = self.shape(leaves);
-                let descriptor = shape.descriptor;
-                let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
-                let cap = outlier_shape_energy(t, null_log, tau);
+                let cap = outlier_shape_energy(t, self.null_log(leaves, null), tau);
                 // The labels are searched only where the cap binds: most objects fit theirs.
-                drop(shape);
                 if geometry > cap && self.unexplained(leaves) {
                     cap
                 } else {
@@ -323,13 +319,20 @@ impl<'a> Search<'a> {
         }
     }
 
+    /// `log P_null` of the shape of `leaves`, computed once.
+    fn null_log(&self, leaves: &[usize], null: &NullModel) -> f64 {
+        let mut shape = self.shape(leaves);
+        let descriptor = shape.descriptor;
+        *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor))
+    }
+
     /// Whether no furniture label explains the shape of `leaves` better than the null
     /// model by the `unknown` threshold: an object of them will be marked unknown.
     fn unexplained(&self, leaves: &[usize]) -> bool {
         let Some((null, tau)) = self.unknown else { return false };
+        let null_log = self.null_log(leaves, null);
         let mut shape = self.shape(leaves);
         let descriptor = shape.descriptor;
-        let null_log = *shape.null_log.get_or_insert_with(|| null.log_pdf(&descriptor));
         let furniture = || best_log_likelihood(self.furniture.iter().map(|&l| &self.g.coverage[l]), &descriptor);
         let best = *shape.best.get_or_insert_with(furniture);
         best - null_log < tau
