@@ -622,6 +622,10 @@ REALISTIC_ROOMS = (("bedroom", "bedroom", 20, ()), ("living_room", "living_room"
                    ("library", "library", 4, ()), ("office", "office", 2, ()),
                    ("study corner", "library", 2, ("--study-corner",)))
 REALISTIC_SEED = 1000
+# Each realistic room is parsed at three seeds of the per-leaf point sampling, scores
+# pooled: on these few rooms one draw moves clutter recall by up to 18 points
+# (docs/algorithm.md, "Evaluation").
+REALISTIC_SAMPLE_SEEDS = "0,1,2"
 
 
 def realistic_kinds(ctx: Ctx) -> tuple:
@@ -652,7 +656,8 @@ def realistic(ctx: Ctx) -> Section:
     rows = []
     for name, scene_type, _, _ in realistic_kinds(ctx):
         folder = root / name.replace(" ", "_")
-        r = run_eval(ctx, f"realistic_{folder.name}", str(folder), ["--grammar", scene_type],
+        r = run_eval(ctx, f"realistic_{folder.name}", str(folder),
+                     ["--grammar", scene_type, "--sample-seeds", REALISTIC_SAMPLE_SEEDS],
                      methods=["hierarchical", "shape-only"])
         ctx.realistic_runs[name] = r
         for m in ("hierarchical", "shape-only"):
@@ -667,8 +672,10 @@ def realistic(ctx: Ctx) -> Section:
             f"{REALISTIC_SEED}, never trained on): parts split by material (a keyboard of key meshes, every book "
             "a mesh), out-of-vocabulary clutter annotated `unknown`, walls, floors, ceilings, doors and windows, "
             "author scale 0.85-1.25. Each is parsed with the embedded default grammar of its type "
-            "(`scenegrammar eval FOLDER --grammar TYPE`), no training. The issue's bars: object F1 ≥ 90 %, object "
-            "instance F1 ≥ 85 % (study corner: object F1 ≥ 80 %), ≥ 80 % of the clutter's area left unknown, "
+            f"(`scenegrammar eval FOLDER --grammar TYPE --sample-seeds {REALISTIC_SAMPLE_SEEDS}`), no training; every "
+            "room is parsed once per seed of the per-leaf point sampling and the scores pooled, so a figure is not "
+            "one draw of the descriptors' sampling noise ('scenes' counts room × seed). The issue's bars: object "
+            "F1 ≥ 90 %, object instance F1 ≥ 85 % (study corner: object F1 ≥ 80 %), ≥ 80 % of the clutter's area left unknown, "
             "< 3 % of the furniture's area wrongly unknown. 'Unknown' is the share of the clutter's area left "
             "`unknown`, 'precision' the share of the area left unknown that is clutter, 'wrongly' the share of the "
             "furniture's area (architecture left out) wrongly left unknown; 'labels at F1 0' the labels of the "

@@ -64,7 +64,7 @@ DATASETS: tuple[DatasetSpec, ...] = (
     DatasetSpec("library-hard", "library", "clean", 8, 2, hard=True),
     DatasetSpec("bedroom-realistic", "bedroom", "realistic", 77, 2),
     DatasetSpec("classroom-realistic", "classroom", "realistic", 30, 2),
-    DatasetSpec("library-realistic", "library", "realistic", 8, 2),
+    DatasetSpec("library-realistic", "library", "realistic", 24, 2),
     DatasetSpec("study-corner", "library", "realistic", 4, 2, layout="study_corner"),
     # The project's scene types (docs/vocabulary.md), at the classroom's scale.
     *(DatasetSpec(f"{t}{suffix}", t, variant, 30, 2)

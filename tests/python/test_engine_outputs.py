@@ -327,6 +327,22 @@ def test_every_subcommand_prints_its_result_as_json(work, grammar_file, tmp_path
     assert (summary["done"], summary["failed"]) == (3, 0)
 
 
+def test_eval_pools_scores_over_sampling_seeds(work, grammar_file):
+    """`eval --sample-seeds`: every scene parsed once per seed, scenes tagged with their
+    seed, scores pooled; the grammar's own seed (0) gives the run without the option."""
+    args = ("eval", work / "train", "--grammar", grammar_file, "--methods", "hierarchical")
+    one = json_result(*args, command="eval")["results"][0]
+    two = json_result(*args, "--sample-seeds", "0,7", command="eval")["results"][0]
+    assert json.loads(grammar_file.read_text())["options"]["sample_seed"] == 0
+    names = [r["scene"] for r in one["per_scene"]]
+    assert [r["scene"] for r in two["per_scene"]] == [f"{n}@0" for n in names] + [f"{n}@7" for n in names]
+    at_0, at_7 = two["per_scene"][:len(names)], two["per_scene"][len(names):]
+    assert [r["energy"] for r in at_0] == [r["energy"] for r in one["per_scene"]], "seed 0 is the grammar's own"
+    assert [r["energy"] for r in at_7] != [r["energy"] for r in at_0], "another seed draws other samples"
+    for label, counts in one["score"]["all"].items():
+        assert two["score"]["all"][label]["truth"] == pytest.approx(2 * counts["truth"]), label
+
+
 def iter_objects(node: dict):
     if "leaves" in node:
         yield node

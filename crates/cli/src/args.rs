@@ -351,6 +351,11 @@ pub struct EvalArgs {
     /// `parse` chooses; the share of scene types chosen right is reported).
     #[arg(long, conflicts_with = "train")]
     pub grammar: Option<String>,
+    /// With --grammar: parse every scene once per seed of the per-leaf point sampling
+    /// (instead of the grammar's own seed) and pool the scores, so a figure carries the
+    /// descriptors' sampling noise, not one draw of it (docs/algorithm.md, "Evaluation").
+    #[arg(long, value_delimiter = ',', requires = "grammar", value_name = "SEED")]
+    pub sample_seeds: Vec<u64>,
     /// Treat this object label as outside the vocabulary (repeatable): its objects are
     /// removed from the training scenes and annotated `unknown` in the test scenes, to
     /// measure how much of them the parse leaves unknown.

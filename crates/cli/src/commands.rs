@@ -441,6 +441,20 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
         }
     };
     let results = match (&given, train.is_empty()) {
+        (Some(grammars), _) if !args.sample_seeds.is_empty() => args
+            .sample_seeds
+            .iter()
+            .map(|&seed| {
+                let seeded: Vec<_> = grammars.iter().map(|g| g.with_sample_seed(seed)).collect();
+                let mut results = experiment::run_given(&scenes, &seeded, &e, args.search.shortlist, &progress);
+                results.iter_mut().for_each(|r| r.tag_scenes(&format!("@{seed}")));
+                results
+            })
+            .reduce(|mut pooled, results| {
+                pooled.iter_mut().zip(results).for_each(|(p, r)| p.pool(r));
+                pooled
+            })
+            .expect("at least one seed"),
         (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, args.search.shortlist, &progress),
         (None, true) => experiment::run(&scenes, &e, &progress),
         (None, false) => experiment::run_cross(&train, &scenes, &e, &progress),

@@ -137,6 +137,32 @@ pub struct MethodResult {
     pub judged: Vec<Vec<Judged>>,
 }
 
+impl MethodResult {
+    /// Appends `tag` to every scene name it records (a seed's results, pooled with others').
+    pub fn tag_scenes(&mut self, tag: &str) {
+        self.per_scene.iter_mut().for_each(|r| r.scene.push_str(tag));
+        self.failures.iter_mut().for_each(|(scene, _)| scene.push_str(tag));
+    }
+
+    /// Pools another run of the same method into this one: its scores added, its scenes
+    /// appended, as if they were more scenes.
+    pub fn pool(&mut self, other: MethodResult) {
+        debug_assert_eq!(self.method, other.method);
+        self.score.add(&other.score);
+        self.missing_true_internal.extend(other.missing_true_internal);
+        self.energies.extend(other.energies);
+        self.timings.extend(other.timings);
+        self.failures.extend(other.failures);
+        self.per_scene.extend(other.per_scene);
+        self.scene_types.extend(other.scene_types);
+        for (label, n) in other.trained_on {
+            let count = self.trained_on.entry(label).or_default();
+            *count = (*count).max(n);
+        }
+        self.judged.extend(other.judged);
+    }
+}
+
 /// What one method gave on one scene.
 #[derive(Debug, Clone, Serialize)]
 pub struct SceneRecord {

@@ -274,6 +274,15 @@ impl Grammar {
         self.rules[object].as_ref().and_then(|r| r.rhs.first().copied())
     }
 
+    /// This grammar drawing each leaf's point samples with another seed (Appendix A's
+    /// sampling): the model as it is, the descriptors of a scene another draw. What
+    /// `eval --sample-seeds` measures the sampling noise with.
+    pub fn with_sample_seed(&self, seed: u64) -> Grammar {
+        let mut g = self.clone();
+        g.options.sample_seed = seed;
+        g
+    }
+
     /// The `structure` group below the axiom and its object labels (floors, walls, doors,
     /// windows), if the grammar models architecture.
     pub fn architecture(&self) -> Option<(LabelId, Vec<LabelId>)> {
