@@ -547,7 +547,6 @@ fn search(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptio
         return Err(no_parse(format!("no state labels the whole scene {:?}", g.name(g.axiom))));
     }
     let tree = rebuild(&states, &cands.leaves, root, g.axiom);
-    let (energy, node_energies) = g.tree_energy(samples, &tree);
     let stats = ParseStats {
         leaves: scene.leaves.len(),
         candidates: cands.len(),
@@ -557,7 +556,7 @@ fn search(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptio
         peak_state_bytes: states.iter().map(States::bytes).sum(),
         search_energy: states[root as usize].q(g.axiom).map(|f| f.q),
     };
-    Ok(Parse { tree, energy, node_energies, stats, unknown: Vec::new(), confidence: Vec::new() })
+    Ok(Parse::scored(g, samples, tree, stats))
 }
 
 fn rebuild(states: &[States], leaves: &[Vec<u32>], x: CandId, label: LabelId) -> ParseNode {

@@ -88,6 +88,15 @@ pub struct Parse {
     pub confidence: Vec<Option<NodeConfidence>>,
 }
 
+impl Parse {
+    /// `tree` with its energy under `g` on the scene's samples, and the search's `stats`;
+    /// `unknown` and confidence not yet decided.
+    pub fn scored(g: &Grammar, samples: &[LeafSamples], tree: ParseNode, stats: ParseStats) -> Parse {
+        let (energy, node_energies) = g.tree_energy(samples, &tree);
+        Parse { tree, energy, node_energies, stats, unknown: Vec::new(), confidence: Vec::new() }
+    }
+}
+
 /// Search statistics of one parse.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParseStats {
@@ -150,13 +159,5 @@ pub fn mark_confidence_sampled(g: &Grammar, samples: &[LeafSamples], parse: &mut
 /// for scoring a given hierarchy.
 pub fn score(grammar: &Grammar, scene: &Scene, tree: ParseNode) -> Parse {
     let samples = crate::descriptor::sample_scene(scene, grammar.options.sample_seed);
-    let (energy, node_energies) = grammar.tree_energy(&samples, &tree);
-    Parse {
-        tree,
-        energy,
-        node_energies,
-        stats: ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() },
-        unknown: Vec::new(),
-        confidence: Vec::new(),
-    }
+    Parse::scored(grammar, &samples, tree, ParseStats { leaves: scene.leaves.len(), ..ParseStats::default() })
 }

@@ -49,15 +49,7 @@ pub fn parse_with_structure_sampled(
     let boxes: Vec<Aabb> = samples.iter().map(|s| s.aabb).collect();
     let pieces = merge_sets(boxes.len(), &propose_objects(&boxes, &options.objects.unwrap_or_default()));
     let tree = refine(g, samples, &parse.tree, &pieces, &refine_options, options.unknown.under(g));
-    let (energy, node_energies) = g.tree_energy(samples, &tree);
-    Ok(Parse {
-        tree,
-        energy,
-        node_energies,
-        stats: ParseStats { search_energy: None, ..parse.stats },
-        unknown: Vec::new(),
-        confidence: Vec::new(),
-    })
+    Ok(Parse::scored(g, samples, tree, ParseStats { search_energy: None, ..parse.stats }))
 }
 
 fn structured(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpOptions) -> Result<Parse, ParseError> {
@@ -120,9 +112,8 @@ fn structured(g: &Grammar, scene: &Scene, samples: &[LeafSamples], options: &DpO
         root.children.push(ParseNode { label: structure, leaves: arch_leaves, children: arch });
     }
     root.leaves = (0..scene.leaves.len()).collect();
-    let (energy, node_energies) = g.tree_energy(samples, &root);
     let stats = ParseStats { leaves: scene.leaves.len(), search_energy: None, ..sub.stats };
-    Ok(Parse { tree: root, energy, node_energies, stats, unknown: Vec::new(), confidence: Vec::new() })
+    Ok(Parse::scored(g, samples, root, stats))
 }
 
 /// Faces of one wall are this close (m), and its pieces touch within this distance.
