@@ -66,8 +66,12 @@ DATASETS: tuple[DatasetSpec, ...] = (
     DatasetSpec("classroom-realistic", "classroom", "realistic", 30, 2),
     DatasetSpec("library-realistic", "library", "realistic", 24, 2),
     DatasetSpec("study-corner", "library", "realistic", 4, 2, layout="study_corner"),
-    # The project's scene types (docs/vocabulary.md), at the classroom's scale.
-    *(DatasetSpec(f"{t}{suffix}", t, variant, 30, 2)
+    # The project's scene types (docs/vocabulary.md), at the classroom's scale, but for
+    # realistic living rooms: with 30, the bedroom grammar (231 rooms, lounge areas of
+    # the same designs) explained held-out living rooms better than their own grammar
+    # did, and `auto` typed 4 of 16 as bedrooms (docs/algorithm.md, "A grammar that loses
+    # its own rooms"). Scene 49 of seed 0 falls below the realistic living room's leaf target.
+    *(DatasetSpec(f"{t}{suffix}", t, variant, 49 if (t, variant) == ("living_room", "realistic") else 30, 2)
       for t in ("living_room", "kitchen", "office", "bathroom")
       for suffix, variant in (("", "clean"), ("-overseg", "overseg"), ("-realistic", "realistic"))),
 )

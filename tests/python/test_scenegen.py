@@ -218,7 +218,8 @@ def test_dataset_sizes_are_the_papers():
     assert sizes == {"bedroom": 77, "classroom": 30, "library": 8, "small-bedroom": 17, "small-library": 8,
                      "bedroom-overseg": 77, "bedroom-hard": 77, "classroom-hard": 30, "library-hard": 8,
                      "bedroom-realistic": 77, "classroom-realistic": 30, "library-realistic": 24, "study-corner": 4,
-                     **{f"{t}{suffix}": 30 for t in NEW_TYPES for suffix in ("", "-overseg", "-realistic")}}
+                     **{f"{t}{suffix}": 30 for t in NEW_TYPES for suffix in ("", "-overseg", "-realistic")},
+                     "living_room-realistic": 49}
 
 
 # --- determinism ------------------------------------------------------------------------
