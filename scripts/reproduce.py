@@ -723,8 +723,8 @@ def houses(ctx: Ctx) -> Section:
                     fmt(s["object_f1"]), fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]),
                     fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}", wrong]])
     body += ("\n\n's / room' is the parse of the winning grammar; `auto` parses each room in full with the two "
-             "embedded grammars whose shapes explain its meshes best (`docs/algorithm.md`, \"A shortlist of "
-             "grammars\").\n")
+             "embedded grammars whose shapes explain its meshes best, the second only while its shapes trail the "
+             "first's by less than 4 nats a mesh (`docs/algorithm.md`, \"A shortlist of grammars\").\n")
     return Section("Whole floors: rooms found and typed", body)
 
 

@@ -206,6 +206,11 @@ pub struct SearchArgs {
     /// whose shapes explain its meshes best (no parse); 0 parses it in full with every one.
     #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST)]
     pub shortlist: usize,
+    /// Of those, parse a grammar past the best-ranked one only while its shape score
+    /// trails the best's by less than this many nats a mesh, or `off` (docs/algorithm.md,
+    /// "A shortlist of grammars").
+    #[arg(long, default_value_t = scenegrammar::parse::select::DEFAULT_SHORTLIST_MARGIN, value_parser = parse_shortlist_margin)]
+    pub shortlist_margin: f64,
     /// Leave an object `unknown` when its label's log-likelihood beats the grammar's null
     /// model by less than this many nats: `learned` (the grammar's, chosen on held-out
     /// training scenes), `off`, or a number. Objects the parse gives the grammar's own
@@ -434,6 +439,17 @@ fn parse_unknown_threshold(v: &str) -> Result<UnknownThreshold, String> {
     }
 }
 
+/// A margin in nats a mesh, at least 0, or `off` (infinite: no margin).
+fn parse_shortlist_margin(v: &str) -> Result<f64, String> {
+    match v {
+        "off" => Ok(f64::INFINITY),
+        _ => match v.parse::<f64>() {
+            Ok(m) if m.is_finite() && m >= 0.0 => Ok(m),
+            _ => Err(format!("{v:?} is not `off` or a number of nats, at least 0")),
+        },
+    }
+}
+
 /// A probability in [0, 1].
 pub(super) fn parse_probability(v: &str) -> Result<f64, String> {
     match v.parse::<f64>() {
@@ -539,4 +555,26 @@ pub struct WorkerArgs {
     pub min_confidence: Option<f64>,
     #[command(flatten)]
     pub limits: LimitArgs,
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::{Cli, Command};
+
+    #[test]
+    fn the_shortlist_margin_defaults_to_the_engine_s_and_takes_off() {
+        let margin = |extra: &[&str]| {
+            let argv = [&["scenegrammar", "parse", "in.usda", "-o", "out.usda"], extra].concat();
+            match Cli::try_parse_from(argv).expect("parses").command {
+                Command::Parse(a) => a.search.shortlist_margin,
+                _ => unreachable!(),
+            }
+        };
+        assert_eq!(margin(&[]), scenegrammar::parse::select::DEFAULT_SHORTLIST_MARGIN);
+        assert_eq!(margin(&["--shortlist-margin", "off"]), f64::INFINITY);
+        assert_eq!(margin(&["--shortlist-margin", "1.5"]), 1.5);
+        assert!(Cli::try_parse_from(["scenegrammar", "parse", "in.usda", "-o", "o.usda", "--shortlist-margin", "-1"]).is_err());
+    }
 }

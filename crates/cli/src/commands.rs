@@ -17,6 +17,7 @@ use scenegrammar::job::{self, GrammarSource, JobError, ParseJob};
 use scenegrammar::limits::Limits;
 use scenegrammar::parse::objects::ObjectOptions;
 use scenegrammar::parse::rooms::{annotated_rooms, found_rooms, RoomOptions, RoomsFound};
+use scenegrammar::parse::select::Shortlist;
 use scenegrammar::parse::{CandidateOptions, ChildrenBound, DpOptions, RefineOptions};
 use scenegrammar::pipeline::is_usd;
 use scenegrammar::pipeline::{self, ConvertError};
@@ -131,6 +132,11 @@ fn describe(input: &Path, bridge: &Bridge) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Which grammars `auto` parses a room with in full, from the search's flags.
+fn shortlist(a: &SearchArgs) -> Shortlist {
+    Shortlist { keep: a.shortlist, margin: a.shortlist_margin }
 }
 
 /// The search's options from its flags; the input hierarchy is `parse`'s to set.
@@ -291,7 +297,7 @@ fn parse_command(args: ParseArgs, bridge: &Bridge) -> Result<ExitCode> {
         terms: TermMask::without(&args.search.disable_term),
         limits: args.limits.limits(),
         min_confidence: args.min_confidence,
-        shortlist: args.search.shortlist,
+        shortlist: shortlist(&args.search),
     };
     let grammars = job::load_grammar(&job.grammar).map_err(bad_choice)?;
     if !args.input.exists() {
@@ -446,7 +452,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
             .iter()
             .map(|&seed| {
                 let seeded: Vec<_> = grammars.iter().map(|g| g.with_sample_seed(seed)).collect();
-                let mut results = experiment::run_given(&scenes, &seeded, &e, args.search.shortlist, &progress);
+                let mut results = experiment::run_given(&scenes, &seeded, &e, shortlist(&args.search), &progress);
                 results.iter_mut().for_each(|r| r.tag_scenes(&format!("@{seed}")));
                 results
             })
@@ -455,7 +461,7 @@ fn eval_command(args: EvalArgs, bridge: &Bridge) -> Result<ExitCode> {
                 pooled
             })
             .expect("at least one seed"),
-        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, args.search.shortlist, &progress),
+        (Some(grammars), _) => experiment::run_given(&scenes, grammars, &e, shortlist(&args.search), &progress),
         (None, true) => experiment::run(&scenes, &e, &progress),
         (None, false) => experiment::run_cross(&train, &scenes, &e, &progress),
     };

@@ -469,7 +469,7 @@ pub fn run_given(
     scenes: &[Scene],
     grammars: &[Grammar],
     e: &Experiment,
-    shortlist: usize,
+    shortlist: select::Shortlist,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Vec<MethodResult> {
     let grammars: Vec<Grammars> = grammars

@@ -7,7 +7,7 @@ use glam::DVec3;
 use scenegrammar::grammar::{learn, Grammar, LearnOptions};
 use scenegrammar::job::{run_rooms, ParseJob};
 use scenegrammar::mesh::primitives::cuboid;
-use scenegrammar::parse::select::shortlist;
+use scenegrammar::parse::select::{shortlist, Shortlist};
 use scenegrammar::scene::{Content, Leaf, Node, Scene, Source};
 
 /// A garden: groves of two or three tall thin trees and low wide benches, nothing like
@@ -38,6 +38,11 @@ fn garden(seed: u64) -> Scene {
     }
 }
 
+/// A shortlist of at most `n` grammars, whatever their scores.
+fn keep(n: usize) -> Shortlist {
+    Shortlist { keep: n, margin: f64::INFINITY }
+}
+
 fn grammars() -> Vec<Grammar> {
     let options = LearnOptions::default();
     let gardens: Vec<Scene> = (0..8).map(garden).collect();
@@ -52,9 +57,9 @@ fn the_shape_ranking_keeps_each_scene_s_own_grammar() {
     let grammars = grammars();
     for seed in 100..104 {
         let room = common::hidden(common::room(seed, 9));
-        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, 1, ""), vec![1], "{}", room.id);
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, keep(1), ""), vec![1], "{}", room.id);
         let garden = common::hidden(garden(seed));
-        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &garden, 1, ""), vec![0], "{}", garden.id);
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &garden, keep(1), ""), vec![0], "{}", garden.id);
     }
 }
 
@@ -62,9 +67,28 @@ fn the_shape_ranking_keeps_each_scene_s_own_grammar() {
 fn a_shortlist_of_none_or_of_every_grammar_keeps_every_grammar() {
     let grammars = grammars();
     let room = common::hidden(common::room(100, 9));
-    for keep in [0, 2, 5] {
-        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, keep, ""), vec![0, 1], "keep {keep}");
+    for n in [0, 2, 5] {
+        assert_eq!(shortlist(&grammars.iter().collect::<Vec<_>>(), &room, keep(n), ""), vec![0, 1], "keep {n}");
     }
+}
+
+#[test]
+fn past_the_first_a_grammar_is_kept_only_while_it_trails_by_less_than_the_margin_a_mesh() {
+    use scenegrammar::descriptor::sample_scene;
+    use scenegrammar::parse::select::shape_score;
+    let grammars = grammars();
+    let given: Vec<&Grammar> = grammars.iter().collect();
+    let room = common::hidden(common::room(100, 9));
+    // The room grammar ranks first (above); the garden grammar trails by `gap` a mesh.
+    let score = |g: &Grammar| shape_score(g, &sample_scene(&room, g.options.sample_seed));
+    let gap = (score(&grammars[1]) - score(&grammars[0])) / room.leaves.len() as f64;
+    assert!(gap > 0.0 && gap.is_finite(), "the room grammar ranks first, by {gap} a mesh");
+    let with = |margin| shortlist(&given, &room, Shortlist { keep: 2, margin }, "");
+    assert_eq!(with(gap * 1.01), vec![0, 1]);
+    assert_eq!(with(gap * 0.99), vec![1]);
+    assert_eq!(with(0.0), vec![1], "the first is kept whatever the margin");
+    // Every grammar (keep 0) is every grammar, margin or not.
+    assert_eq!(shortlist(&given, &room, Shortlist { keep: 0, margin: 0.0 }, ""), vec![0, 1]);
 }
 
 #[test]
@@ -73,7 +97,7 @@ fn a_room_parsed_from_a_shortlist_of_one_is_the_room_parsed_with_every_grammar()
     for seed in 200..203 {
         let scene = common::hidden(common::room(seed, 9));
         let parse = |shortlist| {
-            let job = ParseJob { shortlist, ..ParseJob::default() };
+            let job = ParseJob { shortlist: keep(shortlist), ..ParseJob::default() };
             let parsed = run_rooms(&job, grammars.clone(), &scene).expect("parses");
             let room = parsed.rooms.into_iter().next().expect("one room");
             (room.grammar, room.parse.tree, room.parse.energy.total())

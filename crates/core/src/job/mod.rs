@@ -120,9 +120,9 @@ pub struct ParseJob {
     pub limits: Limits,
     /// Nodes less confident than this are written `unknown` (`parse/confidence.rs`).
     pub min_confidence: Option<f64>,
-    /// With several grammars, how many (of the highest shape scores) a room
-    /// is parsed with in full (`parse/select.rs`); 0 parses it with every one.
-    pub shortlist: usize,
+    /// With several grammars, which (of the highest shape scores) a room is parsed with
+    /// in full (`parse/select.rs`).
+    pub shortlist: select::Shortlist,
 }
 
 impl Default for ParseJob {
@@ -134,7 +134,7 @@ impl Default for ParseJob {
             terms: TermMask::default(),
             limits: Limits::default(),
             min_confidence: None,
-            shortlist: select::DEFAULT_SHORTLIST,
+            shortlist: select::Shortlist::default(),
         }
     }
 }

@@ -17,6 +17,30 @@ use crate::scene::Scene;
 /// held-out houses, the parse all seven give, for two full parses instead of seven.
 pub const DEFAULT_SHORTLIST: usize = 2;
 
+/// A grammar ranked below the first is parsed in full, by default, only while its shape
+/// score is within this many nats a mesh of the first's. Of 68 held-out realistic rooms
+/// parsed under their three best-ranked grammars, the second won 8, trailing by at most
+/// 2.15 nats a mesh, and the third none; most bedrooms, kitchens, bathrooms, classrooms
+/// and libraries lead by more (`docs/algorithm.md`, "A shortlist of grammars").
+pub const DEFAULT_SHORTLIST_MARGIN: f64 = 4.0;
+
+/// Which grammars, of those the shape ranking orders, are parsed in full.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shortlist {
+    /// At most this many, of the highest shape scores; 0 parses every grammar, whatever
+    /// the margin.
+    pub keep: usize,
+    /// Past the first, only those whose score trails the first's by less than this many
+    /// nats a mesh; infinite keeps `keep` whatever the scores.
+    pub margin: f64,
+}
+
+impl Default for Shortlist {
+    fn default() -> Self {
+        Shortlist { keep: DEFAULT_SHORTLIST, margin: DEFAULT_SHORTLIST_MARGIN }
+    }
+}
+
 /// How well `g`'s shapes explain `scene` without parsing it: Σ over leaves of the best
 /// log-likelihood of the leaf's shape under any object or part label of the grammar, or
 /// under its clutter mixture where that is higher (as the selection energy counts an
@@ -38,11 +62,12 @@ pub fn shape_score(g: &Grammar, samples: &[LeafSamples]) -> f64 {
     per_leaf.iter().sum()
 }
 
-/// The indices (ascending) of the `keep` grammars of highest [`shape_score`] on `scene`
-/// (the first on ties); every grammar when `keep` is 0 or at least their number. `room`
-/// prefixes the progress phase.
-pub fn shortlist(grammars: &[&Grammar], scene: &Scene, keep: usize, room: &str) -> Vec<usize> {
-    if keep == 0 || keep >= grammars.len() {
+/// The indices (ascending) of the grammars `list` keeps on `scene`: the `keep` of highest
+/// [`shape_score`] (the first on ties), of them past the first only those within the
+/// margin; every grammar when `keep` is 0, or at least their number with no margin.
+/// `room` prefixes the progress phase.
+pub fn shortlist(grammars: &[&Grammar], scene: &Scene, list: Shortlist, room: &str) -> Vec<usize> {
+    if grammars.len() <= 1 || list.keep == 0 || (list.keep >= grammars.len() && list.margin == f64::INFINITY) {
         return (0..grammars.len()).collect();
     }
     crate::progress::phase(&format!("{room}ranking {} grammars", grammars.len()));
@@ -61,7 +86,15 @@ pub fn shortlist(grammars: &[&Grammar], scene: &Scene, keep: usize, room: &str) 
         })
         .collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    let mut kept: Vec<usize> = ranked.into_iter().take(keep).map(|(_, i)| i).collect();
+    let best = ranked[0].0;
+    let meshes = scene.leaves.len().max(1) as f64;
+    let mut kept: Vec<usize> = ranked
+        .into_iter()
+        .take(list.keep)
+        .enumerate()
+        .take_while(|&(k, (score, _))| k == 0 || list.margin == f64::INFINITY || (best - score) / meshes < list.margin)
+        .map(|(_, (_, i))| i)
+        .collect();
     kept.sort_unstable();
     kept
 }
