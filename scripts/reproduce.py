@@ -683,6 +683,22 @@ def realistic(ctx: Ctx) -> Section:
             "training).\n\n")
     body += table(["rooms", "method", "scenes", "meshes", "object F1 %", "object instance F1 %",
                    "group instance F1 %", "unknown %", "precision %", "wrongly %", "s / room", "labels at F1 0"], rows)
+    # The same rooms as `parse` takes them by default: the grammar chosen room by room.
+    typed = []
+    for name, _, _, _ in realistic_kinds(ctx):
+        folder = root / name.replace(" ", "_")
+        r = run_eval(ctx, f"realistic_auto_{folder.name}", str(folder), ["--grammar", "auto"], methods=["hierarchical"])
+        s, types = summary(r), method_result(r)["scene_types"]
+        wrong = ", ".join(f"{t} as {c}" for t, c in types if t != c) or "none"
+        typed.append([name.replace("_", " "), f"{sum(t == c for t, c in types)} of {len(types)}", fmt(s["object_f1"]),
+                      fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]), fmt(s.get("unknown_recall")),
+                      fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}", wrong])
+    body += ("\n\nThe same rooms parsed as `parse` takes a file by default, with `--grammar auto` (`scenegrammar eval "
+             "FOLDER --grammar auto`, the grammar's own sampling seed): each room gets the embedded grammar of lowest "
+             "selection energy among those its shapes shortlist (`docs/algorithm.md`, \"Rooms\"); a study corner's "
+             "type is library.\n\n")
+    body += table(["rooms", "typed right", "object F1 %", "object instance F1 %", "group instance F1 %",
+                   "unknown %", "wrongly %", "s / room", "typed wrong"], typed)
     return Section("Realistic rooms, embedded grammars", body)
 
 
