@@ -628,6 +628,14 @@ REALISTIC_SEED = 1000
 REALISTIC_SAMPLE_SEEDS = "0,1,2"
 
 
+def typed_right(result: dict) -> tuple[str, str]:
+    """How many scenes `--grammar auto` gave their true type ("k of n"), and the others
+    ("bedroom as office, ..." or "none")."""
+    types = method_result(result)["scene_types"]
+    wrong = ", ".join(f"{t} as {c}" for t, c in types if t != c) or "none"
+    return f"{sum(t == c for t, c in types)} of {len(types)}", wrong
+
+
 def realistic_kinds(ctx: Ctx) -> tuple:
     """The realistic room kinds to run: with --quick, two bedrooms."""
     return (("bedroom", "bedroom", 2, ()),) if ctx.quick else REALISTIC_ROOMS
@@ -688,9 +696,9 @@ def realistic(ctx: Ctx) -> Section:
     for name, _, _, _ in realistic_kinds(ctx):
         folder = root / name.replace(" ", "_")
         r = run_eval(ctx, f"realistic_auto_{folder.name}", str(folder), ["--grammar", "auto"], methods=["hierarchical"])
-        s, types = summary(r), method_result(r)["scene_types"]
-        wrong = ", ".join(f"{t} as {c}" for t, c in types if t != c) or "none"
-        typed.append([name.replace("_", " "), f"{sum(t == c for t, c in types)} of {len(types)}", fmt(s["object_f1"]),
+        s = summary(r)
+        right, wrong = typed_right(r)
+        typed.append([name.replace("_", " "), right, fmt(s["object_f1"]),
                       fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]), fmt(s.get("unknown_recall")),
                       fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}", wrong])
     body += ("\n\nThe same rooms parsed as `parse` takes a file by default, with `--grammar auto` (`scenegrammar eval "
@@ -722,8 +730,7 @@ def houses(ctx: Ctx) -> Section:
                            check=True, stdout=subprocess.DEVNULL, env=dict(ctx.env, PYTHONPATH=str(REPO / "scripts")))
     r = run_eval(ctx, "houses", str(folder), ["--grammar", "auto"], methods=["hierarchical"])
     rooms, s = r["rooms"], summary(r)
-    types = method_result(r)["scene_types"]
-    wrong = ", ".join(f"{t} as {c}" for t, c in types if t != c) or "none"
+    right, wrong = typed_right(r)
     leaves = [sc["leaves"] for sc in method_result(r)["per_scene"]]
     body = (f"{count} floors of {len(HOUSE_ROOMS)} held-out realistic rooms each ({', '.join(HOUSE_ROOMS)}; "
             f"`scenegen house --rooms {','.join(HOUSE_ROOMS)} --seed {HOUSE_SEED}+{len(HOUSE_ROOMS)}k`), "
@@ -735,7 +742,7 @@ def houses(ctx: Ctx) -> Section:
                    "object F1 %", "object instance F1 %", "group instance F1 %", "wrongly unknown %", "s / room",
                    "typed wrong"],
                   [[str(rooms["houses"]), str(rooms["true_rooms"]), str(rooms["found"]), str(rooms["exact"]),
-                    f"{sum(t == c for t, c in types)} of {len(types)}", f"{min(leaves)}-{max(leaves)}",
+                    right, f"{min(leaves)}-{max(leaves)}",
                     fmt(s["object_f1"]), fmt(s["object_instance_f1"]), fmt(s["group_instance_f1"]),
                     fmt(s.get("false_unknown")), f"{s['mean_parse_secs']:.1f}", wrong]])
     body += ("\n\n's / room' is the parse of the winning grammar; `auto` parses each room in full with the two "
