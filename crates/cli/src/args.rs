@@ -163,7 +163,17 @@ pub struct LearningArgs {
     /// training nodes); 1 is the paper's one Gaussian per label.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
     pub geometry_components: u32,
+    /// Allow for author scale: each label's shape density is taken at the best author
+    /// scale 0.7-1.5, at the cost of a prior of this σ on its log (the embedded grammars:
+    /// 0.2); `off` scores absolute sizes, as the paper does, and tells labels apart by
+    /// size alone.
+    #[arg(long, default_value = "off", value_parser = parse_author_scale_sigma)]
+    pub author_scale_sigma: AuthorScaleSigma,
 }
+
+/// `--author-scale-sigma`: a positive σ, or `None` for `off`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AuthorScaleSigma(pub Option<f64>);
 
 /// `eval --input-hierarchy`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -450,6 +460,17 @@ fn parse_shortlist_margin(v: &str) -> Result<f64, String> {
     }
 }
 
+/// A positive σ, or `off`.
+fn parse_author_scale_sigma(v: &str) -> Result<AuthorScaleSigma, String> {
+    match v {
+        "off" => Ok(AuthorScaleSigma(None)),
+        _ => match v.parse::<f64>() {
+            Ok(s) if s.is_finite() && s > 0.0 => Ok(AuthorScaleSigma(Some(s))),
+            _ => Err(format!("{v:?} is not `off` or a positive number")),
+        },
+    }
+}
+
 /// A probability in [0, 1].
 pub(super) fn parse_probability(v: &str) -> Result<f64, String> {
     match v.parse::<f64>() {
@@ -576,5 +597,20 @@ mod tests {
         assert_eq!(margin(&["--shortlist-margin", "off"]), f64::INFINITY);
         assert_eq!(margin(&["--shortlist-margin", "1.5"]), 1.5);
         assert!(Cli::try_parse_from(["scenegrammar", "parse", "in.usda", "-o", "o.usda", "--shortlist-margin", "-1"]).is_err());
+    }
+
+    #[test]
+    fn the_author_scale_sigma_defaults_to_the_engine_s_and_takes_a_number() {
+        let sigma = |extra: &[&str]| {
+            let argv = [&["scenegrammar", "train", "scenes/", "-o", "g.json"], extra].concat();
+            match Cli::try_parse_from(argv).expect("parses").command {
+                Command::Train(a) => a.learning.author_scale_sigma.0,
+                _ => unreachable!(),
+            }
+        };
+        assert_eq!(sigma(&[]), scenegrammar::grammar::LearnOptions::default().author_scale_sigma);
+        assert_eq!(sigma(&["--author-scale-sigma", "off"]), None);
+        assert_eq!(sigma(&["--author-scale-sigma", "0.3"]), Some(0.3));
+        assert!(Cli::try_parse_from(["scenegrammar", "train", "s/", "-o", "g.json", "--author-scale-sigma", "0"]).is_err());
     }
 }

@@ -165,6 +165,7 @@ fn learn_options(a: &LearningArgs) -> LearnOptions {
         spatial_density_floor: a.spatial_floor,
         unknown_false_rate: a.unknown_false_rate,
         geometry_components: a.geometry_components as usize,
+        author_scale_sigma: a.author_scale_sigma.0,
         ..LearnOptions::default()
     }
 }

@@ -25,3 +25,17 @@ pub fn scene_types() -> Vec<&'static str> {
 pub fn grammar(scene_type: &str) -> Option<Result<Grammar, GrammarError>> {
     EMBEDDED.iter().find(|e| e.0 == scene_type).map(|&(name, text)| load_str(text, &format!("<embedded grammar {name}>")))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grammar::options::DEFAULT_AUTHOR_SCALE_SIGMA;
+
+    #[test]
+    fn every_embedded_grammar_loads_and_allows_for_author_scale() {
+        for t in scene_types() {
+            let g = grammar(t).expect("embedded").unwrap_or_else(|e| panic!("{t}: {e}"));
+            assert_eq!(g.options.author_scale_sigma, Some(DEFAULT_AUTHOR_SCALE_SIGMA), "{t}: learned by scripts/train-defaults");
+        }
+    }
+}

@@ -133,3 +133,33 @@ fn the_shape_score_is_each_leaf_s_best_object_or_part_log_likelihood_or_its_clut
         assert!((got - expected).abs() <= 1e-9 * expected.abs().max(1.0), "{}: {got} against {expected}", room.id);
     }
 }
+
+#[test]
+fn a_grammar_that_allows_for_author_scale_competes_with_its_parse_s_energy_at_scale_one() {
+    use scenegrammar::job::Method;
+    use scenegrammar::parse::score;
+    use scenegrammar::parse::unknown::selection_energy;
+    use scenegrammar::parse::DpOptions;
+    let options = LearnOptions { author_scale_sigma: Some(0.2), ..LearnOptions::default() };
+    let g = learn(&common::training_set(7), None, &options).expect("room grammar");
+    let mut as_modelled = g.clone();
+    as_modelled.options.author_scale_sigma = None;
+    let mut allowed_for_some_scale = false;
+    for seed in 400..406 {
+        let scene = common::hidden(common::room(seed, 9));
+        let p = Method::Hierarchical.parse(&g, &scene, &DpOptions::default()).expect("parses");
+        assert!(!p.unknown.iter().any(|&u| u), "{}: nothing here is unknown", scene.id);
+        // The parse's energy reads each shape at its best scale, never worse than as it is;
+        // the competition charges every shape as it is: the same tree under the paper's term.
+        let at_scale_one = score(&as_modelled, &scene, p.tree.clone()).energy.total();
+        let selection = selection_energy(&g, &scene, &p);
+        assert!(p.energy.total() <= at_scale_one + 1e-9, "{}", scene.id);
+        assert!(
+            (selection - at_scale_one).abs() <= 1e-9 * at_scale_one.abs().max(1.0),
+            "{}: {selection} against {at_scale_one}",
+            scene.id
+        );
+        allowed_for_some_scale |= p.energy.total() < at_scale_one - 1e-6;
+    }
+    assert!(allowed_for_some_scale, "some shape of the rooms is read at a scale other than 1");
+}

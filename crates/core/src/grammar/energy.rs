@@ -7,6 +7,7 @@ use crate::mesh::Aabb;
 use crate::scene::{Content, Node, Scene};
 
 use super::model::{Grammar, LabelId, LabelKind};
+use super::scale::{log_pdf_at_best_scale, Pivot};
 use super::terms::{Basis, ByBasis, Term, Terms};
 use super::GrammarError;
 
@@ -42,7 +43,17 @@ impl Grammar {
         if !self.terms.on(Term::Geometry) {
             return 0.0;
         }
-        self.geometry[label].log_pdf(descriptor)
+        self.log_shape_density(label, descriptor)
+    }
+
+    /// The label's shape density at `descriptor`: at the best author scale when the grammar
+    /// allows for one (`LearnOptions::author_scale_sigma`, `scale.rs`), else as it is.
+    pub fn log_shape_density(&self, label: LabelId, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
+        let density = &self.geometry[label];
+        match self.options.author_scale_sigma {
+            None => density.log_pdf(descriptor),
+            Some(sigma) => log_pdf_at_best_scale(density, descriptor, Pivot::of(self.labels[label].kind), sigma),
+        }
     }
 
     /// `log P_s(parent, x, y)` for the layout descriptor of (x, y) (Eq. 4), with the floor for
@@ -430,7 +441,7 @@ pub fn leaf_log_geometry_sampled(g: &Grammar, samples: &[LeafSamples]) -> Vec<Ve
             let d = shape_descriptor(samples, &[leaf]);
             (0..g.labels.len())
                 .map(|l| match g.labels[l].kind {
-                    LabelKind::Object | LabelKind::Part => g.geometry[l].log_pdf(&d),
+                    LabelKind::Object | LabelKind::Part => g.log_shape_density(l, &d),
                     _ => f64::NEG_INFINITY,
                 })
                 .collect()

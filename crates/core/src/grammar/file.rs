@@ -401,6 +401,9 @@ pub fn from_wire(w: GrammarFile, file: &str) -> Result<Grammar, GrammarError> {
     if !(floor.is_finite() && floor > 0.0) {
         return Err(bad("options.spatial_density_floor must be positive".into()));
     }
+    if w.options.author_scale_sigma.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+        return Err(bad("options.author_scale_sigma must be positive".into()));
+    }
     let mut spatial = Vec::with_capacity(w.spatial.len());
     for (i, s) in w.spatial.iter().enumerate() {
         let at = format!("spatial[{i}]");
@@ -554,6 +557,7 @@ mod tests {
             (Box::new(|w| w.rules[1].p_nt = 1.5), "p_nt 1.5 out of range"),
             (Box::new(|w| w.rules[0].cardinality[0][2] = 0.0), "out of range"),
             (Box::new(|w| w.geometry[0].std[3] = 0.0), "deviations positive"),
+            (Box::new(|w| w.options.author_scale_sigma = Some(-0.2)), "options.author_scale_sigma must be positive"),
             (Box::new(|w| w.labels[1].name = "room".into()), "duplicate label"),
             (Box::new(|w| w.labels[1].name = String::new()), "labels[1]: empty label"),
             (

@@ -1,6 +1,8 @@
 //! The probabilistic grammar G = <L, R, P> of paper Sec. 4: the model ([`model`]),
 //! learning it from annotated scenes ([`learn`]), scoring any hierarchy with the energy of
-//! Eq. 2-9 ([`energy`], its terms listed once in [`terms`]), its file ([`file`]) and the learning constants both read ([`options`]).
+//! Eq. 2-9 ([`energy`], its terms listed once in [`terms`]), its file ([`file`]), the
+//! learning constants both read ([`options`]) and the author scale a shape is read at
+//! ([`scale`]).
 
 pub mod energy;
 pub mod file;
@@ -8,6 +10,7 @@ pub mod learn;
 pub mod model;
 pub mod null;
 pub mod options;
+pub mod scale;
 pub mod show;
 pub mod terms;
 

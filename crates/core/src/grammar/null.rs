@@ -11,6 +11,7 @@ use crate::descriptor::SHAPE_DIMS;
 use crate::scene::{Content, Node};
 
 use super::model::{LabelId, NullModel};
+use super::scale::{scaled, Pivot, AUTHOR_SCALES};
 use super::UNKNOWN;
 
 /// One training object: its label (`None` for an object annotated `unknown`), its shape
@@ -66,31 +67,10 @@ const CLUTTER_PER_COMPONENT: usize = 12;
 const CLUTTER_MAX_COMPONENTS: usize = 6;
 const CLUTTER_MIN_OBJECTS: usize = 5;
 
-/// Author scales a shape may have been given (an author scales a model 0.7-1.5×); the
-/// labels are asked whether they explain it at any of them.
-const AUTHOR_SCALES: [f64; 9] = [0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5];
-
-/// The descriptor of the same shape scaled by `s` about its base: lengths and heights
-/// above its bottom times `s`, variances times `s²`; its bottom (it stands where it
-/// stands), the ratios, the up fraction and the relative height histogram as they are.
-pub fn scaled(d: &[f64; SHAPE_DIMS], s: f64) -> [f64; SHAPE_DIMS] {
-    let mut x = *d;
-    let zmin = d[0];
-    x[1] = zmin + (d[1] - zmin) * s; // zmax
-    for i in [2, 3, 4] {
-        x[i] = d[i] * s; // lz, l1, l2
-    }
-    x[8] = zmin + (d[8] - zmin) * s; // zmean
-    for i in [9, 10, 11] {
-        x[i] = d[i] * s * s; // V1, V2, Vz
-    }
-    x
-}
-
 /// The best log-likelihood of the shape under any of the `labels`, at any author scale:
 /// a dresser scaled 1.5× by its author is still a dresser, not an unknown object.
 pub fn best_log_likelihood<'a>(labels: impl IntoIterator<Item = &'a DiagGaussian>, descriptor: &[f64; SHAPE_DIMS]) -> f64 {
-    let at_scales = AUTHOR_SCALES.map(|k| scaled(descriptor, 1.0 / k));
+    let at_scales = AUTHOR_SCALES.map(|k| scaled(descriptor, 1.0 / k, Pivot::Base));
     labels.into_iter().flat_map(|l| at_scales.iter().map(move |x| l.log_pdf(x))).fold(f64::NEG_INFINITY, f64::max)
 }
 
@@ -247,25 +227,16 @@ mod tests {
     }
 
     #[test]
-    fn a_shape_scaled_by_its_author_by_hand() {
-        // zmin 0.5, zmax 1.5, lz 1, l1 2, l2 1, three ratios, zmean 1, V1 0.25, V2 0.04,
-        // Vz 0.09, then ratios, up fraction and histogram
+    fn a_label_explains_its_shape_at_any_author_scale() {
         let mut d = [0.0; SHAPE_DIMS];
         d[..12].copy_from_slice(&[0.5, 1.5, 1.0, 2.0, 1.0, 0.5, 0.5, 1.0, 1.0, 0.25, 0.04, 0.09]);
         d[12..].copy_from_slice(&[0.16, 0.36, 2.25, 0.3, 0.7, 0.1, 0.2, 0.3, 0.4]);
-        let x = scaled(&d, 2.0);
-        let expected_head = [0.5, 2.5, 2.0, 4.0, 2.0, 0.5, 0.5, 1.0, 1.5, 1.0, 0.16, 0.36];
-        for (i, e) in expected_head.iter().enumerate() {
-            assert!((x[i] - e).abs() < 1e-12, "feature {i}: {} against {e}", x[i]);
-        }
-        assert_eq!(x[12..], d[12..], "ratios, up fraction and histogram do not change");
-        assert_eq!(scaled(&d, 1.0), d);
         // A label fitted at scale 1 explains the shape scaled 1.4× by its author as well
         // as the original, and a shape 3× no better than at the largest author scale.
         let floor = vec![0.01; SHAPE_DIMS];
         let label = DiagGaussian::fit(&[d.to_vec()], &floor);
-        assert!((best_log_likelihood([&label], &scaled(&d, 1.4)) - label.log_pdf(&d)).abs() < 1e-9);
-        assert!(best_log_likelihood([&label], &scaled(&d, 3.0)) < label.log_pdf(&d) - 100.0);
+        assert!((best_log_likelihood([&label], &scaled(&d, 1.4, Pivot::Base)) - label.log_pdf(&d)).abs() < 1e-9);
+        assert!(best_log_likelihood([&label], &scaled(&d, 3.0, Pivot::Base)) < label.log_pdf(&d) - 100.0);
     }
 
     #[test]

@@ -43,6 +43,15 @@ pub struct LearnOptions {
     /// "Shape mixtures"); 1 is the paper's one Gaussian per label, absent from the file.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub geometry_components: usize,
+    /// σ of the prior on the log of the scale an author gave a model: the geometry term
+    /// takes each label's shape density at the best author scale 0.7-1.5, less
+    /// ½ (ln k / σ)² (docs/algorithm.md, "A geometry term that allows for author scale").
+    /// `None` (the default, and absent from the file): the paper's density over absolute
+    /// sizes, which tells labels apart by size alone (a service desk from a study desk).
+    /// The embedded grammars, made for real files, are learned with
+    /// [`DEFAULT_AUTHOR_SCALE_SIGMA`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub author_scale_sigma: Option<f64>,
 }
 
 fn one() -> usize {
@@ -63,6 +72,11 @@ fn default_unknown_false_rate() -> f64 {
     0.005
 }
 
+/// The σ of [`LearnOptions::author_scale_sigma`] the embedded grammars are learned with:
+/// an author scale of 1.5 costs 2.1 nats, one of 0.7 1.6 (chosen on held-out realistic
+/// rooms, docs/algorithm.md).
+pub const DEFAULT_AUTHOR_SCALE_SIGMA: f64 = 0.2;
+
 impl Default for LearnOptions {
     fn default() -> Self {
         LearnOptions {
@@ -79,6 +93,7 @@ impl Default for LearnOptions {
             unknown_false_rate: default_unknown_false_rate(),
             max_spatial_exemplars: default_max_spatial_exemplars(),
             geometry_components: 4,
+            author_scale_sigma: None,
         }
     }
 }

@@ -46,7 +46,9 @@ impl Default for Shortlist {
 /// under its clutter mixture where that is higher (as the selection energy counts an
 /// object left unknown, so one out-of-vocabulary mesh cannot decide the ranking). Part
 /// labels count because real exports are split into parts: by object labels alone a
-/// kitchen's cabinet doors look like nothing in the kitchen grammar.
+/// kitchen's cabinet doors look like nothing in the kitchen grammar. Each shape as it
+/// is, at no author scale (as the selection energy charges it, `unknown.rs`): read at
+/// its best scale, a living room's leaves ranked the bedroom and library grammars first.
 pub fn shape_score(g: &Grammar, samples: &[LeafSamples]) -> f64 {
     let labels: Vec<usize> =
         (0..g.labels.len()).filter(|&l| matches!(g.labels[l].kind, LabelKind::Object | LabelKind::Part)).collect();

@@ -9,7 +9,7 @@
 use crate::density::DiagGaussian;
 use crate::descriptor::{sample_scene, shape_descriptor, LeafSamples};
 use crate::grammar::null::log_ratio;
-use crate::grammar::{Basis, Grammar, ParseNode, UNKNOWN};
+use crate::grammar::{Basis, Grammar, ParseNode, Term, UNKNOWN};
 use crate::scene::{Content, Node, Scene};
 
 use super::Parse;
@@ -95,19 +95,32 @@ pub fn outlier_shape_energy(t: f64, null_log_pdf: f64, threshold: f64) -> f64 {
 /// won a bedroom by leaving its furniture unknown. Every grammar's clutter model is a
 /// density over the same descriptors, so the sums compare.
 pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
-    if g.null.is_none() || !parse.unknown.iter().any(|&u| u) {
+    if !needs_samples(g, parse) {
         return parse.energy.total();
     }
     selection_energy_sampled(g, &sample_scene(scene, g.options.sample_seed), parse)
 }
 
+/// Whether the selection energy differs from the parse's: some object left unknown, or a
+/// grammar that allows for author scale.
+fn needs_samples(g: &Grammar, parse: &Parse) -> bool {
+    let unknown = g.null.is_some() && parse.unknown.iter().any(|&u| u);
+    unknown || (g.options.author_scale_sigma.is_some() && g.terms.on(Term::Geometry))
+}
+
 /// [`selection_energy`] on the scene's samples, already drawn with the grammar's seed.
+/// Each node is also charged for the author scale its shape was read at: its label's
+/// density as it is replaces the one at the best scale. Within a grammar, an
+/// author's scaling of one model must not make it another label; between grammars, the
+/// freedom favours the grammar whose furniture is the wrong size (with it, 2 of 8 held-out
+/// living rooms went to the bedroom grammar; docs/algorithm.md, "Grammars compete at
+/// scale one").
 pub fn selection_energy_sampled(g: &Grammar, samples: &[LeafSamples], parse: &Parse) -> f64 {
     let total = parse.energy.total();
-    let Some(null) = g.null.as_ref() else { return total };
-    if !parse.unknown.iter().any(|&u| u) {
+    if !needs_samples(g, parse) {
         return total;
     }
+    let scaled = g.options.author_scale_sigma.is_some() && g.terms.on(Term::Geometry);
     let mut nodes = Vec::new();
     fn collect<'a>(n: &'a ParseNode, out: &mut Vec<&'a ParseNode>) {
         out.push(n);
@@ -116,12 +129,22 @@ pub fn selection_energy_sampled(g: &Grammar, samples: &[LeafSamples], parse: &Pa
     collect(&parse.tree, &mut nodes);
     let change: f64 = nodes
         .iter()
-        .zip(&parse.unknown)
         .zip(&parse.node_energies)
-        .filter(|((_, &unknown), _)| unknown)
-        .map(|((n, _), own)| {
+        .enumerate()
+        .map(|(i, (n, own))| {
+            // No marks (a parse not yet marked) is nothing unknown.
+            let unknown = parse.unknown.get(i).copied().unwrap_or(false);
             let t = crate::grammar::energy::t_weight(n.children.len());
-            -t * null.log_pdf_as_clutter(&shape_descriptor(samples, &n.leaves)) - own.of_basis(Basis::Shape)
+            match g.null.as_ref() {
+                Some(null) if unknown => {
+                    -t * null.log_pdf_as_clutter(&shape_descriptor(samples, &n.leaves)) - own.of_basis(Basis::Shape)
+                }
+                _ if scaled => {
+                    let d = shape_descriptor(samples, &n.leaves);
+                    -t * (g.geometry[n.label].log_pdf(&d) - g.log_shape_density(n.label, &d))
+                }
+                _ => 0.0,
+            }
         })
         .sum();
     total + change
