@@ -51,6 +51,11 @@ impl DiagGaussian {
         DiagGaussian::new(mean, std, observations.len())
     }
 
+    /// `Σ_i (−ln σ_i − ln √(2π))`: the log density at the mean.
+    pub fn log_norm(&self) -> f64 {
+        self.log_norm
+    }
+
     /// `log P_g` of Eq. 3.
     pub fn log_pdf(&self, x: &[f64]) -> f64 {
         let quadratic: f64 = x

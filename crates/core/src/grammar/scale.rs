@@ -6,7 +6,7 @@
 
 use std::sync::LazyLock;
 
-use crate::density::DiagMixture;
+use crate::density::{DiagGaussian, DiagMixture};
 use crate::descriptor::SHAPE_DIMS;
 
 use super::model::LabelKind;
@@ -59,25 +59,64 @@ pub fn scaled(d: &[f64; SHAPE_DIMS], s: f64, pivot: Pivot) -> [f64; SHAPE_DIMS] 
     x
 }
 
+/// The features an author's scale changes (zmin only about the floor); the others are
+/// ratios, the up fraction and the relative height histogram.
+const CHANGED: [usize; 9] = [0, 1, 2, 3, 4, 8, 9, 10, 11];
+const UNCHANGED: [usize; SHAPE_DIMS - 9] = [5, 6, 7, 12, 13, 14, 15, 16, 17, 18, 19, 20];
+
 /// `max_k [log p(x scaled by 1/k) − ½ (ln k / σ)²]` over the author scales k: the
 /// density of the shape as its author's scaling of a model the density explains, at the
-/// likeliest scale. k = 1 costs nothing, so this is never below `log p(x)`.
+/// likeliest scale. k = 1 costs nothing, so this is never below `log p(x)`. The geometry
+/// term asks this of every candidate and label, so each component's standardised squares
+/// of the unchanged features are computed once, and summed with the others in the order
+/// `DiagMixture::log_pdf` sums them: the value is its, bit for bit.
 pub fn log_pdf_at_best_scale(density: &DiagMixture, x: &[f64; SHAPE_DIMS], pivot: Pivot, sigma: f64) -> f64 {
     let half_precision = 0.5 / (sigma * sigma);
-    AUTHOR_SCALES
-        .iter()
-        .zip(LN_SCALES.iter())
-        .map(|(&k, &ln_k)| {
-            let at_k = if k == 1.0 { *x } else { scaled(x, 1.0 / k, pivot) };
-            density.log_pdf(&at_k) - half_precision * ln_k * ln_k
+    let at_scales = AUTHOR_SCALES.map(|k| if k == 1.0 { *x } else { scaled(x, 1.0 / k, pivot) });
+    let one = density.components.len() == 1;
+    // At each scale, the running log-sum-exp of `DiagMixture::log_pdf`: `top` the largest
+    // term so far, `sum` Σ exp(term − top).
+    let (mut top, mut sum) = ([f64::NEG_INFINITY; AUTHOR_SCALES.len()], [0.0; AUTHOR_SCALES.len()]);
+    for (w, g) in &density.components {
+        let mut squares = [0.0; SHAPE_DIMS];
+        for i in UNCHANGED {
+            squares[i] = standard_square(g, x, i);
+        }
+        for (j, y) in at_scales.iter().enumerate() {
+            for i in CHANGED {
+                squares[i] = standard_square(g, y, i);
+            }
+            let log_pdf = g.log_norm() - 0.5 * squares.iter().sum::<f64>();
+            if one {
+                top[j] = log_pdf; // ln 1 = 0: one component is its Gaussian
+                continue;
+            }
+            let l = w.ln() + log_pdf;
+            if l > top[j] {
+                sum[j] = sum[j] * (top[j] - l).exp() + 1.0;
+                top[j] = l;
+            } else {
+                sum[j] += (l - top[j]).exp();
+            }
+        }
+    }
+    (0..AUTHOR_SCALES.len())
+        .map(|j| {
+            let log_pdf = if one || top[j] == f64::NEG_INFINITY { top[j] } else { top[j] + sum[j].ln() };
+            log_pdf - half_precision * LN_SCALES[j] * LN_SCALES[j]
         })
         .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// `((y_i − μ_i) / σ_i)²`.
+fn standard_square(g: &DiagGaussian, y: &[f64; SHAPE_DIMS], i: usize) -> f64 {
+    let z = (y[i] - g.mean[i]) / g.std[i];
+    z * z
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::density::DiagGaussian;
 
     /// zmin 0.5, zmax 1.5, lz 1, l1 2, l2 1, three ratios, zmean 1, V1 0.25, V2 0.04,
     /// Vz 0.09, then ratios, up fraction and histogram.
@@ -119,5 +158,32 @@ mod tests {
         // 3×, beyond any author scale: hardly better than as it is at 1.5.
         let huge = scaled(&d, 3.0, Pivot::Base);
         assert!(log_pdf_at_best_scale(&label, &huge, Pivot::Base, sigma) < label.log_pdf(&d) - 100.0);
+    }
+
+    #[test]
+    fn the_best_scale_is_the_best_of_the_density_at_every_scale_bit_for_bit() {
+        // The shape read at author scale k (as it is at k = 1).
+        let at = |x: &[f64; SHAPE_DIMS], k: f64, pivot| if k == 1.0 { *x } else { scaled(x, 1.0 / k, pivot) };
+        let prior = |k: f64| 0.5 / (0.2 * 0.2) * k.ln() * k.ln();
+        let d = shape();
+        let design = |stretch: f64| {
+            let mean: Vec<f64> = d.iter().enumerate().map(|(i, v)| v * (1.0 + stretch * (i % 3) as f64)).collect();
+            DiagGaussian::new(mean, vec![0.3; SHAPE_DIMS], 10)
+        };
+        let mixture = DiagMixture { components: vec![(0.3, design(0.0)), (0.7, design(0.4))] };
+        for pivot in [Pivot::Base, Pivot::Floor] {
+            for s in [0.6, 1.0, 1.35, 2.0] {
+                let x = scaled(&d, s, pivot);
+                let by_definition = AUTHOR_SCALES
+                    .iter()
+                    .map(|&k| mixture.log_pdf(&at(&x, k, pivot)) - prior(k))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!(log_pdf_at_best_scale(&mixture, &x, pivot, 0.2), by_definition, "{pivot:?} at {s}");
+                let single = DiagMixture::single(design(0.2));
+                let by_definition =
+                    AUTHOR_SCALES.iter().map(|&k| single.log_pdf(&at(&x, k, pivot)) - prior(k)).fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!(log_pdf_at_best_scale(&single, &x, pivot, 0.2), by_definition, "one component, {pivot:?} at {s}");
+            }
+        }
     }
 }
