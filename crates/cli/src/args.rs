@@ -451,22 +451,21 @@ fn parse_unknown_threshold(v: &str) -> Result<UnknownThreshold, String> {
 
 /// A margin in nats a mesh, at least 0, or `off` (infinite: no margin).
 fn parse_shortlist_margin(v: &str) -> Result<f64, String> {
-    match v {
-        "off" => Ok(f64::INFINITY),
-        _ => match v.parse::<f64>() {
-            Ok(m) if m.is_finite() && m >= 0.0 => Ok(m),
-            _ => Err(format!("{v:?} is not `off` or a number of nats, at least 0")),
-        },
-    }
+    off_or_number(v, |m| m >= 0.0, "a number of nats, at least 0").map(|m| m.unwrap_or(f64::INFINITY))
 }
 
 /// A positive σ, or `off`.
 fn parse_author_scale_sigma(v: &str) -> Result<AuthorScaleSigma, String> {
+    off_or_number(v, |s| s > 0.0, "a positive number").map(AuthorScaleSigma)
+}
+
+/// `None` for `off`, else a finite number that `accept`s; `what` names what is accepted.
+fn off_or_number(v: &str, accept: fn(f64) -> bool, what: &str) -> Result<Option<f64>, String> {
     match v {
-        "off" => Ok(AuthorScaleSigma(None)),
+        "off" => Ok(None),
         _ => match v.parse::<f64>() {
-            Ok(s) if s.is_finite() && s > 0.0 => Ok(AuthorScaleSigma(Some(s))),
-            _ => Err(format!("{v:?} is not `off` or a positive number")),
+            Ok(x) if x.is_finite() && accept(x) => Ok(Some(x)),
+            _ => Err(format!("{v:?} is not `off` or {what}")),
         },
     }
 }

@@ -102,10 +102,13 @@ pub fn selection_energy(g: &Grammar, scene: &Scene, parse: &Parse) -> f64 {
 }
 
 /// Whether the selection energy differs from the parse's: some object left unknown, or a
-/// grammar that allows for author scale.
+/// grammar whose geometry term reads shapes at their best author scale.
 fn needs_samples(g: &Grammar, parse: &Parse) -> bool {
-    let unknown = g.null.is_some() && parse.unknown.iter().any(|&u| u);
-    unknown || (g.options.author_scale_sigma.is_some() && g.terms.on(Term::Geometry))
+    (g.null.is_some() && parse.unknown.iter().any(|&u| u)) || reads_author_scale(g)
+}
+
+fn reads_author_scale(g: &Grammar) -> bool {
+    g.options.author_scale_sigma.is_some() && g.terms.on(Term::Geometry)
 }
 
 /// [`selection_energy`] on the scene's samples, already drawn with the grammar's seed.
@@ -120,13 +123,15 @@ pub fn selection_energy_sampled(g: &Grammar, samples: &[LeafSamples], parse: &Pa
     if !needs_samples(g, parse) {
         return total;
     }
-    let scaled = g.options.author_scale_sigma.is_some() && g.terms.on(Term::Geometry);
+    let scaled = reads_author_scale(g);
     let mut nodes = Vec::new();
     fn collect<'a>(n: &'a ParseNode, out: &mut Vec<&'a ParseNode>) {
         out.push(n);
         n.children.iter().for_each(|c| collect(c, out));
     }
     collect(&parse.tree, &mut nodes);
+    // Each node whose shape the competition reads otherwise than the parse did: its shape
+    // energy replaced by the other density's, −T(x) log p(x).
     let change: f64 = nodes
         .iter()
         .zip(&parse.node_energies)
@@ -134,17 +139,13 @@ pub fn selection_energy_sampled(g: &Grammar, samples: &[LeafSamples], parse: &Pa
         .map(|(i, (n, own))| {
             // No marks (a parse not yet marked) is nothing unknown.
             let unknown = parse.unknown.get(i).copied().unwrap_or(false);
-            let t = crate::grammar::energy::t_weight(n.children.len());
-            match g.null.as_ref() {
-                Some(null) if unknown => {
-                    -t * null.log_pdf_as_clutter(&shape_descriptor(samples, &n.leaves)) - own.of_basis(Basis::Shape)
-                }
-                _ if scaled => {
-                    let d = shape_descriptor(samples, &n.leaves);
-                    -t * (g.geometry[n.label].log_pdf(&d) - g.log_shape_density(n.label, &d))
-                }
-                _ => 0.0,
-            }
+            let d = || shape_descriptor(samples, &n.leaves);
+            let log_pdf = match g.null.as_ref() {
+                Some(null) if unknown => null.log_pdf_as_clutter(&d()),
+                _ if scaled => g.geometry[n.label].log_pdf(&d()),
+                _ => return 0.0,
+            };
+            -crate::grammar::energy::t_weight(n.children.len()) * log_pdf - own.of_basis(Basis::Shape)
         })
         .sum();
     total + change
